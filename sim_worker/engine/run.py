@@ -1,0 +1,248 @@
+"""Fly one run: FDM steps, sensors, fault injection, flight computer, recording.
+
+The loop is the platform's hot path. It keeps per-tick Python small: JSBSim property nodes are cached,
+sensor noise is drawn once per run, packets are filled in place, rows go into a preallocated array.
+"""
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES
+from sim_worker.engine.flight_computer_link import FlightComputerLink, builtin_link
+from sim_worker.engine.pacing import Pacer
+from sim_worker.engine.plant import Plant
+from sim_worker.engine.result import RunResult
+from sim_worker.faults.injector import FaultInjector
+from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
+from sim_worker.sensors.config import SensorConfig
+from sim_worker.sensors.suite import SensorSuite
+from sim_worker.specs.common import MODE_CODE, PHASE_CODE
+from sim_worker.specs.results import Event
+from sim_worker.specs.run import RunSpec
+from sim_worker.units import HPA_TO_PA
+
+FrameCallback = Callable[[dict[str, Any]], None]
+
+
+def run_flight(
+    spec: RunSpec,
+    *,
+    on_frame: FrameCallback | None = None,
+    frame_rate_hz: float = 25.0,
+    should_stop: Callable[[], bool] | None = None,
+    link: FlightComputerLink | None = None,
+    sensor_config: SensorConfig | None = None,
+) -> RunResult:
+    """Fly `spec` to impact or timeout and return its recorded time series and events."""
+    wall0 = time.perf_counter()
+    ex = spec.execution
+    mission = spec.mission
+    fdm_rate = ex.fdm_rate_hz
+    steps_per_fc = round(fdm_rate / ex.fc_rate_hz)
+    steps_per_rec = round(fdm_rate / ex.record_rate_hz)
+    fc_dt = steps_per_fc / fdm_rate
+    n_fc_ticks = int(mission.max_duration_s / fc_dt) + 1
+
+    plant = Plant(aircraft=spec.aircraft, mission=mission, fdm_rate_hz=fdm_rate)
+    truth = plant.truth
+    suite = SensorSuite(
+        config=sensor_config or SensorConfig(),
+        seed=spec.seed,
+        fc_rate_hz=ex.fc_rate_hz,
+        duration_s=mission.max_duration_s + 1.0,
+        lat0_deg=mission.launch_lat_deg,
+        lon0_deg=mission.launch_lon_deg,
+        faults=spec.faults,
+    )
+    injector = FaultInjector(faults=spec.faults, seed=spec.seed, fc_rate_hz=ex.fc_rate_hz)
+    fc = link if link is not None else builtin_link(spec=spec, fc_rate_hz=ex.fc_rate_hz)
+    sensor, gps, cmd = SensorPacket(), GpsPacket(), ActuatorCommand()
+
+    n_rows = int(mission.max_duration_s * ex.record_rate_hz) + 2
+    buf = np.empty((n_rows, len(COLUMNS)), dtype=np.float64)
+    row = 0
+    events: list[Event] = []
+    frame_every = max(1, round(ex.fc_rate_hz / frame_rate_hz)) if on_frame else 0
+    pacer = Pacer(period_s=fc_dt) if ex.pacing == "realtime" else None
+
+    commands = [0.0] * 5
+    positions = [0.0] * 5
+    last_phase = None
+    end_reason = "timeout"
+    t = 0.0
+    step = 0
+    plant.read_truth(t)
+    fc.initialize(truth=truth)
+    for tick in range(n_fc_ticks):
+        t = tick * fc_dt
+        if tick:
+            plant.read_truth(t)
+        if truth.alt_agl_m <= 0.0 and t > 1.0:
+            end_reason = "impact"
+            break
+        if should_stop is not None and tick % 25 == 0 and should_stop():
+            end_reason = "cancelled"
+            break
+        injector.update(t_s=t)
+        suite.sample(truth, sensor, gps)
+        sensor.time_s = gps.time_s = t
+        if not fc.step(sensor, gps, cmd):
+            end_reason = "link_lost"
+            break
+        phase = fc.phase
+        if phase is not last_phase:
+            injector.on_phase(phase=phase, t_s=t)
+            suite.on_phase(phase=phase, t_s=t)
+            last_phase = phase
+        commands[0] = cmd.front_left_aileron_rad
+        commands[1] = cmd.front_right_aileron_rad
+        commands[2] = cmd.left_ruddervator_rad
+        commands[3] = cmd.right_ruddervator_rad
+        commands[4] = cmd.throttle_norm
+        plant.read_positions(positions)
+        cmd_row = tuple(commands)
+        if injector.any_active:
+            injector.apply_servos(commands=commands, positions=positions)
+        plant.write_commands(commands)
+
+        for _ in range(steps_per_fc):
+            if step % steps_per_rec == 0 and row < n_rows:
+                if step % steps_per_fc:
+                    plant.read_truth(step / fdm_rate)
+                    plant.read_positions(positions)
+                buf[row] = (
+                    step / fdm_rate,
+                    PHASE_CODE[phase],
+                    MODE_CODE[fc.mode],
+                    1.0 if (injector.any_active or suite.any_fault_active) else 0.0,
+                    truth.lat_deg,
+                    truth.lon_deg,
+                    truth.north_m,
+                    truth.east_m,
+                    truth.alt_msl_m,
+                    truth.alt_agl_m,
+                    truth.vn_mps,
+                    truth.ve_mps,
+                    truth.vd_mps,
+                    truth.roll_rad,
+                    truth.pitch_rad,
+                    truth.yaw_rad,
+                    truth.p_radps,
+                    truth.q_radps,
+                    truth.r_radps,
+                    truth.ax_mps2,
+                    truth.ay_mps2,
+                    truth.az_mps2,
+                    truth.airspeed_mps,
+                    math.hypot(truth.vn_mps, truth.ve_mps),
+                    plant.alpha_rad,
+                    plant.beta_rad,
+                    plant.battery_soc,
+                    sensor.roll_rad,
+                    sensor.pitch_rad,
+                    sensor.yaw_rad,
+                    sensor.xgyro_radps,
+                    sensor.ygyro_radps,
+                    sensor.zgyro_radps,
+                    sensor.xacc_mps2,
+                    sensor.yacc_mps2,
+                    sensor.zacc_mps2,
+                    gps.lat_deg,
+                    gps.lon_deg,
+                    gps.alt_m,
+                    gps.vn_mps,
+                    gps.ve_mps,
+                    gps.satellites_visible,
+                    gps.fix_type,
+                    gps.eph_m,
+                    sensor.diff_pressure_hpa * HPA_TO_PA,
+                    sensor.pressure_alt_m,
+                    *fc.recorded(),
+                    *cmd_row,
+                    *positions,
+                )
+                row += 1
+            plant.step()
+            step += 1
+        if frame_every and tick % frame_every == 0 and on_frame is not None:
+            on_frame(_frame(spec.id, t, fc, truth, positions, gps, suite, injector))
+        if pacer is not None:
+            pacer.wait(t + fc_dt)
+    else:
+        t = n_fc_ticks * fc_dt
+
+    events.extend(fc.events)
+    events.extend(suite.events)
+    events.extend(injector.events)
+    events.sort(key=lambda e: e.t_s)
+    events.append(Event(t_s=round(t, 6), kind="end", name=end_reason, reason=_END_TEXT[end_reason]))
+    data = buf[:row]
+    columns = {name: data[:, i].copy() for i, name in enumerate(COLUMNS)}
+    result = RunResult(
+        spec=spec,
+        columns=columns,
+        events=events,
+        end_reason=end_reason,
+        end_time_s=t,
+        wall_time_s=time.perf_counter() - wall0,
+    )
+    if pacer is not None:
+        result.extra.update(pacer.stats())
+    plant.close()
+    fc.close()
+    return result
+
+
+_END_TEXT = {
+    "impact": "aircraft reached the ground",
+    "timeout": "mission time limit reached",
+    "cancelled": "run cancelled",
+    "link_lost": "flight-computer link lost",
+}
+
+
+def _frame(
+    run_id: str,
+    t: float,
+    fc: FlightComputerLink,
+    truth: Any,
+    positions: list[float],
+    gps: GpsPacket,
+    suite: SensorSuite,
+    injector: FaultInjector,
+) -> dict[str, Any]:
+    from sim_worker.engine.columns import SERVO_NAMES
+
+    return {
+        "run_id": run_id,
+        "t_s": t,
+        "phase": fc.phase.value,
+        "mode": fc.mode.value,
+        "lat_deg": truth.lat_deg,
+        "lon_deg": truth.lon_deg,
+        "north_m": truth.north_m,
+        "east_m": truth.east_m,
+        "alt_m": truth.alt_msl_m,
+        "alt_agl_m": truth.alt_agl_m,
+        "roll_rad": truth.roll_rad,
+        "pitch_rad": truth.pitch_rad,
+        "yaw_rad": truth.yaw_rad,
+        "p_radps": truth.p_radps,
+        "q_radps": truth.q_radps,
+        "r_radps": truth.r_radps,
+        "airspeed_mps": truth.airspeed_mps,
+        "groundspeed_mps": math.hypot(truth.vn_mps, truth.ve_mps),
+        "climb_rate_mps": -truth.vd_mps,
+        "throttle_norm": positions[4],
+        "servo_pos_rad": {SERVO_NAMES[i][:-4]: positions[i] for i in range(4)},
+        "gps_satellites": gps.satellites_visible,
+        "gps_fix_type": gps.fix_type,
+        "active_faults": sorted({*suite.active_fault_ids, *injector.active_fault_ids}),
+    }
+
+
+__all__ = ["MODE_NAMES", "PHASE_NAMES", "run_flight"]

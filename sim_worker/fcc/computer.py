@@ -1,0 +1,334 @@
+"""The built-in flight computer: modes, guidance through the mission phases, and the control laws.
+
+It sees the aircraft only through `SensorPacket` / `GpsPacket` and answers with an `ActuatorCommand`,
+exactly what an external flight computer gets and gives over MAVLink HIL.
+"""
+
+import math
+from dataclasses import dataclass
+
+from sim_worker.fcc.config import FlightComputerConfig
+from sim_worker.fcc.control import PI, clamp, mix
+from sim_worker.fcc.monitor import ConfirmTimer, ImuMonitor, gps_problem
+from sim_worker.fcc.navigation import Navigator
+from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
+from sim_worker.specs.common import FlightMode, Phase
+from sim_worker.specs.mission import MissionSpec
+from sim_worker.specs.results import Event
+from sim_worker.units import (
+    DEG_TO_RAD,
+    G0_MPS2,
+    HPA_TO_PA,
+    ISA_EXP,
+    ISA_LAPSE_KPM,
+    ISA_T0_K,
+    wrap_pi,
+)
+
+_RHO0 = 1.225
+_RHO_EXP = ISA_EXP - 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class AirframeTrim:
+    """What the flight computer knows of its airframe: trim at the cruise point."""
+
+    pitch_rad: float = 0.03
+    elevator_rad: float = 0.0  # symmetric ruddervator, trailing edge down positive
+    throttle_norm: float = 0.4
+
+
+class FlightComputer:
+    """Navigation, guidance and control at the flight-computer rate."""
+
+    def __init__(
+        self,
+        *,
+        mission: MissionSpec,
+        rate_hz: float,
+        trim: AirframeTrim,
+        config: FlightComputerConfig | None = None,
+        gps_latency_s: float = 0.1,
+    ) -> None:
+        self.cfg = cfg = config or FlightComputerConfig()
+        self.mission = mission
+        self.dt_s = 1.0 / rate_hz
+        self.trim = trim
+        self.gps_latency_s = gps_latency_s
+        self.events: list[Event] = []
+        self.phase = Phase.launch
+        self.mode = FlightMode.nominal
+        self._nav_mode = FlightMode.nominal
+        self._imu_bad = False
+        self._imu_suspect = False
+        self.nav = Navigator(
+            lat0_deg=mission.launch_lat_deg,
+            lon0_deg=mission.launch_lon_deg,
+            ground_pressure_alt_m=mission.ground_elev_m,
+            dt_s=self.dt_s,
+            pos_gain=cfg.nav_pos_gain,
+            vel_gain=cfg.nav_vel_gain,
+            alt_omega_radps=cfg.alt_omega_radps,
+        )
+        self.imu_monitor = ImuMonitor(
+            dt_s=self.dt_s,
+            min_accel_mps2=cfg.imu_min_accel_mps2,
+            max_accel_mps2=cfg.imu_max_accel_mps2,
+            max_rate_radps=cfg.imu_max_rate_radps,
+            jump_rad=cfg.imu_jump_rad,
+        )
+        self._imu_bad_timer = ConfirmTimer(confirm_s=cfg.imu_confirm_s)
+        self._imu_ok_timer = ConfirmTimer(confirm_s=cfg.imu_recover_s)
+        self._gps_bad_timer = ConfirmTimer(confirm_s=cfg.gps_confirm_s)
+        self._gps_ok_timer = ConfirmTimer(confirm_s=cfg.gps_recover_s)
+        self._gps_reason = ""
+        self._inertial_since_s = 0.0
+        self._hold_heading_rad = 0.0
+        self._held = (0.0, 0.0, 0.0, 0.0)
+        self._last_surfaces = (0.0, 0.0, 0.0, 0.0)
+        self._phase_since_s = 0.0
+        # loops
+        self.pitch_pi = PI(kp=cfg.pitch_kp, ki=cfg.pitch_ki, lo=-0.4, hi=0.4, i_max=0.5)
+        self.vz_pi = PI(kp=cfg.vz_to_pitch, ki=cfg.vz_ki, lo=-0.3, hi=0.3, i_max=10.0)
+        self.speed_pitch_pi = PI(kp=cfg.airspeed_to_pitch, ki=cfg.airspeed_ki_pitch, lo=-0.3, hi=0.3, i_max=15.0)
+        self.throttle_pi = PI(kp=cfg.throttle_kp, ki=cfg.throttle_ki, lo=-1.0, hi=1.0, i_max=20.0)
+        # what was commanded (recorded by the engine)
+        self.roll_cmd_rad = 0.0
+        self.pitch_cmd_rad = 0.0
+        self.airspeed_cmd_mps = mission.climb_speed_mps
+        self.alt_cmd_agl_m = mission.cruise_alt_agl_m
+        self.airspeed_mps = 0.0
+        self.target_distance_m = math.hypot(mission.target_north_m, mission.target_east_m)
+        self.gps_valid = True
+        self.alt_step: tuple[float, float] | None = None  # (time, new altitude): validation step input
+
+    # ------------------------------------------------------------------ set-up
+    def initialize(self, *, vn_mps: float, ve_mps: float, vd_mps: float, alt_agl_m: float, t_s: float) -> None:
+        """The launcher's knowledge at the moment of launch."""
+        self.nav.initialize(north_m=0.0, east_m=0.0, alt_agl_m=alt_agl_m, vn_mps=vn_mps, ve_mps=ve_mps, vd_mps=vd_mps)
+        self.pitch_pi.reset()
+        self._phase_since_s = t_s
+        self._event(t_s, "phase", self.phase.value, "launch")
+
+    def _event(self, t_s: float, kind: str, name: str, reason: str = "") -> None:
+        self.events.append(Event(t_s=round(t_s, 6), kind=kind, name=name, reason=reason))
+
+    def _set_mode(self, t_s: float) -> None:
+        new = FlightMode.imu_hold if self._imu_bad else self._nav_mode
+        if new is not self.mode:
+            reason = self._mode_reason(new)
+            self.mode = new
+            self._event(t_s, "mode", new.value, reason)
+
+    def _mode_reason(self, new: FlightMode) -> str:
+        if new is FlightMode.imu_hold:
+            return "IMU data lost or implausible: holding last deflections, speed control kept"
+        if new is FlightMode.inertial:
+            return f"GPS judged invalid: {self._gps_reason}; positioning by inertial dead reckoning"
+        if new is FlightMode.level_flight:
+            return "dead reckoning diverged: level-flight strategy (pitch 3 deg, heading held, throttle 0)"
+        return "sensors valid again"
+
+    def _set_phase(self, phase: Phase, t_s: float, reason: str) -> None:
+        self.phase = phase
+        self._phase_since_s = t_s
+        self._event(t_s, "phase", phase.value, reason)
+
+    # ------------------------------------------------------------------ the tick
+    def step(self, s: SensorPacket, g: GpsPacket, cmd: ActuatorCommand) -> None:
+        """One flight-computer tick: monitors, navigation, guidance, control."""
+        cfg = self.cfg
+        t = s.time_s
+        dt = self.dt_s
+        # IMU monitor: a suspicious sample freezes the surfaces at once; confirmation makes it a mode
+        imu_reason = self.imu_monitor.problem(s)
+        if imu_reason:
+            self._imu_ok_timer.update(condition=False, t_s=t)
+            if not self._imu_suspect and not self._imu_bad:
+                self._imu_suspect = True
+                self._held = self._last_surfaces
+            if not self._imu_bad and self._imu_bad_timer.update(condition=True, t_s=t):
+                self._imu_bad = True
+                self._event(t, "detection", "imu_invalid", imu_reason)
+        else:
+            self._imu_bad_timer.update(condition=False, t_s=t)
+            if self._imu_bad:
+                if self._imu_ok_timer.update(condition=True, t_s=t):
+                    self._imu_bad = False
+                    self._imu_suspect = False
+                    self._event(t, "detection", "imu_valid", "IMU plausible again")
+            else:
+                self._imu_suspect = False
+        imu_usable = not (self._imu_bad or self._imu_suspect)
+
+        # navigation: propagate with the IMU when it is usable, else coast on the velocity
+        nav = self.nav
+        if imu_usable:
+            nav.predict(s)
+        else:
+            nav.north_m += nav.vn_mps * dt
+            nav.east_m += nav.ve_mps * dt
+            nav.gps_age_s += dt
+            nav.alt_agl_m = s.pressure_alt_m - nav.ground_pressure_alt_m
+
+        # GPS monitor (SPEC §7): invalid if implausible jump, too few satellites, lost fix, confirmed
+        if g.updated:
+            innov = nav.innovation_m(g, latency_s=self.gps_latency_s)
+            reason = gps_problem(
+                g,
+                innovation_m=innov,
+                min_satellites=cfg.gps_min_satellites,
+                min_fix_type=cfg.gps_min_fix_type,
+                gate_m=cfg.gps_jump_gate_m,
+                gate_eph=cfg.gps_jump_gate_eph,
+            )
+            if reason:
+                self._gps_reason = reason
+            good_fix = not reason
+        else:
+            good_fix = None
+            if nav.gps_age_s > cfg.gps_timeout_s and self.gps_valid:
+                self._gps_reason = f"no fix for {nav.gps_age_s:.1f} s"
+                good_fix = False
+        if good_fix is not None:
+            self._gps_bad_timer.update(condition=not good_fix, t_s=t)
+            self._gps_ok_timer.update(condition=good_fix, t_s=t)
+        elif not self.gps_valid:
+            self._gps_bad_timer.update(condition=True, t_s=t)
+        if self.gps_valid and self._gps_bad_timer.since_s is not None:
+            if t - self._gps_bad_timer.since_s >= cfg.gps_confirm_s - 1e-9:
+                self.gps_valid = False
+                self._event(t, "detection", "gps_invalid", self._gps_reason)
+                if self._nav_mode is FlightMode.nominal:
+                    self._nav_mode = FlightMode.inertial
+                    self._inertial_since_s = t
+        elif not self.gps_valid and self._gps_ok_timer.since_s is not None:
+            if t - self._gps_ok_timer.since_s >= cfg.gps_recover_s - 1e-9:
+                self.gps_valid = True
+                self._event(t, "detection", "gps_valid", "GPS plausible again")
+                if self._nav_mode is FlightMode.inertial:
+                    self._nav_mode = FlightMode.nominal
+        if self.gps_valid and g.updated and good_fix:
+            nav.correct_gps(g, latency_s=self.gps_latency_s)
+        if self._nav_mode is FlightMode.inertial and t - self._inertial_since_s >= cfg.dr_diverged_s - 1e-9:
+            self._nav_mode = FlightMode.level_flight
+            self._hold_heading_rad = s.yaw_rad
+        self._set_mode(t)
+
+        # air data
+        p_hpa = s.abs_pressure_hpa
+        rho = _RHO0 * (1.0 - ISA_LAPSE_KPM * s.pressure_alt_m / ISA_T0_K) ** _RHO_EXP if p_hpa > 0 else _RHO0
+        q = s.diff_pressure_hpa * HPA_TO_PA
+        self.airspeed_mps = airspeed = math.sqrt(2.0 * q / rho) if q > 0.0 else 0.0
+
+        self._guidance(t)
+        self._control(s, cmd, airspeed, t)
+
+    # ------------------------------------------------------------------ guidance
+    def _guidance(self, t: float) -> None:
+        m = self.mission
+        nav = self.nav
+        dn = m.target_north_m - nav.north_m
+        de = m.target_east_m - nav.east_m
+        self.target_distance_m = dist = math.hypot(dn, de)
+        phase = self.phase
+        if phase is Phase.launch and t - self._phase_since_s >= m.launch_duration_s:
+            self._set_phase(Phase.climb, t, "launch complete")
+        elif phase is Phase.climb and nav.alt_agl_m >= m.cruise_alt_agl_m - 15.0:
+            self._set_phase(Phase.level, t, "cruise altitude reached")
+        elif phase is Phase.level and dist <= nav.alt_agl_m / math.tan(m.glide_slope_deg * DEG_TO_RAD):
+            self._set_phase(Phase.glide, t, "glide slope intercepted")
+        elif phase is Phase.glide and nav.alt_agl_m <= m.terminal_alt_agl_m:
+            self._set_phase(Phase.terminal, t, "terminal altitude")
+
+    # ------------------------------------------------------------------ control
+    def _control(self, s: SensorPacket, cmd: ActuatorCommand, airspeed: float, t: float) -> None:
+        cfg, m, nav, dt = self.cfg, self.mission, self.nav, self.dt_s
+        trim = self.trim
+        cmd.time_s = t
+        phase = self.phase
+        mode = self.mode
+        v = airspeed if airspeed > 10.0 else 10.0
+
+        # --- lateral: course to the target (or heading hold in the level-flight strategy)
+        if mode is FlightMode.level_flight:
+            roll_cmd = clamp(cfg.course_to_roll * wrap_pi(self._hold_heading_rad - s.yaw_rad), -0.35, 0.35)
+        elif phase is Phase.launch:
+            roll_cmd = 0.0
+        else:
+            gs = math.hypot(nav.vn_mps, nav.ve_mps)
+            course = math.atan2(nav.ve_mps, nav.vn_mps) if gs > 5.0 else s.yaw_rad
+            bearing = math.atan2(m.target_east_m - nav.east_m, m.target_north_m - nav.north_m)
+            err = wrap_pi(bearing - course)
+            roll_cmd = clamp(cfg.course_to_roll * err, -cfg.max_roll_rad, cfg.max_roll_rad)
+
+        # --- longitudinal: pitch command and throttle per phase
+        throttle = trim.throttle_norm
+        if mode is FlightMode.level_flight:
+            pitch_cmd = cfg.level_flight_pitch_rad
+            throttle = 0.0
+            self.airspeed_cmd_mps = 0.0
+        elif phase is Phase.launch:
+            pitch_cmd = m.launch_pitch_deg * DEG_TO_RAD
+            throttle = 1.0
+            self.airspeed_cmd_mps = m.climb_speed_mps
+        elif phase is Phase.climb:
+            self.airspeed_cmd_mps = m.climb_speed_mps
+            throttle = 1.0
+            # speed by pitch: too fast -> pitch up
+            pitch_cmd = 0.12 + self.speed_pitch_pi.step(airspeed - m.climb_speed_mps, dt)
+            self.alt_cmd_agl_m = m.cruise_alt_agl_m
+            self.vz_pi.reset()
+        else:
+            if phase is Phase.level:
+                self.airspeed_cmd_mps = m.cruise_speed_mps
+                alt_cmd = m.cruise_alt_agl_m
+                if self.alt_step is not None and t >= self.alt_step[0]:
+                    alt_cmd = self.alt_step[1]
+                self.alt_cmd_agl_m = alt_cmd
+                vz_cmd = clamp(cfg.alt_to_vz * (alt_cmd - nav.alt_agl_m), -cfg.max_sink_mps, cfg.max_climb_mps)
+            else:
+                # glide and terminal: aim the flight path at the target point on the ground
+                self.airspeed_cmd_mps = m.glide_speed_mps
+                dist = max(self.target_distance_m, 1.0)
+                gs = max(math.hypot(nav.vn_mps, nav.ve_mps), 10.0)
+                self.alt_cmd_agl_m = dist * math.tan(m.glide_slope_deg * DEG_TO_RAD)
+                vz_cmd = -gs * nav.alt_agl_m / dist
+                if phase is Phase.glide:
+                    vz_cmd += cfg.alt_to_vz * (self.alt_cmd_agl_m - nav.alt_agl_m)
+                vz_cmd = clamp(vz_cmd, -2.0 * cfg.max_sink_mps, cfg.max_climb_mps)
+            pitch_cmd = trim.pitch_rad + self.vz_pi.step(vz_cmd - nav.vz_up_mps, dt)
+            throttle = trim.throttle_norm + self.throttle_pi.step(self.airspeed_cmd_mps - airspeed, dt)
+        pitch_cmd = clamp(pitch_cmd, cfg.min_pitch_rad, cfg.max_pitch_rad)
+        self.roll_cmd_rad, self.pitch_cmd_rad = roll_cmd, pitch_cmd
+
+        # --- inner loops: attitude -> surfaces
+        if self._imu_bad or self._imu_suspect:
+            # SPEC §7: hold the last deflections, keep speed control
+            fl, fr, lrv, rrv = self._held
+            cmd.front_left_aileron_rad, cmd.front_right_aileron_rad = fl, fr
+            cmd.left_ruddervator_rad, cmd.right_ruddervator_rad = lrv, rrv
+            hold_speed = self.airspeed_cmd_mps if self.airspeed_cmd_mps > 0.0 else m.cruise_speed_mps
+            throttle = trim.throttle_norm + self.throttle_pi.step(hold_speed - airspeed, dt)
+        else:
+            aileron = cfg.roll_kp * (roll_cmd - s.roll_rad) - cfg.roll_kd * s.xgyro_radps
+            nose_up = self.pitch_pi.step(pitch_cmd - s.pitch_rad, dt) - cfg.pitch_kd * s.ygyro_radps
+            # coordinated-turn yaw rate removed so the damper fights only the Dutch roll
+            r_turn = G0_MPS2 / v * math.sin(s.roll_rad)
+            rudder = -cfg.yaw_damper * (s.zgyro_radps - r_turn)
+            # lift needed in a bank: a little more nose up
+            nose_up += 0.3 * (1.0 / max(math.cos(s.roll_rad), 0.5) - 1.0)
+            mix(
+                cmd,
+                aileron_rad=aileron,
+                elevator_rad=trim.elevator_rad - nose_up,
+                rudder_rad=rudder,
+                limit_rad=cfg.max_surface_rad,
+            )
+            self._last_surfaces = (
+                cmd.front_left_aileron_rad,
+                cmd.front_right_aileron_rad,
+                cmd.left_ruddervator_rad,
+                cmd.right_ruddervator_rad,
+            )
+        cmd.throttle_norm = clamp(throttle, 0.0, 1.0)

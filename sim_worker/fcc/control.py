@@ -1,0 +1,44 @@
+"""Control-law building blocks and the mixing onto the tandem-wing and V-tail servos."""
+
+from sim_worker.fcc.packets import ActuatorCommand
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    """Limit x to [lo, hi]."""
+    return lo if x < lo else hi if x > hi else x
+
+
+class PI:
+    """Proportional-integral with clamped, conditionally-integrating (anti-windup) integrator."""
+
+    __slots__ = ("hi", "i_max", "integ", "ki", "kp", "lo")
+
+    def __init__(self, *, kp: float, ki: float, lo: float, hi: float, i_max: float) -> None:
+        self.kp, self.ki, self.lo, self.hi, self.i_max = kp, ki, lo, hi, i_max
+        self.integ = 0.0
+
+    def step(self, error: float, dt_s: float, *, ff: float = 0.0) -> float:
+        """Output for this error, with feed-forward `ff`."""
+        out = ff + self.kp * error + self.ki * self.integ
+        if self.lo < out < self.hi or (out >= self.hi and error < 0) or (out <= self.lo and error > 0):
+            self.integ = clamp(self.integ + error * dt_s, -self.i_max, self.i_max)
+        return clamp(out, self.lo, self.hi)
+
+    def reset(self, integ: float = 0.0) -> None:
+        """Clear (or preset) the integrator."""
+        self.integ = integ
+
+
+def mix(
+    cmd: ActuatorCommand, *, aileron_rad: float, elevator_rad: float, rudder_rad: float, limit_rad: float
+) -> None:
+    """Virtual controls -> servos. Trailing edge down positive on every surface.
+
+    aileron > 0 rolls right (left aileron down, right up); elevator > 0 pitches nose down (both
+    ruddervators down); rudder > 0 yaws nose right (left ruddervator down, right up, as the aircraft
+    model defines rudder_eff = (left - right) / 2).
+    """
+    cmd.front_left_aileron_rad = clamp(aileron_rad, -limit_rad, limit_rad)
+    cmd.front_right_aileron_rad = clamp(-aileron_rad, -limit_rad, limit_rad)
+    cmd.left_ruddervator_rad = clamp(elevator_rad + rudder_rad, -limit_rad, limit_rad)
+    cmd.right_ruddervator_rad = clamp(elevator_rad - rudder_rad, -limit_rad, limit_rad)

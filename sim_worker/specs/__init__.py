@@ -1,0 +1,1 @@
+"""Data contracts (pydantic), defined once and shared by CLI, workers, backend and UI."""

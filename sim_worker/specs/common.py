@@ -1,0 +1,62 @@
+"""Names shared by every contract: phases, servo channels, flight-computer modes, outcome classes."""
+
+from enum import StrEnum
+
+
+class Phase(StrEnum):
+    """Mission phases, in flight order (SPEC §3)."""
+
+    launch = "launch"
+    climb = "climb"
+    level = "level"
+    glide = "glide"
+    terminal = "terminal"
+
+
+PHASE_ORDER: tuple[Phase, ...] = tuple(Phase)
+PHASE_CODE: dict[Phase, int] = {p: i for i, p in enumerate(PHASE_ORDER)}
+
+
+class ServoChannel(StrEnum):
+    """Actuator channels, each its own servo (SPEC §2). Surfaces in rad, trailing edge down positive."""
+
+    front_left_aileron = "front_left_aileron"
+    front_right_aileron = "front_right_aileron"
+    left_ruddervator = "left_ruddervator"
+    right_ruddervator = "right_ruddervator"
+    throttle = "throttle"
+
+
+SURFACE_CHANNELS: tuple[ServoChannel, ...] = (
+    ServoChannel.front_left_aileron,
+    ServoChannel.front_right_aileron,
+    ServoChannel.left_ruddervator,
+    ServoChannel.right_ruddervator,
+)
+SERVO_CHANNELS: tuple[ServoChannel, ...] = (*SURFACE_CHANNELS, ServoChannel.throttle)
+
+
+class FlightMode(StrEnum):
+    """Flight-computer modes (SPEC §7)."""
+
+    nominal = "nominal"  # GPS/INS navigation, full mission guidance
+    inertial = "inertial"  # GPS judged invalid: inertial dead reckoning
+    level_flight = "level_flight"  # dead reckoning diverged: pitch ~3 deg, heading held, throttle 0
+    imu_hold = "imu_hold"  # IMU lost/implausible: last surface deflections held, speed control kept
+
+
+MODE_ORDER: tuple[FlightMode, ...] = tuple(FlightMode)
+MODE_CODE: dict[FlightMode, int] = {m: i for i, m in enumerate(MODE_ORDER)}
+
+
+class Outcome(StrEnum):
+    """Damage classes of a run against its baseline, from best to worst (SPEC §8)."""
+
+    nominal = "nominal"
+    degraded = "degraded"
+    mission_failed = "mission_failed"
+    lost_control = "lost_control"
+    error = "error"  # the run itself failed (not a flight outcome)
+
+
+OUTCOME_SEVERITY: dict[Outcome, int] = {o: i for i, o in enumerate(Outcome)}

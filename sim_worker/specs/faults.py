@@ -1,0 +1,73 @@
+"""Fault specification: what to break, how, when and for how long (SPEC §4-§6).
+
+A `FaultSpec` is data only; `sim_worker.faults.catalog` validates it against the catalog entry it names
+(parameters, units, ranges, allowed channels) and `sim_worker.faults.injector` turns it into k(t), d(t).
+"""
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sim_worker.specs.common import Phase
+
+
+class UniformRange(BaseModel):
+    """A value drawn uniformly in [min, max] from the run's seed."""
+
+    model_config = ConfigDict(extra="forbid")
+    min: float
+    max: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "UniformRange":
+        if self.max < self.min:
+            raise ValueError("max must be >= min")
+        return self
+
+
+class Onset(BaseModel):
+    """When a fault starts: an absolute time, or a phase plus an offset into it (fixed or random)."""
+
+    model_config = ConfigDict(extra="forbid")
+    time_s: Annotated[float, Field(ge=0.0)] | None = None
+    phase: Phase | None = None
+    offset_s: Annotated[float, Field(ge=0.0)] | UniformRange = 10.0
+
+    @model_validator(mode="after")
+    def _one_reference(self) -> "Onset":
+        if (self.time_s is None) == (self.phase is None):
+            raise ValueError("give exactly one of time_s or phase")
+        if isinstance(self.offset_s, UniformRange) and self.offset_s.min < 0:
+            raise ValueError("offset_s.min must be >= 0")
+        return self
+
+
+ParamValue = float | int | str
+
+
+class FaultSpec(BaseModel):
+    """One fault of a run. `channels` None means the catalog entry's default channels."""
+
+    model_config = ConfigDict(extra="forbid")
+    id: str = Field(description="catalog id, e.g. gps.spoofing")
+    channels: list[str] | None = Field(default=None, description="channels/axes hit; None: catalog default")
+    params: dict[str, ParamValue] = Field(default_factory=dict, description="overrides of catalog defaults")
+    onset: Onset
+    duration_s: Annotated[float, Field(gt=0.0)] | None = Field(
+        default=None, description="None: permanent; else the fault window length (catalog default if any)"
+    )
+
+
+class ResolvedFault(BaseModel):
+    """A fault with every default filled in and every random choice drawn: what a run actually flies."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    id: str
+    location: Literal["sensor", "servo"]
+    sensor: str | None = None  # gps, imu, airspeed, baro, mag; None for servo faults
+    channels: tuple[str, ...]
+    params: dict[str, ParamValue]
+    onset_time_s: float | None = None  # absolute onset, or None when tied to a phase
+    onset_phase: Phase | None = None
+    onset_offset_s: float = 0.0
+    duration_s: float | None = None

@@ -1,0 +1,36 @@
+"""The live telemetry frame a running run streams (to the backend, the UI, MAVLink out)."""
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class TelemetryFrame(BaseModel):
+    """One decimated snapshot of a running run. SI units, NED frame, body FRD attitude."""
+
+    model_config = ConfigDict(extra="forbid")
+    run_id: str
+    t_s: float
+    phase: str
+    mode: str
+    lat_deg: float
+    lon_deg: float
+    north_m: float
+    east_m: float
+    alt_m: float
+    alt_agl_m: float
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+    p_radps: float
+    q_radps: float
+    r_radps: float
+    airspeed_mps: float
+    groundspeed_mps: float
+    climb_rate_mps: float
+    throttle_norm: float
+    servo_pos_rad: dict[str, float] = Field(default_factory=dict)
+    gps_satellites: int = 0
+    gps_fix_type: int = 0
+    active_faults: list[str] = Field(default_factory=list)
+
+
+TELEMETRY_FIELDS: tuple[str, ...] = tuple(TelemetryFrame.model_fields)
