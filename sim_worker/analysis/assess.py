@@ -7,22 +7,30 @@ import math
 
 import numpy as np
 
+from sim_worker.engine.columns import SERVO_NAMES
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.results import Metrics
 
-# lost_control: attitude or rates out of the envelope for at least LOST_HOLD_S
-LOST_ROLL_RAD = math.radians(75.0)
-LOST_PITCH_RAD = math.radians(55.0)
-LOST_RATE_RADPS = 3.0
-LOST_HOLD_S = 1.0
-# lost_control: uncontrolled descent, sink faster than this for LOST_HOLD_S (the glide sinks ~4 m/s)
-LOST_SINK_MPS = 25.0
+# lost_control: out of the flight envelope for at least LOST_HOLD_S. The flight computer limits bank to
+# 30 deg and pitch to +20/-26 deg, so these are states it would never command.
+LOST_ROLL_RAD = math.radians(45.0)
+LOST_PITCH_RAD = math.radians(35.0)
+LOST_RATE_RADPS = 2.0
+LOST_HOLD_S = 2.0
+# lost_control: uncontrolled descent (the glide slope sinks ~3.5 m/s) or a stall (1-g stall ~20 m/s)
+LOST_SINK_MPS = 20.0
+LOST_AIRSPEED_MPS = 17.0
+LOST_OVERSPEED_MPS = 55.0  # never-exceed speed of the airframe (docs/aircraft.md)
 # degraded: a visible effect relative to the baseline
 DEGRADED_ATTITUDE_DEV_RAD = math.radians(5.0)
 DEGRADED_MISS_INCREASE_M = 5.0
 DEGRADED_TIME_CHANGE_S = 3.0
+DEGRADED_SURFACE_RMS_RAD = math.radians(1.0)
+
+
+_SURFACE_COLUMNS = tuple(f"{g}_{n}" for g in ("cmd", "pos") for n in SERVO_NAMES[:4])
 
 
 def fault_onset_s(run: RunResult) -> float | None:
@@ -35,7 +43,7 @@ def fault_onset_s(run: RunResult) -> float | None:
 
 def _sustained(mask: np.ndarray, *, dt_s: float, hold_s: float) -> bool:
     """True when `mask` holds for at least hold_s consecutive seconds."""
-    need = max(1, int(round(hold_s / dt_s)))
+    need = max(1, round(hold_s / dt_s))
     run = 0
     for v in mask:
         run = run + 1 if v else 0
@@ -89,6 +97,9 @@ def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSp
             dyaw = (c["yaw_rad"][sl] - b["yaw_rad"][sl] + math.pi) % (2 * math.pi) - math.pi
             m.peak_yaw_dev_rad = float(np.max(np.abs(dyaw)))
             m.altitude_lost_m = float(max(0.0, np.max(b["alt_m"][sl] - c["alt_m"][sl])))
+            m.surface_dev_rms_rad = max(
+                float(np.sqrt(np.mean((c[col][sl] - b[col][sl]) ** 2))) for col in _SURFACE_COLUMNS
+            )
     elif onset is not None:
         alt = c["alt_m"][after]
         m.altitude_lost_m = float(max(0.0, alt[0] - alt.min())) if alt.size else 0.0
@@ -100,6 +111,8 @@ def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSp
         or _sustained(np.abs(pitch) > LOST_PITCH_RAD, dt_s=dt, hold_s=LOST_HOLD_S)
         or _sustained(rates > LOST_RATE_RADPS, dt_s=dt, hold_s=LOST_HOLD_S)
         or _sustained(sink > LOST_SINK_MPS, dt_s=dt, hold_s=LOST_HOLD_S)
+        or _sustained(c["airspeed_mps"][after] < LOST_AIRSPEED_MPS, dt_s=dt, hold_s=LOST_HOLD_S)
+        or _sustained(c["airspeed_mps"][after] > LOST_OVERSPEED_MPS, dt_s=dt, hold_s=LOST_HOLD_S)
     )
     if lost:
         return Outcome.lost_control, m
@@ -114,5 +127,6 @@ def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSp
         or miss - _miss(baseline, mission) > DEGRADED_MISS_INCREASE_M
         or abs(run.end_time_s - baseline.end_time_s) > DEGRADED_TIME_CHANGE_S
         or m.mode_changes != base_modes
+        or (m.surface_dev_rms_rad or 0.0) > DEGRADED_SURFACE_RMS_RAD
     )
     return (Outcome.degraded if visible else Outcome.nominal), m

@@ -18,9 +18,15 @@ from sim_worker.specs.run import RunSpec
 class FlightComputerLink(Protocol):
     """What the run engine needs from a flight computer in the loop."""
 
-    phase: Phase
-    mode: FlightMode
     events: list[Event]
+
+    @property
+    def phase(self) -> Phase:
+        """Current mission phase (as the flight computer reports or the engine infers it)."""
+
+    @property
+    def mode(self) -> FlightMode:
+        """Current flight-computer mode."""
 
     def initialize(self, *, truth: Truth) -> None:
         """Called once at launch."""
@@ -54,12 +60,12 @@ class BuiltinLink:
         self.events = computer.events
 
     @property
-    def phase(self) -> Phase:  # type: ignore[override]
+    def phase(self) -> Phase:
         """Current mission phase."""
         return self.fc.phase
 
     @property
-    def mode(self) -> FlightMode:  # type: ignore[override]
+    def mode(self) -> FlightMode:
         """Current flight-computer mode."""
         return self.fc.mode
 

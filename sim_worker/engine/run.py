@@ -27,6 +27,9 @@ from sim_worker.units import HPA_TO_PA
 
 FrameCallback = Callable[[dict[str, Any]], None]
 
+# The airframe's lowest structure sits ~7 cm below the CG: at this height it is on the ground (impact).
+IMPACT_AGL_M = 0.15
+
 
 def run_flight(
     spec: RunSpec,
@@ -49,6 +52,8 @@ def run_flight(
 
     plant = Plant(aircraft=spec.aircraft, mission=mission, fdm_rate_hz=fdm_rate)
     truth = plant.truth
+    # one injector for sensor and servo faults: one schedule, one set of events
+    injector = FaultInjector(faults=spec.faults, seed=spec.seed, fc_rate_hz=ex.fc_rate_hz)
     suite = SensorSuite(
         config=sensor_config or SensorConfig(),
         seed=spec.seed,
@@ -56,10 +61,9 @@ def run_flight(
         duration_s=mission.max_duration_s + 1.0,
         lat0_deg=mission.launch_lat_deg,
         lon0_deg=mission.launch_lon_deg,
-        faults=spec.faults,
+        injector=injector,
     )
-    injector = FaultInjector(faults=spec.faults, seed=spec.seed, fc_rate_hz=ex.fc_rate_hz)
-    fc = link if link is not None else builtin_link(spec=spec, fc_rate_hz=ex.fc_rate_hz)
+    fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=ex.fc_rate_hz)
     sensor, gps, cmd = SensorPacket(), GpsPacket(), ActuatorCommand()
 
     n_rows = int(mission.max_duration_s * ex.record_rate_hz) + 2
@@ -81,7 +85,7 @@ def run_flight(
         t = tick * fc_dt
         if tick:
             plant.read_truth(t)
-        if truth.alt_agl_m <= 0.0 and t > 1.0:
+        if truth.alt_agl_m <= IMPACT_AGL_M and t > 1.0:
             end_reason = "impact"
             break
         if should_stop is not None and tick % 25 == 0 and should_stop():
@@ -89,14 +93,13 @@ def run_flight(
             break
         injector.update(t_s=t)
         suite.sample(truth, sensor, gps)
-        sensor.time_s = gps.time_s = t
+        sensor.time_s = t
         if not fc.step(sensor, gps, cmd):
             end_reason = "link_lost"
             break
         phase = fc.phase
         if phase is not last_phase:
             injector.on_phase(phase=phase, t_s=t)
-            suite.on_phase(phase=phase, t_s=t)
             last_phase = phase
         commands[0] = cmd.front_left_aileron_rad
         commands[1] = cmd.front_right_aileron_rad
@@ -118,7 +121,7 @@ def run_flight(
                     step / fdm_rate,
                     PHASE_CODE[phase],
                     MODE_CODE[fc.mode],
-                    1.0 if (injector.any_active or suite.any_fault_active) else 0.0,
+                    1.0 if injector.any_active else 0.0,
                     truth.lat_deg,
                     truth.lon_deg,
                     truth.north_m,
@@ -169,14 +172,13 @@ def run_flight(
             plant.step()
             step += 1
         if frame_every and tick % frame_every == 0 and on_frame is not None:
-            on_frame(_frame(spec.id, t, fc, truth, positions, gps, suite, injector))
+            on_frame(_frame(spec.id, t, fc, truth, positions, gps, injector))
         if pacer is not None:
             pacer.wait(t + fc_dt)
     else:
         t = n_fc_ticks * fc_dt
 
     events.extend(fc.events)
-    events.extend(suite.events)
     events.extend(injector.events)
     events.sort(key=lambda e: e.t_s)
     events.append(Event(t_s=round(t, 6), kind="end", name=end_reason, reason=_END_TEXT[end_reason]))
@@ -212,7 +214,6 @@ def _frame(
     truth: Any,
     positions: list[float],
     gps: GpsPacket,
-    suite: SensorSuite,
     injector: FaultInjector,
 ) -> dict[str, Any]:
     from sim_worker.engine.columns import SERVO_NAMES
@@ -241,7 +242,7 @@ def _frame(
         "servo_pos_rad": {SERVO_NAMES[i][:-4]: positions[i] for i in range(4)},
         "gps_satellites": gps.satellites_visible,
         "gps_fix_type": gps.fix_type,
-        "active_faults": sorted({*suite.active_fault_ids, *injector.active_fault_ids}),
+        "active_faults": sorted(injector.active_fault_ids),
     }
 
 

@@ -202,12 +202,15 @@ class FlightComputer:
                 if self._nav_mode is FlightMode.nominal:
                     self._nav_mode = FlightMode.inertial
                     self._inertial_since_s = t
-        elif not self.gps_valid and self._gps_ok_timer.since_s is not None:
-            if t - self._gps_ok_timer.since_s >= cfg.gps_recover_s - 1e-9:
-                self.gps_valid = True
-                self._event(t, "detection", "gps_valid", "GPS plausible again")
-                if self._nav_mode is FlightMode.inertial:
-                    self._nav_mode = FlightMode.nominal
+        elif (
+            not self.gps_valid
+            and self._gps_ok_timer.since_s is not None
+            and t - self._gps_ok_timer.since_s >= cfg.gps_recover_s - 1e-9
+        ):
+            self.gps_valid = True
+            self._event(t, "detection", "gps_valid", "GPS plausible again")
+            if self._nav_mode is FlightMode.inertial:
+                self._nav_mode = FlightMode.nominal
         if self.gps_valid and g.updated and good_fix:
             nav.correct_gps(g, latency_s=self.gps_latency_s)
         if self._nav_mode is FlightMode.inertial and t - self._inertial_since_s >= cfg.dr_diverged_s - 1e-9:
@@ -300,6 +303,9 @@ class FlightComputer:
             pitch_cmd = trim.pitch_rad + self.vz_pi.step(vz_cmd - nav.vz_up_mps, dt)
             throttle = trim.throttle_norm + self.throttle_pi.step(self.airspeed_cmd_mps - airspeed, dt)
         pitch_cmd = clamp(pitch_cmd, cfg.min_pitch_rad, cfg.max_pitch_rad)
+        slew = cfg.pitch_cmd_slew_radps * dt
+        if phase is not Phase.launch:
+            pitch_cmd = clamp(pitch_cmd, self.pitch_cmd_rad - slew, self.pitch_cmd_rad + slew)
         self.roll_cmd_rad, self.pitch_cmd_rad = roll_cmd, pitch_cmd
 
         # --- inner loops: attitude -> surfaces

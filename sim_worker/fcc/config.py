@@ -17,7 +17,7 @@ class FlightComputerConfig(BaseModel):
     gps_recover_s: float = 5.0  # valid this long to return from inertial to nominal
     dr_diverged_s: float = 30.0  # dead reckoning judged diverged after this long
     # IMU plausibility
-    imu_min_accel_mps2: float = 2.0
+    imu_min_accel_mps2: float = 0.5  # a dead IMU reads ~0; a pushover rarely goes below 0.05 g
     imu_max_accel_mps2: float = 80.0
     imu_max_rate_radps: float = 8.0
     imu_jump_rad: float = 0.07  # attitude step beyond gyro-predicted change
@@ -47,6 +47,7 @@ class FlightComputerConfig(BaseModel):
     pitch_ki: float = 0.4
     pitch_kd: float = 0.18
     max_pitch_rad: float = 0.35
+    pitch_cmd_slew_radps: float = 0.15  # smooth phase transitions (about 9 deg/s)
     min_pitch_rad: float = -0.45
     throttle_kp: float = 0.08
     throttle_ki: float = 0.03

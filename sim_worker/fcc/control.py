@@ -35,10 +35,10 @@ def mix(
     """Virtual controls -> servos. Trailing edge down positive on every surface.
 
     aileron > 0 rolls right (left aileron down, right up); elevator > 0 pitches nose down (both
-    ruddervators down); rudder > 0 yaws nose right (left ruddervator down, right up, as the aircraft
-    model defines rudder_eff = (left - right) / 2).
+    ruddervators down); rudder > 0 yaws nose right (left ruddervator up, right down: the aircraft model's
+    rudder_eff = (left - right) / 2 is positive nose left, the JSBSim convention).
     """
     cmd.front_left_aileron_rad = clamp(aileron_rad, -limit_rad, limit_rad)
     cmd.front_right_aileron_rad = clamp(-aileron_rad, -limit_rad, limit_rad)
-    cmd.left_ruddervator_rad = clamp(elevator_rad + rudder_rad, -limit_rad, limit_rad)
-    cmd.right_ruddervator_rad = clamp(elevator_rad - rudder_rad, -limit_rad, limit_rad)
+    cmd.left_ruddervator_rad = clamp(elevator_rad - rudder_rad, -limit_rad, limit_rad)
+    cmd.right_ruddervator_rad = clamp(elevator_rad + rudder_rad, -limit_rad, limit_rad)

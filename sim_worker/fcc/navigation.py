@@ -8,7 +8,7 @@ drift exactly as an inertial solution would.
 import math
 
 from sim_worker.fcc.packets import GpsPacket, SensorPacket
-from sim_worker.units import G0_MPS2, alt_m_from_pressure_pa, HPA_TO_PA, ned_from_geodetic
+from sim_worker.units import G0_MPS2, HPA_TO_PA, alt_m_from_pressure_pa, ned_from_geodetic
 
 
 class Navigator:

@@ -30,6 +30,7 @@ class Metrics(BaseModel):
     peak_roll_dev_rad: float | None = None
     peak_pitch_dev_rad: float | None = None
     peak_yaw_dev_rad: float | None = None
+    surface_dev_rms_rad: float | None = None  # worst servo's RMS difference from the baseline
     peak_rate_radps: float = 0.0
     max_abs_roll_rad: float = 0.0
     max_abs_pitch_rad: float = 0.0

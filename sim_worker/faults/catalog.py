@@ -1,0 +1,449 @@
+"""The fault catalog (SPEC §4-§6): every fault mode as data, and the validation of a `FaultSpec` against it.
+
+Sensor faults: y_s(t) = k(t) * y(t) + d(t); servo faults: u_m(t) = k(t) * u_c(t) + d(t), per channel/axis.
+Magnitudes are given in the units an operator thinks in (deg, deg/s, m/s, m, gauss); the injector converts
+them to SI. `docs/faults.md` is the human-readable version of this table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from sim_worker.faults.errors import FaultSpecError
+from sim_worker.specs.common import SERVO_CHANNELS, SURFACE_CHANNELS
+from sim_worker.specs.faults import FaultSpec, ParamValue, ResolvedFault, UniformRange
+
+IMU_AXES: tuple[str, ...] = ("x", "y", "z")
+IMU_SIGNALS: tuple[str, ...] = ("attitude", "rate", "accel", "all")
+IMU_UNIT = "deg | deg/s | m/s² (by signal)"
+SERVO_NAMES: tuple[str, ...] = tuple(c.value for c in SERVO_CHANNELS)
+SURFACE_NAMES: tuple[str, ...] = tuple(c.value for c in SURFACE_CHANNELS)
+
+
+@dataclass(frozen=True, slots=True)
+class ParamDef:
+    """One parameter of a fault mode: name, unit, default and range (or choices)."""
+
+    name: str
+    unit: str
+    default: ParamValue
+    min: float | None = None
+    max: float | None = None
+    description: str = ""
+    choices: tuple[str, ...] | None = None
+    integer: bool = False
+
+    def as_json(self) -> dict[str, Any]:
+        """JSON form for `uavsim faults --json`."""
+        return {
+            "name": self.name,
+            "unit": self.unit,
+            "default": self.default,
+            "min": self.min,
+            "max": self.max,
+            "choices": list(self.choices) if self.choices is not None else None,
+            "type": "choice" if self.choices is not None else ("int" if self.integer else "float"),
+            "description": self.description,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class CatalogEntry:
+    """A fault mode: where it acts, on which channels, with which parameters, and its k(t), d(t)."""
+
+    id: str
+    location: Literal["sensor", "servo"]
+    sensor: str | None
+    description: str
+    reference: str
+    formula: str
+    applied: str
+    allowed_channels: tuple[str, ...]
+    default_channels: tuple[str, ...]
+    params: tuple[ParamDef, ...] = field(default_factory=tuple)
+    default_duration_s: float | None = None
+
+    def param(self, name: str) -> ParamDef | None:
+        """The parameter called `name`, or None."""
+        for p in self.params:
+            if p.name == name:
+                return p
+        return None
+
+    def as_json(self) -> dict[str, Any]:
+        """JSON form for `uavsim faults --json`."""
+        return {
+            "id": self.id,
+            "location": self.location,
+            "sensor": self.sensor,
+            "description": self.description,
+            "reference": self.reference,
+            "formula": self.formula,
+            "applied": self.applied,
+            "channels": {"allowed": list(self.allowed_channels), "default": list(self.default_channels)},
+            "params": [p.as_json() for p in self.params],
+            "default_duration_s": self.default_duration_s,
+        }
+
+
+def _signal(default: str) -> ParamDef:
+    return ParamDef(
+        "signal",
+        "",
+        default,
+        choices=IMU_SIGNALS,
+        description="IMU output hit: AHRS attitude (deg), gyro rate (deg/s), accelerometer (m/s²), or all",
+    )
+
+
+def _axes(
+    prefix: str, unit: str, defaults: tuple[float, float, float], lo: float, hi: float, what: str
+) -> tuple[ParamDef, ...]:
+    return tuple(
+        ParamDef(f"{prefix}_{ax}", unit, d, lo, hi, f"{what}, {ax} axis")
+        for ax, d in zip(IMU_AXES, defaults, strict=True)
+    )
+
+
+_IMU_APPLIED = (
+    "IMU/AHRS outputs after the sensor model (noise included), on ticks where the signal is refreshed; "
+    "x -> roll / gyro x / accel x, y -> pitch / gyro y / accel y, z -> yaw / gyro z / accel z"
+)
+_SATS_APPLIED = "the visible-satellite count, BEFORE the receiver model (HDOP, eph/epv, noise, fix)"
+_SERVO_APPLIED = "the servo command, before the servo dynamics (the FC is not told)"
+
+_ENTRIES: tuple[CatalogEntry, ...] = (
+    # ---------------------------------------------------------------- GPS
+    CatalogEntry(
+        id="gps.spoofing",
+        location="sensor",
+        sensor="gps",
+        description="Deception: the receiver reports a shifted position (sudden jump or slow ramp)",
+        reference="latitude and longitude shifted by 0.05° (about 5 km)",
+        formula="k = 1, d = offset * min(1, (t - t0) / ramp_s)  (d = offset when ramp_s = 0)",
+        applied="GPS output lat/lon after the receiver model, on fixes with fix_type >= 2",
+        allowed_channels=("lat", "lon"),
+        default_channels=("lat", "lon"),
+        params=(
+            ParamDef("lat_offset_deg", "deg", 0.05, -1.0, 1.0, "latitude shift"),
+            ParamDef("lon_offset_deg", "deg", 0.05, -1.0, 1.0, "longitude shift"),
+            ParamDef("ramp_s", "s", 0.0, 0.0, 600.0, "time to reach the full shift; 0 = sudden jump"),
+        ),
+    ),
+    CatalogEntry(
+        id="gps.weak_signal",
+        location="sensor",
+        sensor="gps",
+        description="Weak signal: fewer satellites tracked; the receiver model degrades accuracy and fix",
+        reference="satellites drop from 15 to 12",
+        formula="satellites: k = 0, d = satellites (before the receiver model)",
+        applied=_SATS_APPLIED,
+        allowed_channels=("satellites",),
+        default_channels=("satellites",),
+        params=(
+            ParamDef("satellites", "count", 12, 0, 30, "satellites visible while faulted", integer=True),
+        ),
+    ),
+    CatalogEntry(
+        id="gps.weaker_signal",
+        location="sensor",
+        sensor="gps",
+        description="Weaker signal: few satellites tracked; accuracy poor, the FC should reject GPS",
+        reference="satellites drop from 15 to 7",
+        formula="satellites: k = 0, d = satellites (before the receiver model)",
+        applied=_SATS_APPLIED,
+        allowed_channels=("satellites",),
+        default_channels=("satellites",),
+        params=(ParamDef("satellites", "count", 7, 0, 30, "satellites visible while faulted", integer=True),),
+    ),
+    CatalogEntry(
+        id="gps.interruption",
+        location="sensor",
+        sensor="gps",
+        description="Signal interruption: every GPS output zero, fix_type 0, satellites 0",
+        reference="GPS signal cut",
+        formula="k = 0, d = 0 on every GPS output (eph/epv reported as 99.99 m, 'unknown')",
+        applied="every GPS output after the receiver model; messages still arrive at the GPS rate",
+        allowed_channels=("all",),
+        default_channels=("all",),
+    ),
+    # ---------------------------------------------------------------- IMU
+    CatalogEntry(
+        id="imu.multiplicative",
+        location="sensor",
+        sensor="imu",
+        description="Scale-factor error per axis",
+        reference="gain 1.2-1.3 on the x and z axes, y axis normal",
+        formula="k = gain_<axis>, d = 0",
+        applied=_IMU_APPLIED,
+        allowed_channels=IMU_AXES,
+        default_channels=("x", "z"),
+        params=(*_axes("gain", "1", (1.2, 1.0, 1.3), 0.0, 3.0, "scale factor"), _signal("attitude")),
+    ),
+    CatalogEntry(
+        id="imu.bias",
+        location="sensor",
+        sensor="imu",
+        description="Constant deviation per axis",
+        reference="3° on x, 5° on z, y normal",
+        formula="k = 1, d = bias_<axis>",
+        applied=_IMU_APPLIED,
+        allowed_channels=IMU_AXES,
+        default_channels=("x", "z"),
+        params=(
+            *_axes("bias", IMU_UNIT, (3.0, 0.0, 5.0), -180.0, 180.0, "constant deviation"),
+            _signal("attitude"),
+        ),
+    ),
+    CatalogEntry(
+        id="imu.drift",
+        location="sensor",
+        sensor="imu",
+        description="Deviation growing linearly with time",
+        reference="drifts for about 40 s (10° on x and z at the end)",
+        formula="k = 1, d = rate_<axis> * (t - t0)",
+        applied=_IMU_APPLIED,
+        allowed_channels=IMU_AXES,
+        default_channels=("x", "z"),
+        params=(
+            *_axes("rate", IMU_UNIT + " per s", (0.25, 0.0, 0.25), -50.0, 50.0, "drift rate"),
+            _signal("attitude"),
+        ),
+        default_duration_s=40.0,
+    ),
+    CatalogEntry(
+        id="imu.transient",
+        location="sensor",
+        sensor="imu",
+        description="Transient spike: a discrete jump for width_s, then back to normal",
+        reference="discrete jump/impulse",
+        formula="k = 1, d = amplitude_<axis> for t0 <= t < t0 + width_s, else 0 (the window is width_s)",
+        applied=_IMU_APPLIED,
+        allowed_channels=IMU_AXES,
+        default_channels=IMU_AXES,
+        params=(
+            *_axes("amplitude", IMU_UNIT, (10.0, 10.0, 10.0), -180.0, 180.0, "spike height"),
+            ParamDef("width_s", "s", 0.1, 0.001, 10.0, "spike width (the fault window)"),
+            _signal("attitude"),
+        ),
+    ),
+    CatalogEntry(
+        id="imu.disconnection",
+        location="sensor",
+        sensor="imu",
+        description="Communication disconnection: IMU outputs read zero (the loop runs open)",
+        reference="IMU feedback lost",
+        formula="k = 0, d = 0",
+        applied=_IMU_APPLIED + "; fields_updated bits stay set (the link delivers zeros)",
+        allowed_channels=IMU_AXES,
+        default_channels=IMU_AXES,
+        params=(_signal("all"),),
+    ),
+    # ---------------------------------------------------------------- air data, mag
+    CatalogEntry(
+        id="airspeed.bias",
+        location="sensor",
+        sensor="airspeed",
+        description="Constant deviation of the measured (indicated) airspeed",
+        reference="",
+        formula="IAS_s = IAS + bias_mps, IAS = sqrt(2 dp / rho0); dp_s = rho0 * IAS_s * |IAS_s| / 2",
+        applied="pitot differential pressure after the sensor model (consistent with the IAS the FC derives)",
+        allowed_channels=("airspeed",),
+        default_channels=("airspeed",),
+        params=(ParamDef("bias_mps", "m/s", 3.0, -30.0, 30.0, "deviation on indicated airspeed"),),
+    ),
+    CatalogEntry(
+        id="baro.bias",
+        location="sensor",
+        sensor="baro",
+        description="Constant deviation of the barometric (pressure) altitude",
+        reference="",
+        formula="h_s = h + bias_m; p_s = p_ISA(h_s) (abs pressure consistent)",
+        applied="barometer pressure altitude and absolute pressure after the sensor model",
+        allowed_channels=("altitude",),
+        default_channels=("altitude",),
+        params=(ParamDef("bias_m", "m", 20.0, -1000.0, 1000.0, "deviation on pressure altitude"),),
+    ),
+    CatalogEntry(
+        id="mag.bias",
+        location="sensor",
+        sensor="mag",
+        description="Constant deviation of the magnetometer (hard-iron like)",
+        reference="",
+        formula="k = 1, d = bias_<axis>",
+        applied="magnetometer body-axis outputs after the sensor model",
+        allowed_channels=IMU_AXES,
+        default_channels=IMU_AXES,
+        params=_axes("bias", "gauss", (0.1, 0.1, 0.0), -2.0, 2.0, "constant deviation"),
+    ),
+    # ---------------------------------------------------------------- servos
+    CatalogEntry(
+        id="servo.bias",
+        location="servo",
+        sensor=None,
+        description="Constant deviation of the actual deflection",
+        reference="all servos -2°",
+        formula="k = 1, d = bias_deg (surfaces) / throttle_bias (throttle)",
+        applied=_SERVO_APPLIED,
+        allowed_channels=SERVO_NAMES,
+        default_channels=SURFACE_NAMES,
+        params=(
+            ParamDef("bias_deg", "deg", -2.0, -30.0, 30.0, "deviation of a surface"),
+            ParamDef("throttle_bias", "1", -0.1, -1.0, 1.0, "deviation of the throttle (fraction of full)"),
+        ),
+    ),
+    CatalogEntry(
+        id="servo.stuck",
+        location="servo",
+        sensor=None,
+        description="Stuck: the servo holds the position it had at the last normal instant",
+        reference="held at the angle of the last normal instant",
+        formula="k = 0, d = actual position at onset",
+        applied=_SERVO_APPLIED,
+        allowed_channels=SERVO_NAMES,
+        default_channels=SURFACE_NAMES,
+    ),
+    CatalogEntry(
+        id="servo.loose",
+        location="servo",
+        sensor=None,
+        description="Loose linkage: reduced transmission plus free play (backlash) of width play_deg",
+        reference="gain 0.9",
+        formula="k = gain, d = backlash state (output lags k*u_c by up to play/2; d = 0 exactly if play = 0)",
+        applied=_SERVO_APPLIED + "; on throttle only the gain acts",
+        allowed_channels=SERVO_NAMES,
+        default_channels=SURFACE_NAMES,
+        params=(
+            ParamDef("gain", "1", 0.9, 0.0, 1.0, "transmission gain"),
+            ParamDef("play_deg", "deg", 1.0, 0.0, 20.0, "total free play (dead band width)"),
+        ),
+    ),
+    CatalogEntry(
+        id="servo.damage",
+        location="servo",
+        sensor=None,
+        description="Damaged servo: reduced effectiveness",
+        reference="gain 0.8",
+        formula="k = gain, d = 0",
+        applied=_SERVO_APPLIED,
+        allowed_channels=SERVO_NAMES,
+        default_channels=SURFACE_NAMES,
+        params=(ParamDef("gain", "1", 0.8, 0.0, 1.0, "transmission gain"),),
+    ),
+    CatalogEntry(
+        id="servo.jitter",
+        location="servo",
+        sensor=None,
+        description="Abnormal jitter: intermittent bursts of random deflection (seeded)",
+        reference="intermittent disturbance",
+        formula="k = 1, d = U(-A, A) per tick inside a burst, 0 between bursts; first burst at onset, "
+        "bursts burst_s long, quiet gaps exponential with mean interval_s",
+        applied=_SERVO_APPLIED,
+        allowed_channels=SERVO_NAMES,
+        default_channels=SURFACE_NAMES,
+        params=(
+            ParamDef("amplitude_deg", "deg", 3.0, 0.0, 30.0, "peak random deflection of a surface"),
+            ParamDef("throttle_amplitude", "1", 0.1, 0.0, 1.0, "peak random throttle deviation"),
+            ParamDef("burst_s", "s", 0.5, 0.02, 60.0, "length of a burst"),
+            ParamDef("interval_s", "s", 3.0, 0.0, 600.0, "mean quiet time between bursts"),
+        ),
+    ),
+)
+
+CATALOG: dict[str, CatalogEntry] = {e.id: e for e in _ENTRIES}
+
+
+def catalog_json() -> list[dict[str, Any]]:
+    """The catalog as printed by `uavsim faults --json`."""
+    return [e.as_json() for e in _ENTRIES]
+
+
+def allowed_channels(fault_id: str) -> tuple[str, ...]:
+    """Channels a fault id may hit (for campaigns drawing a random location)."""
+    entry = CATALOG.get(fault_id)
+    if entry is None:
+        raise FaultSpecError("id", f"unknown fault id {fault_id!r}")
+    return entry.allowed_channels
+
+
+def _check_param(pdef: ParamDef, value: ParamValue, where: str) -> ParamValue:
+    if pdef.choices is not None:
+        if not isinstance(value, str) or value not in pdef.choices:
+            raise FaultSpecError(where, f"{value!r} is not one of {', '.join(pdef.choices)}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise FaultSpecError(where, f"{value!r} is not a number")
+    x = float(value)
+    if not np.isfinite(x):
+        raise FaultSpecError(where, f"{value!r} is not finite")
+    if pdef.min is not None and x < pdef.min:
+        raise FaultSpecError(where, f"{value!r} is below the minimum {pdef.min!r}")
+    if pdef.max is not None and x > pdef.max:
+        raise FaultSpecError(where, f"{value!r} is above the maximum {pdef.max!r}")
+    if pdef.integer:
+        if x != int(x):
+            raise FaultSpecError(where, f"{value!r} is not a whole number")
+        return int(x)
+    return x
+
+
+def resolve_fault(
+    spec: FaultSpec, *, rng: np.random.Generator | None = None, path: str = "fault"
+) -> ResolvedFault:
+    """Validate a spec against the catalog, fill defaults, draw random offsets; `path` prefixes errors."""
+    entry = CATALOG.get(spec.id)
+    if entry is None:
+        raise FaultSpecError(f"{path}.id", f"unknown fault id {spec.id!r}; known: {', '.join(CATALOG)}")
+    channels: Sequence[str] = entry.default_channels if spec.channels is None else spec.channels
+    if not channels:
+        raise FaultSpecError(f"{path}.channels", "at least one channel is needed")
+    seen: set[str] = set()
+    for i, ch in enumerate(channels):
+        if ch not in entry.allowed_channels:
+            raise FaultSpecError(
+                f"{path}.channels[{i}]",
+                f"{ch!r} is not a channel of {entry.id}; allowed: {', '.join(entry.allowed_channels)}",
+            )
+        if ch in seen:
+            raise FaultSpecError(f"{path}.channels[{i}]", f"{ch!r} given twice")
+        seen.add(ch)
+    params: dict[str, ParamValue] = {}
+    for name in spec.params:
+        if entry.param(name) is None:
+            known = ", ".join(p.name for p in entry.params) or "none"
+            raise FaultSpecError(f"{path}.params.{name}", f"unknown parameter of {entry.id}; known: {known}")
+    for pdef in entry.params:
+        value = spec.params.get(pdef.name, pdef.default)
+        params[pdef.name] = _check_param(pdef, value, f"{path}.params.{pdef.name}")
+
+    onset = spec.onset
+    offset = 0.0
+    if onset.phase is not None:
+        if isinstance(onset.offset_s, UniformRange):
+            if rng is None:
+                raise FaultSpecError(f"{path}.onset.offset_s", "a random offset needs the run's rng")
+            offset = float(rng.uniform(onset.offset_s.min, onset.offset_s.max))
+        else:
+            offset = float(onset.offset_s)
+
+    duration = spec.duration_s if spec.duration_s is not None else entry.default_duration_s
+    if entry.id == "imu.transient":
+        width = float(params["width_s"])
+        if spec.duration_s is not None and spec.duration_s != width:
+            raise FaultSpecError(f"{path}.duration_s", "the window of imu.transient is its width_s parameter")
+        duration = width
+    return ResolvedFault(
+        id=entry.id,
+        location=entry.location,
+        sensor=entry.sensor,
+        channels=tuple(channels),
+        params=params,
+        onset_time_s=onset.time_s,
+        onset_phase=onset.phase,
+        onset_offset_s=offset,
+        duration_s=duration,
+    )

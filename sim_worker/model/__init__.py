@@ -1,0 +1,1 @@
+"""Flight dynamics model: opening and initialising the JSBSim aircraft, and trimming it."""

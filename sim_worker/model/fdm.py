@@ -1,0 +1,186 @@
+"""Open and initialise the JSBSim flight dynamics model of an aircraft from `AIRCRAFT_ROOT`.
+
+Servo property contract (angles in rad, trailing edge down positive):
+
+- inputs: ``fcs/<servo>-cmd-rad`` for each servo in `SERVOS`, and ``fcs/throttle-cmd-norm`` (0..1);
+- outputs: ``fcs/<servo>-pos-rad`` (actual positions after lag, rate limit and travel clip) and
+  ``fcs/throttle-pos-norm``;
+- effective deflections used by the aero model: ``fcs/aileron-eff-rad`` = (fl - fr)/2,
+  ``fcs/flap-eff-rad`` = (fl + fr)/2, ``fcs/elevator-eff-rad`` = (lrv + rrv)/2,
+  ``fcs/rudder-eff-rad`` = (lrv - rrv)/2.
+
+Each servo's command also adds the JSBSim normalised commands (driven by JSBSim's own trim) times
+`MAX_DEFLECTION_RAD`: front-left = +aileron, front-right = -aileron, left ruddervator =
+elevator + pitch-trim + rudder, right ruddervator = elevator + pitch-trim - rudder. Signs (JSBSim/aero
+convention): positive aileron = right roll, positive elevator = trailing edge down = nose down, positive
+rudder = side force to the right at the tail = nose left.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+from collections.abc import Iterator
+
+import jsbsim
+
+from sim_worker.aircraft import AIRCRAFT_ROOT
+from sim_worker.units import M_TO_FT
+
+MAX_DEFLECTION_RAD = 0.436332  # +-25 deg servo travel
+SERVO_RATE_LIMIT_RAD_S = 5.236  # 300 deg/s
+SERVO_LAG_TAU_S = 0.04  # first-order lag time constant (JSBSim <lag> = 1/tau = 25)
+THROTTLE_LAG_TAU_S = 0.1
+
+# Sign conventions of the normalised-command mixing (JSBSim convention).
+AILERON_POSITIVE = "right roll (front-left TE down, front-right TE up)"
+ELEVATOR_POSITIVE = "trailing edge down, nose down"
+RUDDER_POSITIVE = "left ruddervator TE down / right TE up: tail side force right, nose left"
+
+SERVOS: tuple[str, ...] = (
+    "front_left_aileron",
+    "front_right_aileron",
+    "left_ruddervator",
+    "right_ruddervator",
+)
+
+
+def servo_cmd_prop(servo: str) -> str:
+    """JSBSim command property (rad) of a servo named as in `SERVOS`."""
+    return f"fcs/{servo.replace('_', '-')}-cmd-rad"
+
+
+def servo_pos_prop(servo: str) -> str:
+    """JSBSim actual-position property (rad) of a servo named as in `SERVOS`."""
+    return f"fcs/{servo.replace('_', '-')}-pos-rad"
+
+
+THROTTLE_CMD_PROP = "fcs/throttle-cmd-norm"
+THROTTLE_POS_PROP = "fcs/throttle-pos-norm"
+EFFECTIVE_PROPS: dict[str, str] = {
+    "aileron": "fcs/aileron-eff-rad",
+    "flap": "fcs/flap-eff-rad",
+    "elevator": "fcs/elevator-eff-rad",
+    "rudder": "fcs/rudder-eff-rad",
+}
+NORM_CMD_PROPS: tuple[str, ...] = (
+    "fcs/aileron-cmd-norm",
+    "fcs/elevator-cmd-norm",
+    "fcs/rudder-cmd-norm",
+    "fcs/pitch-trim-cmd-norm",
+)
+BATTERY_POWER_PROP = "systems/battery/power-w"
+BATTERY_ENERGY_PROP = "systems/battery/energy-used-wh"
+BATTERY_SOC_PROP = "systems/battery/soc-norm"
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """Send anything written to OS-level fd 1 to fd 2 (JSBSim prints its banner on stdout)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        with contextlib.suppress(OSError, ValueError):
+            sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def open_exec(*, aircraft: str = "coyote", rate_hz: float = 150.0) -> jsbsim.FGFDMExec:
+    """Load `aircraft` from `AIRCRAFT_ROOT` with output disabled, debug level 0 and dt = 1/rate_hz."""
+    if not (AIRCRAFT_ROOT / aircraft / f"{aircraft}.xml").is_file():
+        raise FileNotFoundError(f"no aircraft definition {aircraft!r} under {AIRCRAFT_ROOT}")
+    os.environ.setdefault("JSBSIM_DEBUG", "0")
+    with _stdout_to_stderr():
+        fdm = jsbsim.FGFDMExec(str(AIRCRAFT_ROOT))
+        fdm.set_debug_level(0)
+        fdm.disable_output()
+        fdm.set_aircraft_path(".")
+        fdm.set_engine_path(".")
+        fdm.set_systems_path(".")
+        # dt before loading: the FCS components (lags, rate limits) take their dt at load time
+        fdm.set_dt(1.0 / rate_hz)
+        if not fdm.load_model(aircraft):
+            raise RuntimeError(f"JSBSim could not load aircraft {aircraft!r}")
+        fdm.set_dt(1.0 / rate_hz)
+    return fdm
+
+
+def initialize(
+    fdm: jsbsim.FGFDMExec,
+    *,
+    lat_deg: float,
+    lon_deg: float,
+    alt_msl_m: float,
+    ground_elev_m: float,
+    heading_rad: float,
+    airspeed_mps: float,
+    pitch_rad: float = 0.0,
+    roll_rad: float = 0.0,
+    alpha_rad: float = 0.0,
+    wind_north_mps: float = 0.0,
+    wind_east_mps: float = 0.0,
+) -> None:
+    """Set the initial conditions (true airspeed, attitude, wind), run_ic() and start the motor.
+
+    The air-relative velocity is (airspeed, alpha, zero sideslip) in the body axes given by roll, pitch and
+    heading; the ground-relative velocity written to JSBSim is that plus the wind, so airspeed, alpha and
+    attitude come out exactly as asked whatever the wind.
+    """
+    fdm["ic/lat-geod-deg"] = lat_deg
+    fdm["ic/long-gc-deg"] = lon_deg
+    fdm["ic/terrain-elevation-ft"] = ground_elev_m * M_TO_FT
+    fdm["ic/h-sl-ft"] = alt_msl_m * M_TO_FT
+    # JSBSim's IC wind: magnitude and the direction the wind blows towards (0 = to the north).
+    fdm["ic/vw-mag-fps"] = math.hypot(wind_north_mps, wind_east_mps) * M_TO_FT
+    fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(wind_east_mps, wind_north_mps))
+    fdm["ic/phi-rad"] = roll_rad
+    fdm["ic/theta-rad"] = pitch_rad
+    fdm["ic/psi-true-rad"] = heading_rad
+    cph, sph = math.cos(roll_rad), math.sin(roll_rad)
+    cth, sth = math.cos(pitch_rad), math.sin(pitch_rad)
+    cps, sps = math.cos(heading_rad), math.sin(heading_rad)
+    u = airspeed_mps * math.cos(alpha_rad)
+    w = airspeed_mps * math.sin(alpha_rad)
+    # body -> NED rotation applied to (u, 0, w), plus the wind
+    v_n = cth * cps * u + (cph * sth * cps + sph * sps) * w + wind_north_mps
+    v_e = cth * sps * u + (cph * sth * sps - sph * cps) * w + wind_east_mps
+    v_d = -sth * u + cph * cth * w
+    fdm["ic/vn-fps"] = v_n * M_TO_FT
+    fdm["ic/ve-fps"] = v_e * M_TO_FT
+    fdm["ic/vd-fps"] = v_d * M_TO_FT
+    fdm["ic/p-rad_sec"] = 0.0
+    fdm["ic/q-rad_sec"] = 0.0
+    fdm["ic/r-rad_sec"] = 0.0
+    with _stdout_to_stderr():
+        if not fdm.run_ic():
+            raise RuntimeError("JSBSim run_ic() failed")
+        fdm["propulsion/set-running"] = -1
+
+
+def zero_norm_commands(fdm: jsbsim.FGFDMExec) -> None:
+    """Zero the normalised JSBSim commands so the servos follow only their own rad commands."""
+    for prop in NORM_CMD_PROPS:
+        fdm[prop] = 0.0
+
+
+def hand_over_trim(fdm: jsbsim.FGFDMExec) -> dict[str, float]:
+    """After a JSBSim trim: move the trim deflections into the per-servo rad commands.
+
+    The normalised commands the trim left set are zeroed and each servo's rad command is set to its
+    current position, so the actual deflections are unchanged. Returns the servo commands by name.
+    """
+    cmds = {s: float(fdm[servo_pos_prop(s)]) for s in SERVOS}
+    zero_norm_commands(fdm)
+    for s, v in cmds.items():
+        fdm[servo_cmd_prop(s)] = v
+    return cmds

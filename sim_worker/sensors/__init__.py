@@ -1,0 +1,1 @@
+"""Sensor models (SPEC §4): IMU, GPS, airspeed, baro, magnetometer."""
