@@ -16,7 +16,9 @@ Definitions, for a step of the command from `y0` to `y_final_cmd` at `t_step_s` 
 Only samples at or after `t_step_s` are used. The reference bench's figures are in `REFERENCE_STEP`.
 """
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +109,7 @@ def step_metrics(
         settling = float(t[j] + frac * (t[j + 1] - t[j]) - t_step_s)
 
     # steady state
-    n_ss = max(1, int(round(STEADY_STATE_FRACTION * t.size)))
+    n_ss = max(1, round(STEADY_STATE_FRACTION * t.size))
     sse = float(y_final_cmd - float(np.mean(yy[-n_ss:])))
 
     # rise time 10 % -> 90 %
@@ -123,3 +125,25 @@ def step_metrics(
         rise_time_s=rise,
         peak_time_s=peak_time,
     )
+
+
+def step_metrics_from(result: Any) -> StepMetrics:
+    """Figures of merit from what a step-response run returns.
+
+    Accepts a StepMetrics (returned as is), or a mapping/object carrying `t_s`, `y`, `y0`, `y_final_cmd`,
+    `t_step_s` (and optionally `settle_band`): the arguments of `step_metrics`.
+    """
+    if isinstance(result, StepMetrics):
+        return result
+    names = ("t_s", "y", "y0", "y_final_cmd", "t_step_s", "settle_band")
+
+    def get(name: str) -> Any:
+        if isinstance(result, Mapping):
+            return result.get(name)
+        return getattr(result, name, None)
+
+    kwargs = {n: get(n) for n in names if get(n) is not None}
+    missing = [n for n in names[:5] if n not in kwargs]
+    if missing:
+        raise ValueError(f"step-response result lacks {', '.join(missing)}")
+    return step_metrics(**kwargs)

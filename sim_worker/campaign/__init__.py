@@ -1,0 +1,1 @@
+"""Campaigns: load and validate specs, expand them into runs, run them locally on all cores."""

@@ -1,0 +1,203 @@
+"""Expand a campaign into planned runs: faults x phases x magnitudes x repetitions, plus baselines (SPEC §6).
+
+Seeds and draws, all derived from the campaign seed so the same spec always gives the same list:
+
+- repetition r flies with seed ``repetition_seed(seed, r)`` (`SeedSequence([seed, r])`); its baseline and
+  every fault run of that repetition share it, so a fault run differs from its baseline only by the fault;
+- every random choice of a fault run (mode from `random_of`, a `random` channel, a random onset) comes from
+  its own stream `SeedSequence([seed, DRAW_TAG, r, line, phase_index, sweep_index])`, independent of the
+  flight's noise and of the other runs.
+
+Run ids: `baseline-r<r>` and `r<r>-<line:03d>-<fault id>-<phase>[-s<sweep index>]`, e.g.
+`r0-003-gps.spoofing-level` or `r1-007-imu.bias-glide-s02`; `absolute` replaces the phase for an onset
+given as a time.
+"""
+
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from sim_worker.campaign.load import sweep_combinations
+from sim_worker.specs.campaign import CampaignFault, CampaignSpec
+from sim_worker.specs.common import Phase
+from sim_worker.specs.faults import FaultSpec, Onset, UniformRange
+from sim_worker.specs.run import RunSpec
+
+DRAW_TAG = 0xD2A3  # separates the draw streams from the repetition seeds
+ABSOLUTE_ONSET = "absolute"  # the matrix column of faults with an onset time instead of a phase
+
+
+class PlannedRun(BaseModel):
+    """One run of an expanded campaign: the run spec to fly plus what it stands for in the report."""
+
+    model_config = ConfigDict(extra="forbid")
+    id: str
+    run: RunSpec
+    fault: dict[str, Any] | None = None  # id, location, channel, channels, params, onset...; None: baseline
+    phase: str | None = None  # the phase of onset (matrix column); None for baselines
+    repetition: int = 0
+    baseline_id: str | None = None
+    line: int | None = None  # index of the campaign's fault line
+    sweep_index: int | None = None
+
+    @property
+    def is_baseline(self) -> bool:
+        """True for a fault-free baseline run."""
+        return self.fault is None
+
+
+def repetition_seed(seed: int, repetition: int) -> int:
+    """The flight seed of repetition `repetition`: shared by its baseline and all its fault runs."""
+    state = np.random.SeedSequence([seed, repetition]).generate_state(1, dtype=np.uint64)[0]
+    return int(state) & (2**63 - 1)
+
+
+def draw_rng(
+    seed: int, repetition: int, line: int, phase_index: int, sweep_index: int
+) -> np.random.Generator:
+    """The stream of a fault run's random choices."""
+    return np.random.default_rng(
+        np.random.SeedSequence([seed, DRAW_TAG, repetition, line, phase_index, sweep_index])
+    )
+
+
+def _draw(value: float | UniformRange, rng: np.random.Generator) -> float:
+    if isinstance(value, UniformRange):
+        return float(rng.uniform(value.min, value.max))
+    return float(value)
+
+
+def _fmt_params(params: dict[str, Any]) -> dict[str, Any]:
+    return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in params.items()}
+
+
+def _fault_run(
+    *,
+    spec: CampaignSpec,
+    line: CampaignFault,
+    line_index: int,
+    phase: Phase | None,
+    phase_index: int,
+    combo: dict[str, Any],
+    sweep_index: int,
+    repetition: int,
+    seed: int,
+    baseline_id: str | None,
+    catalog: Any,
+) -> PlannedRun:
+    rng = draw_rng(spec.seed, repetition, line_index, phase_index, sweep_index)
+    if line.random_of is not None:
+        fault_id = str(line.random_of[int(rng.integers(len(line.random_of)))])
+    else:
+        assert line.id is not None
+        fault_id = line.id
+    channels: list[str] | None
+    if line.channels == "random":
+        allowed = list(catalog.allowed_channels(fault_id))
+        channels = [allowed[int(rng.integers(len(allowed)))]]
+    else:
+        channels = None if line.channels is None else list(line.channels)
+    if line.onset_time_s is not None:
+        onset = Onset(time_s=_draw(line.onset_time_s, rng))
+    else:
+        assert phase is not None
+        offset = line.onset_offset_s if line.onset_offset_s is not None else spec.onset_offset_s
+        onset = Onset(phase=phase, offset_s=_draw(offset, rng))
+    fs = FaultSpec(
+        id=fault_id,
+        channels=channels,
+        params={**line.params, **combo},
+        onset=onset,
+        duration_s=line.duration_s,
+    )
+    resolved = catalog.resolve_fault(fs, rng=rng)
+    phase_name = phase.value if phase is not None else ABSOLUTE_ONSET
+    run_id = f"r{repetition}-{line_index:03d}-{fault_id}-{phase_name}"
+    if line.sweep:
+        run_id += f"-s{sweep_index:02d}"
+    summary = {
+        "id": resolved.id,
+        "location": resolved.location,
+        "sensor": resolved.sensor,
+        "channel": ",".join(resolved.channels),
+        "channels": list(resolved.channels),
+        "params": _fmt_params(dict(resolved.params)),
+        "onset_phase": resolved.onset_phase.value if resolved.onset_phase is not None else None,
+        "onset_offset_s": resolved.onset_offset_s,
+        "onset_time_s": resolved.onset_time_s,
+        "duration_s": resolved.duration_s,
+        "sweep": _fmt_params(combo) or None,
+    }
+    run = RunSpec(
+        id=run_id,
+        aircraft=spec.aircraft,
+        mission=spec.mission_spec(),
+        faults=[resolved],
+        seed=seed,
+        execution=spec.execution,
+    )
+    return PlannedRun(
+        id=run_id,
+        run=run,
+        fault=summary,
+        phase=phase_name,
+        repetition=repetition,
+        baseline_id=baseline_id,
+        line=line_index,
+        sweep_index=sweep_index if line.sweep else None,
+    )
+
+
+def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
+    """Every run of the campaign, baselines first, in a stable order (same spec -> identical list).
+
+    Count: repetitions x (1 baseline if `baselines`) + sum over lines of
+    (phases, or 1 for an absolute onset) x (sweep combinations) x repetitions.
+    """
+    from sim_worker.faults import catalog
+
+    mission = spec.mission_spec()
+    out: list[PlannedRun] = []
+    seeds = [repetition_seed(spec.seed, r) for r in range(spec.repetitions)]
+    baseline_ids: list[str | None] = [None] * spec.repetitions
+    if spec.baselines:
+        for r in range(spec.repetitions):
+            bid = f"baseline-r{r}"
+            baseline_ids[r] = bid
+            run = RunSpec(
+                id=bid, aircraft=spec.aircraft, mission=mission, seed=seeds[r], execution=spec.execution
+            )
+            out.append(PlannedRun(id=bid, run=run, repetition=r))
+    for r in range(spec.repetitions):
+        for li, line in enumerate(spec.faults):
+            phases: list[Phase | None]
+            phases = [None] if line.onset_time_s is not None else list(line.phases or spec.phases)
+            for pi, phase in enumerate(phases):
+                for si, combo in enumerate(sweep_combinations(line)):
+                    out.append(
+                        _fault_run(
+                            spec=spec,
+                            line=line,
+                            line_index=li,
+                            phase=phase,
+                            phase_index=pi,
+                            combo=combo,
+                            sweep_index=si,
+                            repetition=r,
+                            seed=seeds[r],
+                            baseline_id=baseline_ids[r],
+                            catalog=catalog,
+                        )
+                    )
+    return out
+
+
+def count_runs(spec: CampaignSpec) -> int:
+    """How many runs `expand_campaign` would plan, without resolving anything."""
+    n = 0
+    for line in spec.faults:
+        phases = 1 if line.onset_time_s is not None else len(line.phases or spec.phases)
+        sweeps = len(sweep_combinations(line))
+        n += phases * sweeps
+    return spec.repetitions * (n + (1 if spec.baselines else 0))

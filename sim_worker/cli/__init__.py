@@ -1,0 +1,1 @@
+"""The `uavsim` command line."""
