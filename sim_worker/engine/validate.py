@@ -32,7 +32,9 @@ def step_response_run(
     )
     spec = RunSpec(id="step-response", mission=mission, seed=seed, execution=execution or ExecutionSpec())
     trim = airframe_trim(
-        aircraft=spec.aircraft, alt_msl_m=mission.ground_elev_m + cruise_alt_agl_m, airspeed_mps=mission.cruise_speed_mps
+        aircraft=spec.aircraft,
+        alt_msl_m=mission.ground_elev_m + cruise_alt_agl_m,
+        airspeed_mps=mission.cruise_speed_mps,
     )
     fc = FlightComputer(mission=mission, rate_hz=spec.execution.fc_rate_hz, trim=trim)
     link = _StepLink(computer=fc, step_m=step_m, settle_s=settle_s, run_s=run_s)

@@ -1,0 +1,106 @@
+"""The built-in flight computer flies the mission and degrades as SPEC §7 says."""
+
+import math
+
+import numpy as np
+from flights import fly
+
+from sim_worker.engine.columns import MODE_NAMES, PHASE_NAMES
+from sim_worker.engine.result import RunResult
+from sim_worker.fcc.config import FlightComputerConfig
+from sim_worker.specs.mission import REFERENCE_MISSION
+
+
+def _events(run: RunResult, kind: str) -> list[tuple[float, str]]:
+    return [(e.t_s, e.name) for e in run.events if e.kind == kind]
+
+
+def _at(run: RunResult, t_s: float) -> int:
+    return int(np.searchsorted(run.columns["t_s"], t_s))
+
+
+def test_baseline_flies_every_phase_in_order_and_strikes_the_target(baseline_run: RunResult) -> None:
+    assert [name for _, name in _events(baseline_run, "phase")] == ["launch", "climb", "level", "glide", "terminal"]
+    c = baseline_run.columns
+    miss = math.hypot(c["north_m"][-1] - REFERENCE_MISSION.target_north_m, c["east_m"][-1])
+    assert miss < REFERENCE_MISSION.strike_radius_m
+    assert not _events(baseline_run, "mode")  # nothing degraded without a fault
+
+
+def test_level_flight_holds_altitude_and_airspeed(baseline_run: RunResult) -> None:
+    c = baseline_run.columns
+    level = c["phase"] == PHASE_NAMES.index("level")
+    t = c["t_s"][level]
+    settled = t > t[0] + 30.0
+    assert np.abs(c["alt_agl_m"][level][settled] - REFERENCE_MISSION.cruise_alt_agl_m).max() < 3.0
+    assert np.abs(c["airspeed_mps"][level][settled] - REFERENCE_MISSION.cruise_speed_mps).max() < 2.0
+    assert np.abs(c["roll_rad"][level][settled]).max() < math.radians(5.0)
+
+
+def test_glide_follows_the_slope(baseline_run: RunResult) -> None:
+    c = baseline_run.columns
+    glide = c["phase"] == PHASE_NAMES.index("glide")
+    gamma = np.arctan2(-c["vd_mps"][glide], np.hypot(c["vn_mps"][glide], c["ve_mps"][glide]))
+    steady = gamma[250:]  # after the push-over
+    assert abs(float(np.median(steady)) + math.radians(REFERENCE_MISSION.glide_slope_deg)) < math.radians(0.5)
+
+
+def test_gps_spoofing_event_sequence(spoofed_run: RunResult) -> None:
+    """GPS judged invalid -> inertial positioning -> level-flight strategy after the DR limit."""
+    cfg = FlightComputerConfig()
+    onset = next(e.t_s for e in spoofed_run.events if e.kind == "fault_onset")
+    detections = _events(spoofed_run, "detection")
+    modes = _events(spoofed_run, "mode")
+    assert detections[0][1] == "gps_invalid"
+    t_invalid = detections[0][0]
+    assert 0.0 < t_invalid - onset <= cfg.gps_confirm_s + 0.5  # confirmed over a short time
+    reason = next(e.reason for e in spoofed_run.events if e.kind == "detection")
+    assert "implausible jump" in reason
+    assert [m for _, m in modes] == ["inertial", "level_flight"]
+    assert modes[0][0] == t_invalid
+    assert abs(modes[1][0] - modes[0][0] - cfg.dr_diverged_s) < 0.05
+    # the level-flight strategy: throttle to zero, pitch ~3 deg, heading held, glide to the ground
+    c = spoofed_run.columns
+    i = _at(spoofed_run, modes[1][0] + 10.0)
+    assert c["pos_throttle_norm"][i:].max() < 0.01
+    assert abs(float(np.median(c["pitch_rad"][i:])) - cfg.level_flight_pitch_rad) < math.radians(1.5)
+    yaw = c["yaw_rad"][i:]
+    assert np.ptp(np.unwrap(yaw)) < math.radians(10.0)
+    assert spoofed_run.end_reason == "impact"
+    assert {MODE_NAMES[int(m)] for m in c["mode"][i:]} == {"level_flight"}
+
+
+def test_gps_below_8_satellites_is_invalid_but_12_is_fine() -> None:
+    weak = fly("gps.weak_signal")
+    weaker = fly("gps.weaker_signal")
+    assert not _events(weak, "detection")
+    assert weak.columns["gps_satellites"].max() <= 16 and weak.columns["gps_satellites"][-100:].max() == 12
+    det = next(e for e in weaker.events if e.kind == "detection")
+    assert det.name == "gps_invalid" and "too few satellites" in det.reason
+
+
+def test_imu_loss_holds_the_last_deflections_and_keeps_speed_control() -> None:
+    run = fly("imu.disconnection")
+    cfg = FlightComputerConfig()
+    onset = next(e.t_s for e in run.events if e.kind == "fault_onset")
+    mode = next(e for e in run.events if e.kind == "mode")
+    assert mode.name == "imu_hold"
+    assert 0.0 < mode.t_s - onset <= cfg.imu_confirm_s + 0.05
+    c = run.columns
+    i0, i1 = _at(run, onset + 0.1), run.n_samples
+    for ch in ("front_left_aileron_rad", "front_right_aileron_rad", "left_ruddervator_rad", "right_ruddervator_rad"):
+        held = c[f"cmd_{ch}"][i0:i1]
+        assert np.ptp(held) == 0.0, ch  # exactly held
+    assert np.ptp(c["cmd_throttle_norm"][i0:i1]) > 0.05  # speed control still acts on the throttle
+
+
+def test_servo_faults_are_not_reported_to_the_flight_computer() -> None:
+    run = fly("servo.bias")
+    assert not _events(run, "mode") and not _events(run, "detection")
+    c = run.columns
+    onset = next(e.t_s for e in run.events if e.kind == "fault_onset")
+    i = _at(run, onset + 20.0)
+    # the actual deflection is 2 deg below the command on every surface (after the servo lag)
+    for ch in ("front_left_aileron_rad", "left_ruddervator_rad"):
+        offset = c[f"pos_{ch}"][i:i + 500] - c[f"cmd_{ch}"][i:i + 500]
+        assert abs(float(np.median(offset)) - math.radians(-2.0)) < math.radians(0.2)
