@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from flights import fly
 from pydantic import ValidationError
 
 from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES
@@ -9,7 +10,6 @@ from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import IMPACT_AGL_M, run_flight
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import ExecutionSpec, RunSpec
-from flights import fly
 
 
 def _same(a: RunResult, b: RunResult) -> bool:
