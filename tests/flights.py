@@ -9,7 +9,9 @@ from sim_worker.specs.faults import FaultSpec, Onset
 from sim_worker.specs.run import RunSpec
 
 
-def fly(fault_id: str | None = None, *, phase: str = "level", offset_s: float = 10.0, seed: int = 0, **kw: Any) -> RunResult:
+def fly(
+    fault_id: str | None = None, *, phase: str = "level", offset_s: float = 10.0, seed: int = 0, **kw: Any
+) -> RunResult:
     """Fly the reference mission, optionally with one catalog fault at its reference injection."""
     faults = []
     if fault_id is not None:
