@@ -16,9 +16,12 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-## run: set up and start the platform on the embedded default
+HOST ?= 127.0.0.1
+PORT ?= 8000
+
+## run: set up and start the platform on the embedded default (SQLite, local workers, no Redis)
 run: venv
-	$(BIN)/uavsim campaign run examples/reference.yaml --out data/reference
+	$(BIN)/uavsim serve --host $(HOST) --port $(PORT)
 
 ## test: set up and run every test (lint, types, unit/integration, benchmarks)
 test: venv services lint typecheck unit bench

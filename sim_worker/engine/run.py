@@ -75,7 +75,70 @@ def run_flight(
 
     commands = [0.0] * 5
     positions = [0.0] * 5
+    cmd_row: tuple[float, ...] = (0.0,) * 5
+    phase = fc.phase
     last_phase = None
+    record_each_tick = steps_per_rec == steps_per_fc
+    fdm_run = plant.fdm.run
+
+    def record(t_rec: float) -> None:
+        """One recorded row: labels, truth, what the FC saw, its estimates, commands, servo positions."""
+        nonlocal row
+        if row >= n_rows:
+            return
+        buf[row] = (
+            t_rec,
+            PHASE_CODE[phase],
+            MODE_CODE[fc.mode],
+            1.0 if injector.any_active else 0.0,
+            truth.lat_deg,
+            truth.lon_deg,
+            truth.north_m,
+            truth.east_m,
+            truth.alt_msl_m,
+            truth.alt_agl_m,
+            truth.vn_mps,
+            truth.ve_mps,
+            truth.vd_mps,
+            truth.roll_rad,
+            truth.pitch_rad,
+            truth.yaw_rad,
+            truth.p_radps,
+            truth.q_radps,
+            truth.r_radps,
+            truth.ax_mps2,
+            truth.ay_mps2,
+            truth.az_mps2,
+            truth.airspeed_mps,
+            math.hypot(truth.vn_mps, truth.ve_mps),
+            plant.alpha_rad,
+            plant.beta_rad,
+            plant.battery_soc,
+            sensor.roll_rad,
+            sensor.pitch_rad,
+            sensor.yaw_rad,
+            sensor.xgyro_radps,
+            sensor.ygyro_radps,
+            sensor.zgyro_radps,
+            sensor.xacc_mps2,
+            sensor.yacc_mps2,
+            sensor.zacc_mps2,
+            gps.lat_deg,
+            gps.lon_deg,
+            gps.alt_m,
+            gps.vn_mps,
+            gps.ve_mps,
+            gps.satellites_visible,
+            gps.fix_type,
+            gps.eph_m,
+            sensor.diff_pressure_hpa * HPA_TO_PA,
+            sensor.pressure_alt_m,
+            *fc.recorded(),
+            *cmd_row,
+            *positions,
+        )
+        row += 1
+
     end_reason = "timeout"
     t = 0.0
     step = 0
@@ -112,65 +175,20 @@ def run_flight(
             injector.apply_servos(commands=commands, positions=positions)
         plant.write_commands(commands)
 
-        for _ in range(steps_per_fc):
-            if step % steps_per_rec == 0 and row < n_rows:
-                if step % steps_per_fc:
-                    plant.read_truth(step / fdm_rate)
-                    plant.read_positions(positions)
-                buf[row] = (
-                    step / fdm_rate,
-                    PHASE_CODE[phase],
-                    MODE_CODE[fc.mode],
-                    1.0 if injector.any_active else 0.0,
-                    truth.lat_deg,
-                    truth.lon_deg,
-                    truth.north_m,
-                    truth.east_m,
-                    truth.alt_msl_m,
-                    truth.alt_agl_m,
-                    truth.vn_mps,
-                    truth.ve_mps,
-                    truth.vd_mps,
-                    truth.roll_rad,
-                    truth.pitch_rad,
-                    truth.yaw_rad,
-                    truth.p_radps,
-                    truth.q_radps,
-                    truth.r_radps,
-                    truth.ax_mps2,
-                    truth.ay_mps2,
-                    truth.az_mps2,
-                    truth.airspeed_mps,
-                    math.hypot(truth.vn_mps, truth.ve_mps),
-                    plant.alpha_rad,
-                    plant.beta_rad,
-                    plant.battery_soc,
-                    sensor.roll_rad,
-                    sensor.pitch_rad,
-                    sensor.yaw_rad,
-                    sensor.xgyro_radps,
-                    sensor.ygyro_radps,
-                    sensor.zgyro_radps,
-                    sensor.xacc_mps2,
-                    sensor.yacc_mps2,
-                    sensor.zacc_mps2,
-                    gps.lat_deg,
-                    gps.lon_deg,
-                    gps.alt_m,
-                    gps.vn_mps,
-                    gps.ve_mps,
-                    gps.satellites_visible,
-                    gps.fix_type,
-                    gps.eph_m,
-                    sensor.diff_pressure_hpa * HPA_TO_PA,
-                    sensor.pressure_alt_m,
-                    *fc.recorded(),
-                    *cmd_row,
-                    *positions,
-                )
-                row += 1
-            plant.step()
-            step += 1
+        if record_each_tick:
+            record(t)
+            for _ in range(steps_per_fc):
+                fdm_run()
+            step += steps_per_fc
+        else:
+            for _ in range(steps_per_fc):
+                if step % steps_per_rec == 0:
+                    if step % steps_per_fc:
+                        plant.read_truth(step / fdm_rate)
+                        plant.read_positions(positions)
+                    record(step / fdm_rate)
+                fdm_run()
+                step += 1
         if frame_every and tick % frame_every == 0 and on_frame is not None:
             on_frame(_frame(spec.id, t, fc, truth, positions, gps, injector))
         if pacer is not None:

@@ -1,0 +1,23 @@
+"""The /api/v1 router: every resource router under one prefix."""
+
+from fastapi import APIRouter
+
+from backend.auth.views import router as auth_router
+from backend.auth.views import users_router
+from backend.campaigns.views import router as campaigns_router
+from backend.catalog.views import router as catalog_router
+from backend.live.views import router as live_router
+from backend.runs.views import router as runs_router
+from backend.workers.views import router as workers_router
+
+api_router = APIRouter(prefix="/api/v1")
+for r in (
+    auth_router,
+    users_router,
+    catalog_router,
+    campaigns_router,
+    runs_router,
+    workers_router,
+    live_router,
+):
+    api_router.include_router(r)

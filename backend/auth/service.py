@@ -1,0 +1,89 @@
+"""Users, passwords and API tokens."""
+
+from datetime import timedelta
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.auth.models import ApiToken, Role, User
+from backend.core import security
+from backend.core.db import utcnow
+from backend.core.errors import Conflict, NotFound
+
+
+def get_by_username(*, session: Session, username: str) -> User | None:
+    """The user named `username`, if any."""
+    return session.scalar(select(User).where(User.username == username))
+
+
+def create_user(
+    *, session: Session, username: str, password: str, role: Role = Role.viewer, full_name: str = ""
+) -> User:
+    """Create a user with a hashed password."""
+    if get_by_username(session=session, username=username) is not None:
+        raise Conflict(f"user {username!r} already exists", field="username")
+    user = User(
+        username=username,
+        hashed_password=security.hash_password(password),
+        role=role.value,
+        full_name=full_name,
+    )
+    session.add(user)
+    session.flush()
+    return user
+
+
+def set_password(*, session: Session, user: User, password: str) -> None:
+    """Replace a user's password."""
+    user.hashed_password = security.hash_password(password)
+
+
+def authenticate(*, session: Session, username: str, password: str) -> User | None:
+    """The active user with these credentials, else None."""
+    user = get_by_username(session=session, username=username)
+    if user is None or not user.is_active or not security.verify_password(password, user.hashed_password):
+        return None
+    return user
+
+
+def ensure_admin(*, session: Session, password: str) -> User | None:
+    """Create user `admin` with `password` when it does not exist yet (first start)."""
+    if not password:
+        return None
+    user = get_by_username(session=session, username="admin")
+    if user is None:
+        user = create_user(session=session, username="admin", password=password, role=Role.admin)
+    return user
+
+
+def create_api_token(*, session: Session, user: User, name: str, expires_days: int | None) -> tuple[ApiToken, str]:
+    """Create an API token for `user`; returns the row and the secret (shown once)."""
+    secret = security.new_api_token()
+    tok = ApiToken(
+        user_id=user.id,
+        name=name,
+        prefix=secret[:10],
+        token_hash=security.hash_api_token(secret),
+        expires_at=utcnow() + timedelta(days=expires_days) if expires_days else None,
+    )
+    session.add(tok)
+    session.flush()
+    return tok, secret
+
+
+def user_for_api_token(*, session: Session, token: str) -> User | None:
+    """The user owning a valid, unrevoked, unexpired API token."""
+    tok = session.scalar(select(ApiToken).where(ApiToken.token_hash == security.hash_api_token(token)))
+    if tok is None or tok.revoked or (tok.expires_at is not None and tok.expires_at < utcnow()):
+        return None
+    tok.last_used_at = utcnow()
+    user = session.get(User, tok.user_id)
+    return user if user is not None and user.is_active else None
+
+
+def revoke_api_token(*, session: Session, user: User, token_id: int) -> None:
+    """Revoke one of `user`'s tokens (admins: anyone's)."""
+    tok = session.get(ApiToken, token_id)
+    if tok is None or (tok.user_id != user.id and user.role != Role.admin.value):
+        raise NotFound("api token", token_id)
+    tok.revoked = True

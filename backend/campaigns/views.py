@@ -1,0 +1,138 @@
+"""Campaigns: create from a spec, list, get, start, cancel, clone, delete, report, export."""
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Query
+from fastapi.responses import StreamingResponse
+from sqlalchemy import select
+
+from backend.api.deps import CurrentUser, OperatorUser, SessionDep
+from backend.campaigns import service
+from backend.campaigns.models import Campaign, CampaignStatus
+from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CancelBody, Progress
+from backend.core.db import new_session
+from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
+from backend.runs.models import Run
+from backend.runs.views import run_meta
+from backend.timeseries import service as ts
+
+router = APIRouter(prefix="/campaigns", tags=["campaigns"])
+
+QUEUE_PATTERN = r"^(sitl|hil\.[A-Za-z0-9_-]+)$"
+
+
+def _out(session: Any, c: Campaign, detail: bool = False) -> CampaignOut:
+    base = CampaignOut.model_validate(c)
+    base.progress = Progress(**service.progress(session=session, campaign_id=c.id))
+    if detail:
+        return CampaignDetail(**base.model_dump(), spec=c.spec)
+    return base
+
+
+@router.post("", response_model=CampaignDetail, status_code=201)
+def create_campaign(
+    session: SessionDep,
+    user: OperatorUser,
+    spec: Annotated[dict[str, Any], Body(description="a campaign spec, as for `uavsim campaign run`")],
+    queue: Annotated[str, Query(pattern=QUEUE_PATTERN, description="sitl or hil.<bench>")] = "sitl",
+    start: bool = False,
+) -> CampaignOut:
+    """Create a campaign from a spec (validated against the catalog); `start=true` queues it at once."""
+    campaign = service.create_campaign(session=session, data=spec, queue=queue, user=user)
+    session.commit()
+    if start:
+        service.start_campaign(session=session, campaign=campaign)
+    return _out(session, campaign, detail=True)
+
+
+@router.post("/validate")
+def validate_campaign(_: CurrentUser, spec: Annotated[dict[str, Any], Body()]) -> dict[str, Any]:
+    """Validate a spec without storing it."""
+    parsed = service.validate_spec(data=spec)
+    return {"valid": True, "spec": parsed.model_dump(mode="json")}
+
+
+@router.get("", response_model=CampaignPage)
+def list_campaigns(
+    session: SessionDep,
+    _: CurrentUser,
+    status: CampaignStatus | None = None,
+    q: Annotated[str | None, Query(max_length=200, description="name contains")] = None,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+) -> CampaignPage:
+    """Campaigns, newest first, filtered by status and name."""
+    items, total = service.list_campaigns(
+        session=session, status=status.value if status else None, q=q, offset=offset, limit=limit
+    )
+    return CampaignPage(items=[_out(session, c) for c in items], total=total, offset=offset, limit=limit)
+
+
+@router.get("/{campaign_id}", response_model=CampaignDetail)
+def get_campaign(session: SessionDep, _: CurrentUser, campaign_id: int) -> CampaignOut:
+    """A campaign with status, progress counts and spec."""
+    return _out(session, service.get_campaign(session=session, campaign_id=campaign_id), detail=True)
+
+
+@router.post("/{campaign_id}/start", response_model=CampaignOut)
+def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: int) -> CampaignOut:
+    """Queue a draft campaign's runs."""
+    c = service.start_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
+    return _out(session, c)
+
+
+@router.post("/{campaign_id}/cancel", response_model=CampaignOut)
+def cancel_campaign(
+    session: SessionDep, _: OperatorUser, campaign_id: int, body: CancelBody | None = None
+) -> CampaignOut:
+    """Cancel a campaign: queued and running runs are revoked and recorded as cancelled."""
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    c = service.cancel_campaign(session=session, campaign=c, reason=(body or CancelBody()).reason)
+    return _out(session, c)
+
+
+@router.post("/{campaign_id}/clone", response_model=CampaignDetail, status_code=201)
+def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: int) -> CampaignOut:
+    """A new draft from the same spec."""
+    c = service.clone_campaign(
+        session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id), user=user
+    )
+    session.commit()
+    return _out(session, c, detail=True)
+
+
+@router.delete("/{campaign_id}", status_code=204)
+def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: int) -> None:
+    """Delete a campaign that is not queued or running."""
+    service.delete_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
+
+
+@router.get("/{campaign_id}/report")
+def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: int) -> dict[str, Any]:
+    """The fault x phase -> outcome matrix, with the figures behind every cell."""
+    return service.campaign_report(
+        session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id)
+    )
+
+
+@router.get("/{campaign_id}/export")
+def export_campaign(
+    session: SessionDep, _: CurrentUser, campaign_id: int, format: ExportFormat = ExportFormat.csv
+) -> StreamingResponse:
+    """Every run's time series in one file (a run_id column, or one group per run), streamed."""
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    run_ids = list(session.scalars(select(Run.id).where(Run.campaign_id == c.id, Run.n_samples > 0).order_by(Run.id)))
+    campaign_meta = {"campaign_id": c.id, "name": c.name, "spec": c.spec}
+
+    def loader() -> Any:
+        with new_session() as s:  # the streaming body outlives the request's session
+            for rid in run_ids:
+                run = s.get(Run, rid)
+                if run is not None:
+                    yield run_meta(run), ts.load_columns(session=s, run_id=rid)
+
+    return StreamingResponse(
+        stream_export(format, loader, campaign=campaign_meta),
+        media_type=MEDIA[format],
+        headers={"Content-Disposition": f'attachment; filename="campaign_{c.id}.{SUFFIX[format]}"'},
+    )

@@ -1,0 +1,91 @@
+"""API errors and the handlers that turn every bad input into a 4xx naming the field (never a 500)."""
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+log = logging.getLogger("uavsim.api")
+
+
+class APIError(Exception):
+    """An error with a status code, a field path (may be empty) and a message."""
+
+    def __init__(self, status_code: int, message: str, *, field: str = "") -> None:
+        super().__init__(message)
+        self.status_code = status_code
+        self.message = message
+        self.field = field
+
+
+class NotFound(APIError):
+    """404 for a missing resource."""
+
+    def __init__(self, what: str, ident: object, *, field: str = "id") -> None:
+        super().__init__(404, f"{what} {ident} not found", field=field)
+
+
+class Conflict(APIError):
+    """409 when the resource's state forbids the action."""
+
+    def __init__(self, message: str, *, field: str = "status") -> None:
+        super().__init__(409, message, field=field)
+
+
+class BadRequest(APIError):
+    """422 for a bad parameter or body field."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(422, message, field=field)
+
+
+def _body(field: str, message: str, errors: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    detail = f"{field}: {message}" if field else message
+    out: dict[str, Any] = {"detail": detail, "field": field, "message": message}
+    if errors is not None:
+        out["errors"] = errors
+    return out
+
+
+def _loc_field(loc: tuple[Any, ...] | list[Any]) -> str:
+    parts = list(loc)
+    if parts and parts[0] in ("body", "query", "path", "header", "cookie"):
+        where = parts.pop(0)
+        if not parts:
+            return str(where)
+    out = ""
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += f".{p}" if out else str(p)
+    return out
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Register the handlers on `app`."""
+
+    @app.exception_handler(APIError)
+    async def _api_error(_: Request, exc: APIError) -> JSONResponse:
+        return JSONResponse(_body(exc.field, exc.message), status_code=exc.status_code)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+        errs = [{"field": _loc_field(e.get("loc", ())), "message": str(e.get("msg", ""))} for e in exc.errors()]
+        first = errs[0] if errs else {"field": "", "message": "invalid request"}
+        return JSONResponse(_body(first["field"], first["message"], errs), status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        field = "authorization" if exc.status_code in (401, 403) else ""
+        return JSONResponse(
+            _body(field, str(exc.detail)), status_code=exc.status_code, headers=getattr(exc, "headers", None)
+        )
+
+    @app.exception_handler(Exception)
+    async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
+        log.exception("unhandled error")
+        return JSONResponse(_body("", f"internal error: {type(exc).__name__}"), status_code=500)

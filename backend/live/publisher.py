@@ -1,0 +1,127 @@
+"""Worker side of the live stream: frames and derived events, sent from a background thread.
+
+Embedded mode: batched HTTP POSTs to the backend's ingest endpoint with the worker token. Production:
+XADD to the run's capped Redis stream. The simulation never waits on the network: a full buffer drops frames.
+"""
+
+import contextlib
+import json
+import logging
+import queue
+import threading
+import time
+from typing import Any
+
+from backend.core.config import Settings
+from backend.live.hub import STREAM_KEY, STREAM_TTL_S
+
+log = logging.getLogger("uavsim.live")
+
+
+class LivePublisher:
+    """Publishes one run's live messages; call `frame()` from `on_frame`, `close()` at the end."""
+
+    def __init__(self, *, settings: Settings, run_id: int, max_rate_hz: float = 50.0) -> None:
+        self.settings = settings
+        self.run_id = run_id
+        self.min_interval = 1.0 / max_rate_hz if max_rate_hz > 0 else 0.0
+        self._last_sent = 0.0
+        self._last_phase: str | None = None
+        self._last_mode: str | None = None
+        self._q: queue.Queue[dict[str, Any] | None] = queue.Queue(maxsize=2000)
+        self._thread = threading.Thread(target=self._loop, name=f"live-{run_id}", daemon=True)
+        self._thread.start()
+        self.put({"type": "start", "run_id": run_id})
+
+    def put(self, msg: dict[str, Any]) -> None:
+        """Queue a message (dropped if the sender is far behind)."""
+        msg.setdefault("sent_at", time.time())
+        with contextlib.suppress(queue.Full):
+            self._q.put_nowait(msg)
+
+    def frame(self, frame: dict[str, Any]) -> None:
+        """A frame from the run engine: emit phase/mode changes as events, frames at most at max rate."""
+        t = float(frame.get("t_s", 0.0))
+        phase, mode = frame.get("phase"), frame.get("mode")
+        if phase is not None and phase != self._last_phase:
+            self.put({"type": "event", "run_id": self.run_id, "t_s": t, "kind": "phase", "name": str(phase)})
+            self._last_phase = str(phase)
+        if mode is not None and mode != self._last_mode:
+            self.put({"type": "event", "run_id": self.run_id, "t_s": t, "kind": "mode", "name": str(mode)})
+            self._last_mode = str(mode)
+        now = time.monotonic()
+        if now - self._last_sent < self.min_interval:
+            return
+        self._last_sent = now
+        self.put({"type": "frame", **frame, "run_id": self.run_id})
+
+    def close(self, status: str, **extra: Any) -> None:
+        """Send `end` and flush."""
+        self.put({"type": "end", "run_id": self.run_id, "status": status, **extra})
+        self._q.put(None)
+        self._thread.join(timeout=5.0)
+
+    def _loop(self) -> None:
+        sender = (
+            _RedisSender(self.settings, self.run_id)
+            if self.settings.REDIS_URL
+            else _HttpSender(self.settings, self.run_id)
+        )
+        try:
+            done = False
+            while not done:
+                batch: list[dict[str, Any]] = []
+                item = self._q.get()
+                if item is None:
+                    done = True
+                else:
+                    batch.append(item)
+                while not done and len(batch) < 200:
+                    try:
+                        item = self._q.get_nowait()
+                    except queue.Empty:
+                        break
+                    if item is None:
+                        done = True
+                    else:
+                        batch.append(item)
+                if batch:
+                    try:
+                        sender.send(batch)
+                    except Exception as exc:  # the live view is best effort; the run goes on
+                        log.debug("live publish failed: %s", exc)
+        finally:
+            sender.close()
+
+
+class _HttpSender:
+    def __init__(self, settings: Settings, run_id: int) -> None:
+        import httpx
+
+        self.url = f"{settings.API_URL.rstrip('/')}/api/v1/ingest/runs/{run_id}/live"
+        self.client = httpx.Client(timeout=2.0, headers={"Authorization": f"Bearer {settings.WORKER_TOKEN}"})
+
+    def send(self, batch: list[dict[str, Any]]) -> None:
+        self.client.post(self.url, content=json.dumps(batch), headers={"Content-Type": "application/json"})
+
+    def close(self) -> None:
+        self.client.close()
+
+
+class _RedisSender:
+    def __init__(self, settings: Settings, run_id: int) -> None:
+        import redis
+
+        self.key = STREAM_KEY.format(run_id=run_id)
+        self.recent = settings.LIVE_RECENT_FRAMES
+        self.redis = redis.Redis.from_url(settings.REDIS_URL)
+
+    def send(self, batch: list[dict[str, Any]]) -> None:
+        pipe = self.redis.pipeline(transaction=False)
+        for msg in batch:
+            pipe.xadd(self.key, {"d": json.dumps(msg)}, maxlen=self.recent, approximate=True)
+        pipe.expire(self.key, STREAM_TTL_S)
+        pipe.execute()
+
+    def close(self) -> None:
+        self.redis.close()

@@ -1,0 +1,90 @@
+"""Live: the viewers' WebSocket and the workers' ingest endpoint."""
+
+import asyncio
+import json
+from typing import Any
+
+from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect, status
+
+from backend.api.deps import WorkerAuth, user_from_token
+from backend.core.db import new_session
+from backend.core.errors import BadRequest
+from backend.live.hub import get_hub
+from backend.runs.models import FINAL_RUN, Run
+
+FINAL_STATUSES = {s.value for s in FINAL_RUN}
+
+router = APIRouter(tags=["live"])
+
+
+@router.post("/ingest/runs/{run_id}/live", dependencies=[WorkerAuth], status_code=204)
+async def ingest(run_id: int, request: Request) -> None:
+    """Workers push a batch of live messages (JSON list) of a running run."""
+    try:
+        batch = json.loads(await request.body())
+    except ValueError:
+        raise BadRequest("body", "expected a JSON list of messages") from None
+    if not isinstance(batch, list) or not all(isinstance(m, dict) for m in batch):
+        raise BadRequest("body", "expected a JSON list of objects")
+    await get_hub().publish(run_id, batch)
+
+
+def _authorised(token: str | None, run_id: int) -> tuple[bool, str | None]:
+    with new_session() as s:
+        user = user_from_token(session=s, token=token)
+        if user is None:
+            return False, None
+        run = s.get(Run, run_id)
+        return True, run.status if run is not None else None
+
+
+@router.websocket("/ws/runs/{run_id}")
+async def run_stream(websocket: WebSocket, run_id: int) -> None:
+    """Frames (≥ 25 Hz) and events of a running run; a late joiner first gets the recent past.
+
+    Auth: `?token=<JWT or API token>` or an `Authorization: Bearer` header. Messages are JSON objects with
+    `type` = hello | start | frame | event | end.
+    """
+    token = websocket.query_params.get("token")
+    auth = websocket.headers.get("authorization", "")
+    if not token and auth.lower().startswith("bearer "):
+        token = auth[7:]
+    ok, run_status = await asyncio.to_thread(_authorised, token, run_id)
+    if not ok:
+        await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason="authorization: invalid or missing token")
+        return
+    if run_status is None:
+        await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason=f"run_id: run {run_id} not found")
+        return
+    await websocket.accept()
+    await websocket.send_json({"type": "hello", "run_id": run_id, "status": run_status})
+
+    async def pump() -> None:
+        async for msg in get_hub().subscribe(run_id):
+            if msg.get("type") == "keepalive":
+                st = await asyncio.to_thread(_authorised, token, run_id)
+                if st[1] in FINAL_STATUSES:
+                    await websocket.send_json({"type": "end", "run_id": run_id, "status": st[1]})
+                    return
+                continue
+            await websocket.send_text(json.dumps(msg))
+            if msg.get("type") == "end":
+                return
+
+    async def drain() -> Any:
+        while True:
+            await websocket.receive_text()
+
+    pump_task = asyncio.create_task(pump())
+    drain_task = asyncio.create_task(drain())
+    try:
+        done, pending = await asyncio.wait({pump_task, drain_task}, return_when=asyncio.FIRST_COMPLETED)
+        for t in pending:
+            t.cancel()
+        if pump_task in done and pump_task.exception() is None:
+            await websocket.close()
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        pump_task.cancel()
+        drain_task.cancel()

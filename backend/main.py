@@ -1,0 +1,103 @@
+"""The FastAPI application: API under /api/v1, OpenAPI at /openapi.json, the UI at /."""
+
+import logging
+import threading
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import HTMLResponse
+from fastapi.staticfiles import StaticFiles
+
+from backend.api.main import api_router
+from backend.auth import service as auth_service
+from backend.core.config import get_settings
+from backend.core.db import session_scope
+from backend.core.errors import install_error_handlers
+from backend.live.hub import reset_hub
+
+log = logging.getLogger("uavsim.app")
+ROOT = Path(__file__).resolve().parents[1]
+UI_DIST = ROOT / "frontend" / "dist"
+
+NO_UI = """<!doctype html><html><head><meta charset="utf-8"><title>uavsim</title></head>
+<body style="font-family:sans-serif;max-width:40em;margin:3em auto">
+<h1>UAV fault-injection platform</h1>
+<p>The web UI is not built (no <code>frontend/dist</code>). The API is running:
+see the <a href="/docs">interactive API documentation</a> or <a href="/openapi.json">OpenAPI schema</a>.</p>
+</body></html>"""
+
+
+def _reaper_loop(stop: threading.Event, interval: float) -> None:
+    from backend.workers.service import reap
+
+    while not stop.wait(interval):
+        try:
+            with session_scope() as s:
+                reap(session=s)
+        except Exception:
+            log.exception("reaper failed")
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """Create the first admin, start the reaper."""
+    settings = get_settings()
+    reset_hub()
+    if settings.ADMIN_PASSWORD:
+        try:
+            with session_scope() as s:
+                auth_service.ensure_admin(session=s, password=settings.ADMIN_PASSWORD)
+        except Exception:
+            log.exception("could not create the admin user (database not migrated?)")
+    stop = threading.Event()
+    thread = None
+    if settings.REAPER_INTERVAL_S > 0:
+        thread = threading.Thread(target=_reaper_loop, args=(stop, settings.REAPER_INTERVAL_S), daemon=True)
+        thread.start()
+    yield
+    stop.set()
+    if thread is not None:
+        thread.join(timeout=5)
+
+
+def create_app() -> FastAPI:
+    """Build the application."""
+    settings = get_settings()
+    app = FastAPI(
+        title="uavsim platform",
+        version="0.1.0",
+        openapi_url="/openapi.json",
+        lifespan=lifespan,
+        description="UAV fault-injection campaigns: define, queue, watch live, report, export.",
+    )
+    install_error_handlers(app)
+    if settings.CORS_ORIGINS:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=[o.strip() for o in settings.CORS_ORIGINS.split(",")],
+            allow_credentials=True,
+            allow_methods=["*"],
+            allow_headers=["*"],
+        )
+    app.include_router(api_router)
+
+    @app.get("/healthz", tags=["health"])
+    def healthz() -> dict[str, str]:
+        """Liveness probe."""
+        return {"status": "ok"}
+
+    if (UI_DIST / "index.html").exists():
+        app.mount("/", StaticFiles(directory=UI_DIST, html=True), name="ui")
+    else:
+
+        @app.get("/", response_class=HTMLResponse, include_in_schema=False)
+        def no_ui() -> str:
+            return NO_UI
+
+    return app
+
+
+app = create_app()

@@ -1,0 +1,9 @@
+"""Every table, imported in one place for Alembic and `create_all`."""
+
+from backend.auth.models import ApiToken, User
+from backend.campaigns.models import Campaign
+from backend.core.db import Base
+from backend.runs.models import Run, RunEvent, RunSeries
+from backend.workers.models import Worker
+
+__all__ = ["ApiToken", "Base", "Campaign", "Run", "RunEvent", "RunSeries", "User", "Worker"]

@@ -1,0 +1,137 @@
+"""Exports of runs and campaigns as data sets: CSV, Parquet, HDF5, MATLAB .mat, streamed in chunks."""
+
+import io
+import json
+import tempfile
+from collections.abc import Callable, Iterator
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+CHUNK = 1 << 20
+
+
+class ExportFormat(StrEnum):
+    """Export file formats."""
+
+    csv = "csv"
+    parquet = "parquet"
+    hdf5 = "hdf5"
+    mat = "mat"
+
+
+MEDIA = {
+    ExportFormat.csv: "text/csv",
+    ExportFormat.parquet: "application/vnd.apache.parquet",
+    ExportFormat.hdf5: "application/x-hdf5",
+    ExportFormat.mat: "application/x-matlab-data",
+}
+SUFFIX = {
+    ExportFormat.csv: "csv",
+    ExportFormat.parquet: "parquet",
+    ExportFormat.hdf5: "h5",
+    ExportFormat.mat: "mat",
+}
+
+# (run meta, columns) loaded lazily, one run at a time, so a campaign export never holds every run in memory
+RunLoader = Callable[[], Iterator[tuple[dict[str, Any], dict[str, np.ndarray]]]]
+
+
+def _csv_rows(meta: dict[str, Any], cols: dict[str, np.ndarray], *, header: bool, with_run: bool) -> Iterator[bytes]:
+    names = list(cols)
+    if header:
+        yield (",".join((["run_id"] if with_run else []) + names) + "\n").encode()
+    if not names:
+        return
+    mat = np.column_stack([np.asarray(cols[n], dtype=np.float64) for n in names])
+    prefix = f"{meta['run_id']}," if with_run else ""
+    step = 5000
+    for i in range(0, mat.shape[0], step):
+        buf = io.StringIO()
+        np.savetxt(buf, mat[i : i + step], delimiter=",", fmt="%.10g")
+        text = buf.getvalue()
+        if prefix:
+            text = "".join(prefix + line + "\n" for line in text.splitlines())
+        yield text.encode()
+
+
+def _arrow_table(meta: dict[str, Any], cols: dict[str, np.ndarray], with_run: bool) -> Any:
+    import pyarrow as pa
+
+    n = len(next(iter(cols.values()))) if cols else 0
+    arrays = {"run_id": pa.array(np.full(n, meta["run_id"], dtype=np.int64))} if with_run else {}
+    arrays.update({k: pa.array(np.asarray(v)) for k, v in cols.items()})
+    return pa.table(arrays)
+
+
+def _stream_file(write: Callable[[Any], None]) -> Iterator[bytes]:
+    with tempfile.TemporaryFile() as fh:
+        write(fh)
+        fh.seek(0)
+        while chunk := fh.read(CHUNK):
+            yield chunk
+
+
+def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any] | None = None) -> Iterator[bytes]:
+    """Yield the export file in chunks. A campaign export holds every run (a `run_id` column or group)."""
+    many = campaign is not None
+    if fmt is ExportFormat.csv:
+        first = True
+        for meta, cols in runs():
+            yield from _csv_rows(meta, cols, header=first, with_run=many)
+            first = False
+        return
+    if fmt is ExportFormat.parquet:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        def write_parquet(fh: Any) -> None:
+            writer: pq.ParquetWriter | None = None
+            schema: pa.Schema | None = None
+            for meta, cols in runs():
+                table = _arrow_table(meta, cols, many)
+                if writer is None:
+                    schema = table.schema.with_metadata({"uavsim": json.dumps(campaign if many else meta, default=str)})
+                    writer = pq.ParquetWriter(fh, schema, compression="zstd")
+                assert schema is not None
+                table = table.select([f.name for f in schema if f.name in table.column_names])
+                if table.schema.names != schema.names:
+                    continue  # a run with a different channel set cannot share one Parquet table
+                writer.write_table(table.cast(schema))
+            if writer is not None:
+                writer.close()
+
+        yield from _stream_file(write_parquet)
+        return
+    if fmt is ExportFormat.hdf5:
+        import h5py
+
+        def write_h5(fh: Any) -> None:
+            with h5py.File(fh, "w") as f:
+                if many:
+                    f.attrs["campaign"] = json.dumps(campaign, default=str)
+                for meta, cols in runs():
+                    g = f.create_group(f"run_{meta['run_id']}") if many else f
+                    g.attrs["meta"] = json.dumps(meta, default=str)
+                    for k, v in cols.items():
+                        g.create_dataset(k, data=np.asarray(v), compression="gzip", compression_opts=1)
+
+        yield from _stream_file(write_h5)
+        return
+    from scipy.io import savemat
+
+    def write_mat(fh: Any) -> None:
+        data: dict[str, Any] = {}
+        for meta, cols in runs():
+            entry: dict[str, Any] = {k: np.asarray(v) for k, v in cols.items()}
+            entry["meta_json"] = json.dumps(meta, default=str)
+            if many:
+                data[f"run_{meta['run_id']}"] = entry
+            else:
+                data = entry
+        if many:
+            data["campaign_json"] = json.dumps(campaign, default=str)
+        savemat(fh, data, do_compression=True, long_field_names=True)
+
+    yield from _stream_file(write_mat)

@@ -1,0 +1,110 @@
+"""The Celery application: Redis broker in production, a SQLite (kombu SQLAlchemy) broker embedded.
+
+Job state lives in the database, not in a result backend. Tasks are acknowledged late, one at a time per
+process, and a task whose worker process dies is rejected back onto the queue (`task_reject_on_worker_lost`).
+"""
+
+import logging
+import os
+import socket
+import threading
+from typing import Any
+
+from celery import Celery
+from celery.signals import worker_process_init, worker_ready, worker_shutdown
+
+from backend.core.config import get_settings
+from backend.core.db import reset_caches, session_scope
+
+log = logging.getLogger("uavsim.worker")
+
+
+def make_celery() -> Celery:
+    """Build the Celery app from the settings."""
+    settings = get_settings()
+    app = Celery("uavsim", broker=settings.broker_url, include=["backend.worker.tasks"])
+    transport: dict[str, Any] = {}
+    if settings.broker_url.startswith(("redis://", "rediss://")):
+        # a task unacknowledged this long is redelivered: longer than a run may take
+        transport["visibility_timeout"] = settings.RUN_TIME_LIMIT_S + 600
+    app.conf.update(
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_time_limit=settings.RUN_TIME_LIMIT_S,
+        task_soft_time_limit=max(1, settings.RUN_TIME_LIMIT_S - 30),
+        task_ignore_result=True,
+        result_backend=None,
+        task_default_queue="sitl",
+        task_serializer="json",
+        accept_content=["json"],
+        broker_transport_options=transport,
+        broker_connection_retry_on_startup=True,
+        worker_hijack_root_logger=False,
+        worker_send_task_events=False,
+        worker_enable_remote_control=settings.broker_url.startswith(("redis://", "rediss://")),
+    )
+    return app
+
+
+celery_app = make_celery()
+
+_stop = threading.Event()
+_state: dict[str, str] = {}
+
+
+def _heartbeat_loop(name: str, interval: float) -> None:
+    from backend.workers.service import heartbeat
+
+    while not _stop.wait(interval):
+        try:
+            with session_scope() as s:
+                heartbeat(session=s, name=name)
+        except Exception as exc:
+            log.warning("heartbeat failed: %s", exc)
+
+
+@worker_process_init.connect
+def _fresh_connections(**_: Any) -> None:
+    """A forked pool process must not reuse its parent's database connections."""
+    reset_caches()
+
+
+@worker_ready.connect
+def _register(sender: Any = None, **_: Any) -> None:
+    """Register the worker and start its heartbeat thread."""
+    from backend.workers.service import register
+
+    settings = get_settings()
+    name = str(getattr(sender, "hostname", None) or f"worker@{socket.gethostname()}-{os.getpid()}")
+    _state["name"] = name
+    concurrency = int(getattr(getattr(sender, "controller", None), "concurrency", 1) or 1)
+    with session_scope() as s:
+        register(
+            session=s,
+            name=name,
+            kind=settings.WORKER_KIND,
+            bench=settings.WORKER_BENCH or None,
+            hostname=socket.gethostname(),
+            pid=os.getpid(),
+            concurrency=concurrency,
+        )
+    threading.Thread(
+        target=_heartbeat_loop, args=(name, settings.HEARTBEAT_INTERVAL_S), daemon=True, name="heartbeat"
+    ).start()
+    log.info("worker %s registered", name)
+
+
+@worker_shutdown.connect
+def _unregister(**_: Any) -> None:
+    """Mark the worker offline on a clean shutdown."""
+    from backend.workers.service import mark_offline
+
+    _stop.set()
+    name = _state.get("name")
+    if name:
+        try:
+            with session_scope() as s:
+                mark_offline(session=s, name=name)
+        except Exception:
+            pass

@@ -1,0 +1,26 @@
+"""Celery tasks: thin, named, validate the payload and call a service function."""
+
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from backend.worker.celery_app import celery_app
+from backend.worker.dispatch import TASK_NAME
+
+
+class RunFlightPayload(BaseModel):
+    """Payload of `uavsim.run_flight`."""
+
+    run_id: int
+
+
+@celery_app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True)
+def run_flight_task(self: Any, **payload: Any) -> str:
+    """Fly one run of a campaign and store its results."""
+    from backend.worker.service import execute_run
+
+    try:
+        args = RunFlightPayload.model_validate(payload)
+    except ValidationError as exc:
+        return f"rejected: {exc.errors()[0]['msg']}"
+    return execute_run(run_id=args.run_id, task_id=str(self.request.id), worker_name=str(self.request.hostname))

@@ -1,0 +1,27 @@
+"""Registered simulation workers (SITL, or HIL wired to a bench) and their heartbeat."""
+
+from datetime import datetime
+
+from sqlalchemy import ForeignKey, Integer, String
+from sqlalchemy.orm import Mapped, mapped_column
+
+from backend.core.db import Base, utcnow
+from backend.core.types import UTCDateTime
+
+
+class Worker(Base):
+    """One worker process; `queue` is `sitl` or `hil.<bench>`."""
+
+    __tablename__ = "workers"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    kind: Mapped[str] = mapped_column(String(10), default="sitl")
+    bench: Mapped[str | None] = mapped_column(String(100), nullable=True)
+    queue: Mapped[str] = mapped_column(String(100), default="sitl")
+    hostname: Mapped[str] = mapped_column(String(200), default="")
+    pid: Mapped[int] = mapped_column(Integer, default=0)
+    concurrency: Mapped[int] = mapped_column(Integer, default=1)
+    status: Mapped[str] = mapped_column(String(20), default="idle")  # idle | busy | offline
+    current_run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"), nullable=True)
+    started_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    last_heartbeat: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow, index=True)

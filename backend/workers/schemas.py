@@ -1,0 +1,24 @@
+"""Worker bodies."""
+
+from datetime import datetime
+
+from pydantic import BaseModel, ConfigDict
+
+
+class WorkerOut(BaseModel):
+    """A registered worker."""
+
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    name: str
+    kind: str
+    bench: str | None
+    queue: str
+    hostname: str
+    pid: int
+    concurrency: int
+    status: str
+    current_run_id: int | None
+    started_at: datetime
+    last_heartbeat: datetime
+    alive: bool = False

@@ -1,0 +1,98 @@
+"""Helpers of the backend tests (importable: `from backend_helpers import ...`)."""
+
+import os
+import sys
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import psycopg
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+PG_ADMIN = os.environ.get("UAVSIM_TEST_PG", "postgresql://postgres@127.0.0.1:5432/postgres")
+REDIS_URL = os.environ.get("UAVSIM_TEST_REDIS", "redis://127.0.0.1:6379")
+ADMIN_PASSWORD = "admin-pass-123"
+SMALL_SPEC: dict[str, Any] = {
+    "name": "small",
+    "mission": "short",
+    "seed": 3,
+    "phases": ["level"],
+    "onset_offset_s": 5.0,
+    "faults": [{"id": "servo.stuck"}],
+    "execution": {"record_rate_hz": 25},
+}
+# What the worker tests fly: paced to real time so a run lasts long enough to be watched and killed.
+LIVE_SPEC: dict[str, Any] = {
+    "name": "live",
+    "mission": {"name": "tiny", "max_duration_s": 8.0},
+    "seed": 3,
+    "faults": [{"id": "servo.stuck", "onset_time_s": 4.0}],
+    "execution": {"record_rate_hz": 25, "pacing": "realtime"},
+}
+
+
+def pg_available() -> bool:
+    """True when the test PostgreSQL answers."""
+    try:
+        with psycopg.connect(PG_ADMIN, connect_timeout=2):
+            return True
+    except Exception:
+        return False
+
+
+def create_pg_database() -> str:
+    """Create an empty PostgreSQL database; returns its URL."""
+    name = f"uavsim_test_{uuid.uuid4().hex[:10]}"
+    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    return PG_ADMIN.rsplit("/", 1)[0] + f"/{name}"
+
+
+def drop_pg_database(url: str) -> None:
+    """Drop a database created by `create_pg_database`."""
+    name = url.rsplit("/", 1)[1]
+    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+        conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def configure(monkeypatch: pytest.MonkeyPatch, db_url: str, **extra: str) -> None:
+    """Point the settings at `db_url` and forget cached engines."""
+    from backend.core.db import reset_caches
+    from backend.live.hub import reset_hub
+
+    monkeypatch.setenv("UAVSIM_DATABASE_URL", db_url)
+    monkeypatch.setenv("UAVSIM_ADMIN_PASSWORD", ADMIN_PASSWORD)
+    monkeypatch.setenv("UAVSIM_SECRET_KEY", "test-secret-key-that-is-long-enough-0123")
+    monkeypatch.setenv("UAVSIM_WORKER_TOKEN", "test-worker-token")
+    monkeypatch.setenv("UAVSIM_REAPER_INTERVAL_S", "0")
+    monkeypatch.setenv("UAVSIM_REDIS_URL", "")
+    for k, v in extra.items():
+        monkeypatch.setenv(f"UAVSIM_{k}", v)
+    reset_caches()
+    reset_hub()
+
+
+def login(client: Any, username: str, password: str) -> dict[str, str]:
+    """Authorization header for a user."""
+    r = client.post("/api/v1/auth/token", data={"username": username, "password": password})
+    assert r.status_code == 200, r.text
+    return {"Authorization": f"Bearer {r.json()['access_token']}"}
+
+
+def fake_columns(n: int = 1500, rate_hz: float = 50.0) -> dict[str, np.ndarray]:
+    """Realistic-looking recorded columns (t_s first)."""
+    t = np.arange(n) / rate_hz
+    rng = np.random.default_rng(0)
+    return {
+        "t_s": t,
+        "alt_m": 250 + 10 * np.sin(t / 5) + rng.normal(0, 0.1, n),
+        "airspeed_mps": 40 + rng.normal(0, 0.5, n),
+        "roll_rad": 0.1 * np.sin(t) + rng.normal(0, 0.01, n),
+        "gps_satellites": np.full(n, 15, dtype=np.int32).astype(np.float64),
+        "phase_code": (t > n / rate_hz / 2).astype(np.float32),
+    }

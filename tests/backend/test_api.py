@@ -1,0 +1,274 @@
+"""Every endpoint, including bad input (a 4xx whose message names the field), on SQLite and PostgreSQL."""
+
+import io
+from typing import Any
+
+import h5py
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from backend_helpers import SMALL_SPEC, fake_columns
+from scipy.io import loadmat
+
+from backend.core.db import session_scope
+from backend.runs import service as run_service
+from backend.runs.models import Run
+
+
+def _create(client: Any, headers: dict[str, str], spec: dict[str, Any] | None = None, **params: Any) -> dict:
+    r = client.post("/api/v1/campaigns", json=spec or SMALL_SPEC, headers=headers, params=params)
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def _store_fake(run_id: int, outcome: str = "degraded") -> None:
+    with session_scope() as s:
+        run = s.get(Run, run_id)
+        assert run is not None
+        run_service.store_result(
+            session=s,
+            run=run,
+            columns=fake_columns(),
+            events=[
+                {"t_s": 1.0, "kind": "phase", "name": "climb"},
+                {"t_s": 9.0, "kind": "mode", "name": "inertial"},
+            ],
+        )
+        run_service.set_assessment(
+            session=s,
+            run=run,
+            outcome=outcome,
+            metrics={"miss_distance_m": 12.5, "impact": True, "mode_changes": 1},
+        )
+        run.status = "completed"
+
+
+def test_openapi_and_ui(client: Any) -> None:
+    schema = client.get("/openapi.json").json()
+    assert "/api/v1/campaigns" in schema["paths"]
+    assert "/api/v1/runs/{run_id}/timeseries" in schema["paths"]
+    r = client.get("/")
+    assert r.status_code == 200 and "/docs" in r.text
+    assert client.get("/healthz").json() == {"status": "ok"}
+
+
+def test_reference_data(client: Any, viewer: dict[str, str]) -> None:
+    faults = client.get("/api/v1/faults", headers=viewer).json()
+    ids = {f["id"] for f in faults}
+    assert {"gps.spoofing", "imu.bias", "servo.stuck"} <= ids
+    assert client.get("/api/v1/faults/gps.spoofing", headers=viewer).json()["id"] == "gps.spoofing"
+    r = client.get("/api/v1/faults/nope", headers=viewer)
+    assert r.status_code == 404 and r.json()["field"] == "fault_id"
+    assert client.get("/api/v1/aircraft", headers=viewer).json()[0]["id"] == "coyote"
+    missions = {m["id"] for m in client.get("/api/v1/missions", headers=viewer).json()}
+    assert {"reference", "short"} <= missions
+    assert client.get("/api/v1/missions/short", headers=viewer).json()["target_north_m"] == 7000.0
+    assert client.get("/api/v1/missions/x", headers=viewer).status_code == 404
+
+
+@pytest.mark.parametrize(
+    ("spec", "field"),
+    [
+        ({**SMALL_SPEC, "faults": [{"id": "gps.nope"}]}, "faults[0].id"),
+        ({**SMALL_SPEC, "repetitions": 0}, "repetitions"),
+        ({**SMALL_SPEC, "mission": "moon"}, "mission"),
+        ({**SMALL_SPEC, "bogus": 1}, "bogus"),
+        ({"mission": "short"}, "name"),
+        (
+            {**SMALL_SPEC, "faults": [{"id": "servo.damage", "params": {"gain": 7.0}}]},
+            "faults[0].params.gain",
+        ),
+    ],
+)
+def test_create_campaign_bad_spec_names_field(
+    client: Any, operator: dict[str, str], spec: dict[str, Any], field: str
+) -> None:
+    r = client.post("/api/v1/campaigns", json=spec, headers=operator)
+    assert r.status_code == 422, r.text
+    body = r.json()
+    assert body["field"].startswith(field), body
+    assert field in body["detail"]
+
+
+def test_bad_query_parameters_name_the_field(client: Any, viewer: dict[str, str]) -> None:
+    for url, field in [
+        ("/api/v1/campaigns?limit=0", "limit"),
+        ("/api/v1/campaigns?status=weird", "status"),
+        ("/api/v1/runs?phase=orbit", "phase"),
+        ("/api/v1/runs?outcome=great", "outcome"),
+        ("/api/v1/runs/abc", "run_id"),
+        ("/api/v1/runs?campaign_id=x", "campaign_id"),
+    ]:
+        r = client.get(url, headers=viewer)
+        assert r.status_code == 422, (url, r.text)
+        assert r.json()["field"] == field, (url, r.json())
+    r = client.post(
+        "/api/v1/campaigns", content=b"{not json", headers={**viewer, "Content-Type": "application/json"}
+    )
+    assert r.status_code in (403, 422)
+    r = client.post("/api/v1/campaigns?queue=moon", json=SMALL_SPEC, headers=viewer)
+    assert r.status_code in (403, 422)
+
+
+def test_campaign_lifecycle(
+    client: Any, operator: dict[str, str], viewer: dict[str, str], dispatched: Any
+) -> None:
+    c = _create(client, operator)
+    assert c["status"] == "draft" and c["n_runs"] == 2 and c["progress"]["pending"] == 2
+    cid = c["id"]
+    page = client.get("/api/v1/campaigns", params={"q": "small", "limit": 500}, headers=viewer).json()
+    assert cid in [x["id"] for x in page["items"]] and page["total"] >= 1
+    assert client.get("/api/v1/campaigns", params={"status": "draft"}, headers=viewer).json()["total"] >= 1
+    got = client.get(f"/api/v1/campaigns/{cid}", headers=viewer).json()
+    assert got["spec"]["mission"] == "short"
+    # start: the baseline is queued first; the fault run waits for it
+    r = client.post(f"/api/v1/campaigns/{cid}/start", headers=operator)
+    assert r.status_code == 200 and r.json()["status"] == "queued"
+    assert len(dispatched.sent) == 1 and dispatched.sent[0].queue == "sitl"
+    assert client.post(f"/api/v1/campaigns/{cid}/start", headers=operator).status_code == 409
+    # cannot delete while queued
+    r = client.delete(f"/api/v1/campaigns/{cid}", headers=operator)
+    assert r.status_code == 409 and r.json()["field"] == "status"
+    runs = client.get("/api/v1/runs", params={"campaign_id": cid}, headers=viewer).json()
+    assert runs["total"] == 2
+    statuses = sorted(r["status"] for r in runs["items"])
+    assert statuses == ["pending", "queued"]
+    # cancel revokes and records
+    r = client.post(f"/api/v1/campaigns/{cid}/cancel", json={"reason": "test over"}, headers=operator)
+    assert r.status_code == 200 and r.json()["status"] == "cancelled"
+    assert dispatched.revoked == [dispatched.sent[0].task_id]
+    run = client.get(f"/api/v1/runs/{runs['items'][0]['id']}", headers=viewer).json()
+    assert run["status"] == "cancelled" and any(e["kind"] == "cancel" for e in run["events"])
+    assert client.post(f"/api/v1/campaigns/{cid}/cancel", headers=operator).status_code == 409
+    # clone, then delete both
+    clone = client.post(f"/api/v1/campaigns/{cid}/clone", headers=operator)
+    assert (
+        clone.status_code == 201
+        and clone.json()["cloned_from_id"] == cid
+        and clone.json()["status"] == "draft"
+    )
+    assert client.delete(f"/api/v1/campaigns/{cid}", headers=operator).status_code == 204
+    assert client.get(f"/api/v1/campaigns/{cid}", headers=viewer).status_code == 404
+    assert client.delete(f"/api/v1/campaigns/{clone.json()['id']}", headers=operator).status_code == 204
+
+
+def test_hil_queue_and_start_flag(client: Any, operator: dict[str, str], dispatched: Any) -> None:
+    c = _create(client, operator, queue="hil.bench1", start="true")
+    assert c["queue"] == "hil.bench1" and c["status"] == "queued"
+    assert dispatched.sent[-1].queue == "hil.bench1"
+    client.post(f"/api/v1/campaigns/{c['id']}/cancel", headers=operator)
+
+
+def test_runs_timeseries_report_exports(
+    client: Any, operator: dict[str, str], viewer: dict[str, str]
+) -> None:
+    c = _create(client, operator)
+    runs = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=viewer).json()["items"]
+    fault_run = next(r for r in runs if not r["is_baseline"])
+    base_run = next(r for r in runs if r["is_baseline"])
+    _store_fake(base_run["id"], "nominal")
+    _store_fake(fault_run["id"], "degraded")
+    rid = fault_run["id"]
+    # filters
+    for params, n in [
+        ({"fault_id": "servo.stuck"}, 1),
+        ({"fault_id": "baseline"}, 1),
+        ({"phase": "level"}, 1),
+        ({"outcome": "degraded"}, 1),
+        ({"outcome": "lost_control"}, 0),
+    ]:
+        got = client.get("/api/v1/runs", params={"campaign_id": c["id"], **params}, headers=viewer).json()
+        assert got["total"] == n, params
+    detail = client.get(f"/api/v1/runs/{rid}", headers=viewer).json()
+    assert detail["outcome"] == "degraded" and detail["metrics"]["miss_distance_m"] == 12.5
+    assert detail["seed"] == fault_run["seed"] and detail["spec"]["mission"]["name"] == "short"
+    assert [e["name"] for e in detail["events"]] == ["climb", "inertial"]
+    assert "alt_m" in detail["channels"] and detail["n_samples"] == 1500
+    # full resolution
+    full = client.get(f"/api/v1/runs/{rid}/timeseries", headers=viewer).json()
+    assert full["method"] == "full" and full["n_total"] == 1500
+    assert len(full["channels"]["alt_m"]["values"]) == 1500
+    np.testing.assert_allclose(full["channels"]["alt_m"]["values"], fake_columns()["alt_m"])
+    # window + channel selection
+    win = client.get(
+        f"/api/v1/runs/{rid}/timeseries",
+        params={"channels": "alt_m,roll_rad", "t0": 10, "t1": 20},
+        headers=viewer,
+    ).json()
+    assert set(win["channels"]) == {"alt_m", "roll_rad"}
+    ts_ = win["channels"]["alt_m"]["t_s"]
+    assert ts_[0] >= 10 and ts_[-1] <= 20 and len(ts_) == 501
+    # decimated
+    for method in ("lttb", "minmax"):
+        dec = client.get(
+            f"/api/v1/runs/{rid}/timeseries",
+            params={"channels": "alt_m", "max_points": 100, "method": method},
+            headers=viewer,
+        ).json()
+        assert dec["method"] == method and len(dec["channels"]["alt_m"]["values"]) <= 100
+    # bad time-series input
+    for params, field in [
+        ({"channels": "nope"}, "channels"),
+        ({"max_points": 1}, "max_points"),
+        ({"method": "avg"}, "method"),
+        ({"t0": 5, "t1": 1}, "t1"),
+        ({"t0": "x"}, "t0"),
+    ]:
+        r = client.get(f"/api/v1/runs/{rid}/timeseries", params=params, headers=viewer)
+        assert r.status_code == 422 and r.json()["field"] == field, (params, r.text)
+    assert client.get("/api/v1/runs/999999/timeseries", headers=viewer).status_code == 404
+    # reports
+    rep = client.get(f"/api/v1/runs/{rid}/report", headers=viewer).json()
+    assert rep["outcome"] == "degraded" and rep["baseline"]["outcome"] == "nominal"
+    crep = client.get(f"/api/v1/campaigns/{c['id']}/report", headers=viewer).json()
+    assert crep["matrix"] == {"servo.stuck": {"level": "degraded"}}
+    assert crep["cells"]["servo.stuck"]["level"]["figures"]["miss_distance_m"]["max"] == 12.5
+    # exports, run and campaign, every format
+    for fmt in ("csv", "parquet", "hdf5", "mat"):
+        r = client.get(f"/api/v1/runs/{rid}/export", params={"format": fmt}, headers=viewer)
+        assert r.status_code == 200, (fmt, r.text)
+        _check_export(fmt, r.content, campaign=False)
+        r = client.get(f"/api/v1/campaigns/{c['id']}/export", params={"format": fmt}, headers=viewer)
+        assert r.status_code == 200, (fmt, r.text)
+        _check_export(fmt, r.content, campaign=True)
+    r = client.get(f"/api/v1/runs/{rid}/export", params={"format": "xls"}, headers=viewer)
+    assert r.status_code == 422 and r.json()["field"] == "format"
+
+
+def _check_export(fmt: str, data: bytes, *, campaign: bool) -> None:
+    n_runs = 2 if campaign else 1
+    if fmt == "csv":
+        lines = data.decode().splitlines()
+        assert lines[0].startswith("run_id,t_s," if campaign else "t_s,alt_m")
+        assert len(lines) == 1 + 1500 * n_runs
+    elif fmt == "parquet":
+        table = pq.read_table(io.BytesIO(data))
+        assert table.num_rows == 1500 * n_runs and "alt_m" in table.column_names
+    elif fmt == "hdf5":
+        with h5py.File(io.BytesIO(data), "r") as f:
+            if campaign:
+                assert len([k for k in f if k.startswith("run_")]) == n_runs
+            else:
+                assert f["alt_m"].shape == (1500,)
+    else:
+        m = loadmat(io.BytesIO(data))
+        keys = [k for k in m if k.startswith("run_")] if campaign else ["alt_m"]
+        assert len(keys) == n_runs
+
+
+def test_workers_endpoint(client: Any, viewer: dict[str, str]) -> None:
+    from backend.workers import service
+
+    with session_scope() as s:
+        service.register(
+            session=s, name="sitl@test", kind="hil", bench="bench7", hostname="h", pid=1, concurrency=1
+        )
+    got = {w["name"]: w for w in client.get("/api/v1/workers", headers=viewer).json()}
+    w = got["sitl@test"]
+    assert w["kind"] == "hil" and w["bench"] == "bench7" and w["queue"] == "hil.bench7" and w["alive"]
+
+
+def test_validate_endpoint(client: Any, viewer: dict[str, str]) -> None:
+    assert client.post("/api/v1/campaigns/validate", json=SMALL_SPEC, headers=viewer).json()["valid"]
+    r = client.post("/api/v1/campaigns/validate", json={**SMALL_SPEC, "seed": -1}, headers=viewer)
+    assert r.status_code == 422 and r.json()["field"] == "seed"

@@ -1,0 +1,207 @@
+"""Backend benchmarks (figures printed, no timed assertions): time-series ingest into PostgreSQL, whole-run
+read, 2000-point decimated query, live frame latency worker publish -> WebSocket client (10 viewers, 50 Hz)."""
+
+import json
+import os
+import socket
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import psycopg
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+PG_ADMIN = os.environ.get("UAVSIM_TEST_PG", "postgresql://postgres@127.0.0.1:5432/postgres")
+REDIS = os.environ.get("UAVSIM_TEST_REDIS", "redis://127.0.0.1:6379")
+
+pytestmark = pytest.mark.bench
+N_CH = 60
+RATE = 50.0
+DURATION = 300.0
+
+
+def _columns(seed: int) -> dict[str, np.ndarray]:
+    n = int(DURATION * RATE)
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / RATE
+    cols = {"t_s": t}
+    for i in range(N_CH - 1):
+        cols[f"ch{i:02d}"] = np.cumsum(rng.normal(0, 0.01, n)) + np.sin(t / (5 + i))
+    return cols
+
+
+@pytest.fixture(scope="module")
+def pg_url() -> Any:
+    try:
+        psycopg.connect(PG_ADMIN, connect_timeout=2).close()
+    except Exception:
+        pytest.skip("PostgreSQL not running")
+    name = f"uavsim_bench_{uuid.uuid4().hex[:8]}"
+    with psycopg.connect(PG_ADMIN, autocommit=True) as c:
+        c.execute(f'CREATE DATABASE "{name}"')
+    url = PG_ADMIN.rsplit("/", 1)[0] + "/" + name
+    from backend.core.migrate import upgrade
+
+    upgrade(url)
+    yield url
+    from backend.core.db import reset_caches
+
+    reset_caches()
+    with psycopg.connect(PG_ADMIN, autocommit=True) as c:
+        c.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def _env(monkeypatch: pytest.MonkeyPatch, url: str, **extra: str) -> None:
+    from backend.core.db import reset_caches
+    from backend.live.hub import reset_hub
+
+    monkeypatch.setenv("UAVSIM_DATABASE_URL", url)
+    monkeypatch.setenv("UAVSIM_ADMIN_PASSWORD", "bench-admin-pass")
+    monkeypatch.setenv("UAVSIM_SECRET_KEY", "bench-secret-key-0123456789-abcdefghij")
+    monkeypatch.setenv("UAVSIM_REAPER_INTERVAL_S", "0")
+    for k, v in extra.items():
+        monkeypatch.setenv(f"UAVSIM_{k}", v)
+    reset_caches()
+    reset_hub()
+
+
+def _make_runs(n: int) -> list[int]:
+    from backend.campaigns.models import Campaign
+    from backend.core.db import session_scope
+    from backend.runs.models import Run
+
+    with session_scope() as s:
+        c = Campaign(name="bench", spec={}, n_runs=n)
+        s.add(c)
+        s.flush()
+        runs = [Run(campaign_id=c.id, key=f"r{i}", spec={}) for i in range(n)]
+        s.add_all(runs)
+        s.flush()
+        return [r.id for r in runs]
+
+
+def test_timeseries_ingest_read_decimate(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from backend.core.db import session_scope
+    from backend.timeseries import service as ts
+
+    _env(monkeypatch, pg_url)
+    n_runs = 8
+    run_ids = _make_runs(n_runs)
+    data = [_columns(i) for i in range(n_runs)]
+    samples = sum(sum(len(v) for v in d.values()) for d in data)
+
+    def ingest(i: int) -> None:
+        with session_scope() as s:
+            ts.store_columns(session=s, run_id=run_ids[i], columns=data[i])
+
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(4) as ex:  # several workers writing at once
+        list(ex.map(ingest, range(n_runs)))
+    dt = time.perf_counter() - t0
+    rate = samples / dt
+    print(
+        f"\n[bench] ingest: {samples:,} channel samples in {dt * 1e3:.0f} ms = {rate:,.0f} samples/s "
+        f"(target >= 1,000,000; ratio {rate / 1e6:.2f}x)"
+    )
+    reads = []
+    for _ in range(10):
+        t0 = time.perf_counter()
+        with session_scope() as s:
+            cols = ts.load_columns(session=s, run_id=run_ids[0])
+        reads.append(time.perf_counter() - t0)
+    assert len(cols) == N_CH and np.array_equal(cols["ch00"], data[0]["ch00"])
+    med = float(np.median(reads)) * 1e3
+    print(
+        f"[bench] whole 300 s run read ({N_CH} channels, 50 Hz): median {med:.1f} ms (target <= 50 ms; "
+        f"ratio {50 / med:.1f}x under)"
+    )
+    dec = []
+    for _ in range(10):
+        t0 = time.perf_counter()
+        with session_scope() as s:
+            c = ts.load_columns(session=s, run_id=run_ids[1], channels=["ch05"])
+        idx = ts.downsample(c["t_s"], c["ch05"], n_out=2000, method="lttb")
+        dec.append(time.perf_counter() - t0)
+    assert len(idx) == 2000
+    med = float(np.median(dec)) * 1e3
+    print(
+        f"[bench] 2000-point LTTB query (one channel): median {med:.2f} ms (target <= 20 ms; "
+        f"ratio {20 / med:.1f}x under)"
+    )
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    import redis
+    import uvicorn
+    from websockets.sync.client import connect
+
+    from backend.core.config import get_settings
+    from backend.live.publisher import LivePublisher
+    from backend.main import create_app
+
+    try:
+        redis.Redis.from_url(REDIS).ping()
+    except Exception:
+        pytest.skip("Redis not running")
+    port = _free_port()
+    _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/14", API_URL=f"http://127.0.0.1:{port}")
+    redis.Redis.from_url(f"{REDIS}/14").flushdb()
+    run_id = _make_runs(1)[0]
+    server = uvicorn.Server(uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning"))
+    th = threading.Thread(target=server.run, daemon=True)
+    th.start()
+    while not server.started:
+        time.sleep(0.05)
+    import httpx
+
+    tok = httpx.post(
+        f"http://127.0.0.1:{port}/api/v1/auth/token", data={"username": "admin", "password": "bench-admin-pass"}
+    ).json()["access_token"]
+    lat: list[list[float]] = [[] for _ in range(10)]
+    ready = threading.Barrier(11)
+
+    def viewer(k: int) -> None:
+        with connect(f"ws://127.0.0.1:{port}/api/v1/ws/runs/{run_id}?token={tok}") as ws:
+            ws.recv()
+            ready.wait()
+            while True:
+                m = json.loads(ws.recv(timeout=30))
+                if m.get("type") == "frame":
+                    lat[k].append(time.time() - m["sent_at"])
+                if m.get("type") == "end":
+                    return
+
+    threads = [threading.Thread(target=viewer, args=(k,), daemon=True) for k in range(10)]
+    for t in threads:
+        t.start()
+    ready.wait()
+    pub = LivePublisher(settings=get_settings(), run_id=run_id, max_rate_hz=1000)
+    t0 = time.perf_counter()
+    for i in range(250):  # 5 s at 50 Hz
+        pub.frame({"t_s": i / 50, "phase": "level", "mode": "nominal", "alt_m": 100.0})
+        time.sleep(max(0.0, t0 + (i + 1) / 50 - time.perf_counter()))
+    pub.close("completed")
+    for t in threads:
+        t.join(30)
+    server.should_exit = True
+    th.join(10)
+    allv = np.array([x for v in lat for x in v]) * 1e3
+    p50, p99 = np.percentile(allv, 50), np.percentile(allv, 99)
+    print(
+        f"\n[bench] live frames worker->Redis->backend->WS, 10 viewers at 50 Hz: {allv.size} frames, "
+        f"p50 {p50:.1f} ms, p99 {p99:.1f} ms (target p99 <= 100 ms; ratio {100 / p99:.1f}x under)"
+    )
