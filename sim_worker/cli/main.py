@@ -75,6 +75,10 @@ campaign_app = typer.Typer(help="Expand and run fault campaigns.", no_args_is_he
 validate_app = typer.Typer(help="Model credibility checks (SPEC §2).", no_args_is_help=True)
 app.add_typer(campaign_app, name="campaign")
 app.add_typer(validate_app, name="validate")
+from sim_worker.cli.hil import fcc_cmd, hil_app  # noqa: E402  (hardware in the loop, docs/hil.md)
+
+app.command("fcc")(fcc_cmd)
+app.add_typer(hil_app, name="hil")
 
 
 class FailOn(StrEnum):

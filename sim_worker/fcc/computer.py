@@ -101,6 +101,8 @@ class FlightComputer:
         self.target_distance_m = math.hypot(mission.target_north_m, mission.target_east_m)
         self.gps_valid = True
         self.alt_step: tuple[float, float] | None = None  # (time, new altitude): validation step input
+        self._tan_glide = math.tan(mission.glide_slope_deg * DEG_TO_RAD)
+        self._pitch_slew_per_tick = cfg.pitch_cmd_slew_radps * self.dt_s
 
     # ------------------------------------------------------------------ set-up
     def initialize(self, *, vn_mps: float, ve_mps: float, vd_mps: float, alt_agl_m: float, t_s: float) -> None:
@@ -151,7 +153,8 @@ class FlightComputer:
                 self._imu_bad = True
                 self._event(t, "detection", "imu_invalid", imu_reason)
         else:
-            self._imu_bad_timer.update(condition=False, t_s=t)
+            if self._imu_bad_timer.since_s is not None:
+                self._imu_bad_timer.update(condition=False, t_s=t)
             if self._imu_bad:
                 if self._imu_ok_timer.update(condition=True, t_s=t):
                     self._imu_bad = False
@@ -239,7 +242,7 @@ class FlightComputer:
             self._set_phase(Phase.climb, t, "launch complete")
         elif phase is Phase.climb and nav.alt_agl_m >= m.cruise_alt_agl_m - 15.0:
             self._set_phase(Phase.level, t, "cruise altitude reached")
-        elif phase is Phase.level and dist <= nav.alt_agl_m / math.tan(m.glide_slope_deg * DEG_TO_RAD):
+        elif phase is Phase.level and dist <= nav.alt_agl_m / self._tan_glide:
             self._set_phase(Phase.glide, t, "glide slope intercepted")
         elif phase is Phase.glide and nav.alt_agl_m <= m.terminal_alt_agl_m:
             self._set_phase(Phase.terminal, t, "terminal altitude")
@@ -263,7 +266,9 @@ class FlightComputer:
             course = math.atan2(nav.ve_mps, nav.vn_mps) if gs > 5.0 else s.yaw_rad
             bearing = math.atan2(m.target_east_m - nav.east_m, m.target_north_m - nav.north_m)
             err = wrap_pi(bearing - course)
-            roll_cmd = clamp(cfg.course_to_roll * err, -cfg.max_roll_rad, cfg.max_roll_rad)
+            roll_cmd = cfg.course_to_roll * err
+            lim = cfg.max_roll_rad
+            roll_cmd = lim if roll_cmd > lim else -lim if roll_cmd < -lim else roll_cmd
 
         # --- longitudinal: pitch command and throttle per phase
         throttle = trim.throttle_norm
@@ -295,7 +300,7 @@ class FlightComputer:
                 self.airspeed_cmd_mps = m.glide_speed_mps
                 dist = max(self.target_distance_m, 1.0)
                 gs = max(math.hypot(nav.vn_mps, nav.ve_mps), 10.0)
-                self.alt_cmd_agl_m = dist * math.tan(m.glide_slope_deg * DEG_TO_RAD)
+                self.alt_cmd_agl_m = dist * self._tan_glide
                 vz_cmd = -gs * nav.alt_agl_m / dist
                 if phase is Phase.glide:
                     vz_cmd += cfg.alt_to_vz * (self.alt_cmd_agl_m - nav.alt_agl_m)
@@ -303,9 +308,10 @@ class FlightComputer:
             pitch_cmd = trim.pitch_rad + self.vz_pi.step(vz_cmd - nav.vz_up_mps, dt)
             throttle = trim.throttle_norm + self.throttle_pi.step(self.airspeed_cmd_mps - airspeed, dt)
         pitch_cmd = clamp(pitch_cmd, cfg.min_pitch_rad, cfg.max_pitch_rad)
-        slew = cfg.pitch_cmd_slew_radps * dt
         if phase is not Phase.launch:
-            pitch_cmd = clamp(pitch_cmd, self.pitch_cmd_rad - slew, self.pitch_cmd_rad + slew)
+            slew = self._pitch_slew_per_tick
+            prev = self.pitch_cmd_rad
+            pitch_cmd = prev + slew if pitch_cmd > prev + slew else prev - slew if pitch_cmd < prev - slew else pitch_cmd
         self.roll_cmd_rad, self.pitch_cmd_rad = roll_cmd, pitch_cmd
 
         # --- inner loops: attitude -> surfaces
@@ -324,13 +330,7 @@ class FlightComputer:
             rudder = -cfg.yaw_damper * (s.zgyro_radps - r_turn)
             # lift needed in a bank: a little more nose up
             nose_up += 0.3 * (1.0 / max(math.cos(s.roll_rad), 0.5) - 1.0)
-            mix(
-                cmd,
-                aileron_rad=aileron,
-                elevator_rad=trim.elevator_rad - nose_up,
-                rudder_rad=rudder,
-                limit_rad=cfg.max_surface_rad,
-            )
+            mix(cmd, aileron, trim.elevator_rad - nose_up, rudder, cfg.max_surface_rad)
             self._last_surfaces = (
                 cmd.front_left_aileron_rad,
                 cmd.front_right_aileron_rad,

@@ -67,7 +67,14 @@ class ImuMonitor:
         reason = ""
         if acc < self.min_acc or acc > self.max_acc:
             reason = f"specific force {acc:.1f} m/s^2 out of range"
-        elif max(abs(s.xgyro_radps), abs(s.ygyro_radps), abs(s.zgyro_radps)) > self.max_rate:
+        elif (
+            s.xgyro_radps > self.max_rate
+            or s.xgyro_radps < -self.max_rate
+            or s.ygyro_radps > self.max_rate
+            or s.ygyro_radps < -self.max_rate
+            or s.zgyro_radps > self.max_rate
+            or s.zgyro_radps < -self.max_rate
+        ):
             reason = "angular rate out of range"
         elif self.last_roll is not None:
             dt = self.dt_s
