@@ -311,7 +311,10 @@ class FlightComputer:
         if phase is not Phase.launch:
             slew = self._pitch_slew_per_tick
             prev = self.pitch_cmd_rad
-            pitch_cmd = prev + slew if pitch_cmd > prev + slew else prev - slew if pitch_cmd < prev - slew else pitch_cmd
+            if pitch_cmd > prev + slew:
+                pitch_cmd = prev + slew
+            elif pitch_cmd < prev - slew:
+                pitch_cmd = prev - slew
         self.roll_cmd_rad, self.pitch_cmd_rad = roll_cmd, pitch_cmd
 
         # --- inner loops: attitude -> surfaces
