@@ -212,6 +212,7 @@ def run_flight(
     )
     if pacer is not None:
         result.extra.update(pacer.stats())
+        result.extra["overrun_flag"] = 1.0 if pacer.overruns else 0.0  # a run with overruns is flagged
     plant.close()
     fc.close()
     return result
