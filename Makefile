@@ -6,7 +6,9 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: run test venv lint typecheck unit bench services reference clean
+.PHONY: run test venv lint typecheck unit bench services system-deps reference clean
+
+include frontend.mk
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -21,13 +23,18 @@ PORT ?= 8000
 
 ## run: set up and start the platform on the embedded default (SQLite, local workers, no Redis)
 run: venv
+	@bash scripts/system-deps.sh node
+	@$(MAKE) --no-print-directory frontend-build
 	$(BIN)/uavsim serve --host $(HOST) --port $(PORT)
 
-## test: set up and run every test (lint, types, unit/integration, benchmarks)
-test: venv services lint typecheck unit bench
+## test: set up and run every test (lint, types, unit/integration, UI, browser, benchmarks)
+test: venv services system-deps lint typecheck unit frontend-test e2e bench
 
 services:
 	@bash scripts/services.sh
+
+system-deps:
+	@bash scripts/system-deps.sh
 
 lint: venv
 	$(BIN)/ruff check .
@@ -36,7 +43,7 @@ typecheck: venv
 	$(BIN)/mypy
 
 unit: venv
-	$(BIN)/pytest -q -n 2 --timeout 900 -m "not bench" tests
+	$(BIN)/pytest -q -n 2 --timeout 900 -m "not bench" --ignore=tests/e2e tests
 
 bench: venv
 	$(BIN)/pytest -q -s --timeout 1800 -m bench tests/bench

@@ -5,6 +5,7 @@ Point the `uavsim` entry point at `backend.cli:app`.
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -60,6 +61,10 @@ def _celery_argv(*, queue: str, concurrency: int, name: str, loglevel: str = "WA
     ]
 
 
+def _exit_on_sigterm(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
+
+
 @app.command("serve")
 def serve(
     host: Annotated[str, typer.Option(help="address to listen on")] = "127.0.0.1",
@@ -92,6 +97,9 @@ def serve(
     print(f"uavsim: serving on http://{shown}:{port}  (database {settings.DATABASE_URL}; {mode}; {n} workers)")
     if not settings.ADMIN_PASSWORD:
         print("uavsim: no UAVSIM_ADMIN_PASSWORD set; create a user with `uavsim users create`")
+    # uvicorn re-raises a captured SIGTERM after its graceful shutdown; with the default handler that kills
+    # this process on the spot and orphans the local worker pool, so turn it into SystemExit to reach `finally`
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
         uvicorn.run("backend.main:app", host=host, port=port, log_level="warning")
     finally:

@@ -28,7 +28,10 @@ def get_session() -> Iterator[Session]:
         session.close()
 
 
-SessionDep = Annotated[Session, Depends(get_session)]
+# scope="function": commit before the response is sent. With the default ("request") FastAPI commits after the
+# client already has its 2xx, so an immediate follow-up request could read the state from before the change
+# (and a failing commit would go unreported).
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 TokenDep = Annotated[str | None, Depends(oauth2_scheme)]
 
 _UNAUTHORIZED = HTTPException(

@@ -205,3 +205,129 @@ def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> Non
         f"\n[bench] live frames worker->Redis->backend->WS, 10 viewers at 50 Hz: {allv.size} frames, "
         f"p50 {p50:.1f} ms, p99 {p99:.1f} ms (target p99 <= 100 ms; ratio {100 / p99:.1f}x under)"
     )
+
+
+THROUGHPUT_SPEC: dict[str, Any] = {
+    "name": "throughput",
+    "mission": "short",
+    "seed": 2,
+    "phases": ["level"],
+    "onset_offset_s": 5.0,
+    "baselines": False,  # 6 independent runs, all queued at once
+    "repetitions": 6,
+    "faults": [{"id": "servo.damage", "params": {"gain": 0.7}}],
+    "execution": {"record_rate_hz": 25},
+}
+UAVSIM = str(Path(sys.executable).with_name("uavsim"))
+
+
+def _worker_proc(env: dict[str, str], name: str, log: Path) -> Any:
+    import subprocess
+
+    return subprocess.Popen(
+        [UAVSIM, "worker", "--concurrency", "1", "--name", f"{name}@%h", "--loglevel", "WARNING"],
+        env=env,
+        stdout=log.open("wb"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def _wait_workers(names: list[str], timeout: float = 60) -> None:
+    from sqlalchemy import select
+
+    from backend.core.db import session_scope
+    from backend.workers.models import Worker
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with session_scope() as s:
+            got = set(s.scalars(select(Worker.name).where(Worker.status != "offline")))
+        if all(any(g.startswith(f"{n}@") for g in got) for n in names):
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"workers {names} did not register")
+
+
+def _run_campaign(spec: dict[str, Any], timeout: float = 300) -> tuple[float, float, dict[str, Any]]:
+    """Create and start a campaign; returns (seconds start -> completed from its timestamps, wall, progress)."""
+    from collections import Counter
+
+    from sqlalchemy import select
+
+    from backend.campaigns import service as cs
+    from backend.campaigns.models import Campaign
+    from backend.core.db import session_scope
+    from backend.runs.models import Run
+
+    with session_scope() as s:
+        c = cs.create_campaign(session=s, data=spec)
+        s.commit()
+        cid = c.id
+    t0 = time.perf_counter()
+    with session_scope() as s:
+        cs.start_campaign(session=s, campaign=cs.get_campaign(session=s, campaign_id=cid))
+    deadline = time.monotonic() + timeout
+    while True:
+        with session_scope() as s:
+            c = s.get(Campaign, cid)
+            assert c is not None
+            if c.status in ("completed", "failed", "cancelled"):
+                wall = time.perf_counter() - t0
+                assert c.started_at is not None and c.finished_at is not None
+                span = (c.finished_at - c.started_at).total_seconds()
+                prog = cs.progress(session=s, campaign_id=cid)
+                names = s.scalars(select(Run.worker_name).where(Run.campaign_id == cid))
+                prog["per_worker"] = sorted(Counter(str(n).split("-")[0] for n in names).values())
+                return span, wall, prog
+        assert time.monotonic() < deadline, f"campaign {cid} did not finish"
+        time.sleep(0.05)
+
+
+def test_platform_campaign_throughput_1_vs_2_workers(
+    pg_url: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The same 6-run campaign through the platform (PostgreSQL + Redis + `uavsim worker` processes)."""
+    import signal
+    import subprocess
+
+    import redis
+
+    try:
+        redis.Redis.from_url(REDIS).ping()
+    except Exception:
+        pytest.skip("Redis not running")
+    _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/{1 + uuid.uuid4().int % 15}", HEARTBEAT_INTERVAL_S="1")
+    env = {k: v for k, v in os.environ.items()}
+    tag = uuid.uuid4().hex[:6]
+    procs: list[subprocess.Popen[bytes]] = []
+    results: dict[int, tuple[float, float, list[int]]] = {}
+    try:
+        procs.append(_worker_proc(env, f"tp1-{tag}", tmp_path / "w1.log"))
+        _wait_workers([f"tp1-{tag}"])
+        _run_campaign({**THROUGHPUT_SPEC, "name": "warm-1", "repetitions": 1})  # first run imports the engine
+        for n_workers in (1, 2):
+            if n_workers == 2:
+                procs.append(_worker_proc(env, f"tp2-{tag}", tmp_path / "w2.log"))
+                _wait_workers([f"tp2-{tag}"])
+                _run_campaign({**THROUGHPUT_SPEC, "name": "warm-2", "repetitions": 2})
+            span, wall, prog = _run_campaign({**THROUGHPUT_SPEC, "name": f"throughput-{n_workers}"})
+            assert prog["completed"] == 6 and not prog["outcomes"].get("error"), prog
+            results[n_workers] = (span, wall, prog["per_worker"])
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=10)
+    (s1, w1, _), (s2, w2, split) = results[1], results[2]
+    print(
+        f"\n[bench] platform campaign throughput, 6 runs of the short mission (PostgreSQL + Redis, "
+        f"`uavsim worker -c 1` processes): 1 worker {s1:.2f} s = {6 / s1:.2f} runs/s, 2 workers {s2:.2f} s = "
+        f"{6 / s2:.2f} runs/s, ratio {s1 / s2:.2f}x (start -> completed by the campaign's timestamps; wall "
+        f"{w1:.2f} s / {w2:.2f} s; runs per worker with 2: {split})"
+    )

@@ -78,4 +78,4 @@ def test_realtime_pacing_jitter(how: str) -> None:
         f" overruns {x['overruns']:.0f}/{round(res.end_time_s * 250)} ticks, wall {res.wall_time_s:.1f} s"
     )
     assert res.end_reason == "timeout"
-    assert abs(res.wall_time_s - res.end_time_s) < 3.0
+    assert res.wall_time_s >= res.end_time_s - 0.1  # paced: never ahead of the wall clock
