@@ -57,6 +57,9 @@ class CampaignSpec(BaseModel):
     baselines: bool = True
     faults: list[CampaignFault] = Field(default_factory=list)
     execution: ExecutionSpec = Field(default_factory=ExecutionSpec)
+    bench: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]{0,62}$")] | None = Field(
+        default=None, description="hardware-in-the-loop bench to fly on (queue hil.<bench>); None: software workers"
+    )
 
     @model_validator(mode="after")
     def _known_mission(self) -> "CampaignSpec":
