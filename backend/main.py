@@ -57,10 +57,23 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     if settings.REAPER_INTERVAL_S > 0:
         thread = threading.Thread(target=_reaper_loop, args=(stop, settings.REAPER_INTERVAL_S), daemon=True)
         thread.start()
+    viewer = False
+    if settings.VISER_PORT > 0:
+        from backend.viewer.service import start_viewer
+
+        try:
+            start_viewer(port=settings.VISER_PORT)
+            viewer = True
+        except OSError as exc:  # the port is taken: the platform runs on, the UI says the 3D view is off
+            log.warning("3D viewer not started on port %s: %s", settings.VISER_PORT, exc)
     yield
     stop.set()
     if thread is not None:
         thread.join(timeout=5)
+    if viewer:
+        from backend.viewer.service import stop_viewer
+
+        stop_viewer()
 
 
 def create_app() -> FastAPI:

@@ -8,6 +8,7 @@ from backend.campaigns.views import router as campaigns_router
 from backend.catalog.views import router as catalog_router
 from backend.live.views import router as live_router
 from backend.runs.views import router as runs_router
+from backend.viewer.views import router as viewer_router
 from backend.workers.views import router as workers_router
 
 api_router = APIRouter(prefix="/api/v1")
@@ -19,5 +20,6 @@ for r in (
     runs_router,
     workers_router,
     live_router,
+    viewer_router,
 ):
     api_router.include_router(r)

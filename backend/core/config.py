@@ -36,6 +36,8 @@ class Settings(BaseSettings):
     CORS_ORIGINS: str = ""
     WORKER_KIND: Literal["sitl", "hil"] = "sitl"
     WORKER_BENCH: str = ""
+    # The viser 3D view, started by the API process; 0 turns it off (tests, API-only replicas).
+    VISER_PORT: int = 8081
 
     @model_validator(mode="after")
     def _no_default_secrets_in_production(self) -> "Settings":

@@ -36,6 +36,17 @@ LIVE_SPEC: dict[str, Any] = {
 }
 
 
+def redis_test_url() -> str:
+    """A Redis database of this test process alone, emptied (xdist workers never share one)."""
+    import redis
+
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    db = 1 + int(worker[2:] or 0) % 12
+    url = f"{REDIS_URL}/{db}"
+    redis.Redis.from_url(url).flushdb()
+    return url
+
+
 def pg_available() -> bool:
     """True when the test PostgreSQL answers."""
     try:
@@ -71,6 +82,7 @@ def configure(monkeypatch: pytest.MonkeyPatch, db_url: str, **extra: str) -> Non
     monkeypatch.setenv("UAVSIM_WORKER_TOKEN", "test-worker-token")
     monkeypatch.setenv("UAVSIM_REAPER_INTERVAL_S", "0")
     monkeypatch.setenv("UAVSIM_REDIS_URL", "")
+    monkeypatch.setenv("UAVSIM_VISER_PORT", "0")
     for k, v in extra.items():
         monkeypatch.setenv(f"UAVSIM_{k}", v)
     reset_caches()

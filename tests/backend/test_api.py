@@ -47,8 +47,14 @@ def test_openapi_and_ui(client: Any) -> None:
     schema = client.get("/openapi.json").json()
     assert "/api/v1/campaigns" in schema["paths"]
     assert "/api/v1/runs/{run_id}/timeseries" in schema["paths"]
+    from backend.main import UI_DIST
+
     r = client.get("/")
-    assert r.status_code == 200 and "/docs" in r.text
+    assert r.status_code == 200
+    if (UI_DIST / "index.html").exists():  # the built UI is served at /
+        assert r.text == (UI_DIST / "index.html").read_text()
+    else:  # no UI build: a page pointing at the API docs
+        assert "/docs" in r.text
     assert client.get("/healthz").json() == {"status": "ok"}
 
 

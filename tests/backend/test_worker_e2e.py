@@ -12,15 +12,13 @@ import subprocess
 import sys
 import threading
 import time
-import uuid
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
-import redis
-from backend_helpers import ADMIN_PASSWORD, LIVE_SPEC, REDIS_URL, configure
+from backend_helpers import ADMIN_PASSWORD, LIVE_SPEC, configure, redis_test_url
 from websockets.sync.client import connect
 
 HERE = Path(__file__).resolve().parent
@@ -46,10 +44,7 @@ class Stack:
             "RUN_TIME_LIMIT_S": "300",
         }
         if db_url.startswith("postgresql"):
-            db = 1 + uuid.uuid4().int % 15
-            url = f"{REDIS_URL}/{db}"
-            redis.Redis.from_url(url).flushdb()
-            extra["REDIS_URL"] = url
+            extra["REDIS_URL"] = redis_test_url()
         configure(monkeypatch, db_url, **extra)
         self.env = {k: v for k, v in os.environ.items()}
         self.env["PYTHONPATH"] = str(ROOT)

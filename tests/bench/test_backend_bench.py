@@ -297,7 +297,7 @@ def test_platform_campaign_throughput_1_vs_2_workers(
         redis.Redis.from_url(REDIS).ping()
     except Exception:
         pytest.skip("Redis not running")
-    _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/{1 + uuid.uuid4().int % 15}", HEARTBEAT_INTERVAL_S="1")
+    _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/13", HEARTBEAT_INTERVAL_S="1")
     env = {k: v for k, v in os.environ.items()}
     tag = uuid.uuid4().hex[:6]
     procs: list[subprocess.Popen[bytes]] = []

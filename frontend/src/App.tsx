@@ -1,0 +1,71 @@
+import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
+import { HashRouter, NavLink, Navigate, Route, Routes, useLocation } from "react-router-dom";
+import { AuthProvider, useAuth } from "./auth";
+import { Loading } from "./components/ui";
+import CampaignBuilder from "./pages/CampaignBuilder";
+import CampaignDetail from "./pages/CampaignDetail";
+import CampaignReport from "./pages/CampaignReport";
+import Campaigns from "./pages/Campaigns";
+import Dashboard from "./pages/Dashboard";
+import LiveRun from "./pages/LiveRun";
+import Login from "./pages/Login";
+import RunAnalysis from "./pages/RunAnalysis";
+import Runs from "./pages/Runs";
+
+const queryClient = new QueryClient({
+  defaultOptions: { queries: { retry: 1, refetchOnWindowFocus: false, staleTime: 2000 } },
+});
+
+function Shell() {
+  const { user, loading, logout } = useAuth();
+  const loc = useLocation();
+  if (loading) return <Loading what="signing in" />;
+  if (!user) return <Login />;
+  return (
+    <div className="shell">
+      <a className="skip" href="#main">
+        skip to content
+      </a>
+      <nav className="topnav" aria-label="main">
+        <span className="brand">uavsim · fault bench</span>
+        <NavLink to="/" end>
+          Dashboard
+        </NavLink>
+        <NavLink to="/campaigns">Campaigns</NavLink>
+        <NavLink to="/runs">Runs</NavLink>
+        <span className="spacer" />
+        <span className="who" data-testid="who">
+          {user.username} · <em>{user.role}</em>
+        </span>
+        <button type="button" onClick={logout}>
+          Sign out
+        </button>
+      </nav>
+      <main id="main" key={loc.pathname}>
+        <Routes>
+          <Route path="/" element={<Dashboard />} />
+          <Route path="/campaigns" element={<Campaigns />} />
+          <Route path="/campaigns/new" element={<CampaignBuilder />} />
+          <Route path="/campaigns/:id" element={<CampaignDetail />} />
+          <Route path="/campaigns/:id/report" element={<CampaignReport />} />
+          <Route path="/runs" element={<Runs />} />
+          <Route path="/runs/:id" element={<RunAnalysis />} />
+          <Route path="/runs/:id/live" element={<LiveRun />} />
+          <Route path="*" element={<Navigate to="/" replace />} />
+        </Routes>
+      </main>
+    </div>
+  );
+}
+
+export default function App() {
+  return (
+    <QueryClientProvider client={queryClient}>
+      <AuthProvider>
+        <HashRouter>
+          <Shell />
+        </HashRouter>
+      </AuthProvider>
+    </QueryClientProvider>
+  );
+}

@@ -1,0 +1,84 @@
+import type { ReactNode } from "react";
+import { errorMessage } from "../api/client";
+import { outcomeColors, outcomeLabel } from "../lib/outcome";
+
+export function Loading({ what = "loading" }: { what?: string }) {
+  return (
+    <div className="state loading" role="status" aria-live="polite">
+      <span className="spinner" aria-hidden="true" /> {what}…
+    </div>
+  );
+}
+
+export function ErrorBox({ error, retry }: { error: unknown; retry?: () => void }) {
+  return (
+    <div className="state error" role="alert">
+      <strong>Error:</strong> {errorMessage(error)}
+      {retry && (
+        <button type="button" onClick={retry}>
+          retry
+        </button>
+      )}
+    </div>
+  );
+}
+
+export function Empty({ children }: { children: ReactNode }) {
+  return <div className="state empty">{children}</div>;
+}
+
+export function OutcomeBadge({ outcome }: { outcome: string | null | undefined }) {
+  const c = outcomeColors(outcome);
+  return (
+    <span className="badge" style={{ background: c.bg, color: c.fg }} data-outcome={outcome ?? ""}>
+      {outcomeLabel(outcome)}
+    </span>
+  );
+}
+
+const STATUS_COLOR: Record<string, string> = {
+  draft: "#546e7a",
+  pending: "#546e7a",
+  queued: "#5c6bc0",
+  running: "#0288d1",
+  completed: "#2e7d32",
+  failed: "#c62828",
+  cancelled: "#6d4c41",
+  idle: "#2e7d32",
+  busy: "#0288d1",
+  offline: "#616161",
+};
+
+export function StatusBadge({ status }: { status: string }) {
+  return (
+    <span className="badge" style={{ background: STATUS_COLOR[status] ?? "#546e7a", color: "#fff" }} data-status={status}>
+      {status}
+    </span>
+  );
+}
+
+export function Progress({ done, total, running = 0 }: { done: number; total: number; running?: number }) {
+  const pct = total > 0 ? (100 * done) / total : 0;
+  const rpct = total > 0 ? (100 * running) / total : 0;
+  return (
+    <div className="progress" role="progressbar" aria-valuemin={0} aria-valuemax={total} aria-valuenow={done} aria-label={`${done} of ${total} runs done`}>
+      <div className="bar done" style={{ width: `${pct}%` }} />
+      <div className="bar running" style={{ width: `${rpct}%` }} />
+      <span className="label">
+        {done}/{total}
+      </span>
+    </div>
+  );
+}
+
+export function Section({ title, children, actions }: { title: string; children: ReactNode; actions?: ReactNode }) {
+  return (
+    <section className="panel">
+      <header>
+        <h2>{title}</h2>
+        {actions && <div className="actions">{actions}</div>}
+      </header>
+      {children}
+    </section>
+  );
+}

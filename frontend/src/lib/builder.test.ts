@@ -1,0 +1,107 @@
+import { describe, expect, it } from "vitest";
+import { type CatalogFault, checkParam, countRuns, emptyState, fromSpec, newFaultLine, toSpec, validate } from "./builder";
+
+const catalog: CatalogFault[] = [
+  {
+    id: "imu.multiplicative",
+    location: "sensor",
+    description: "",
+    channels: { allowed: ["x", "y", "z"], default: ["x", "z"] },
+    params: [
+      { name: "gain_x", unit: "1", default: 1.2, min: 0, max: 3, choices: null, type: "float", description: "" },
+      { name: "signal", unit: "", default: "attitude", min: null, max: null, choices: ["attitude", "rate"], type: "choice", description: "" },
+    ],
+    default_duration_s: null,
+  },
+  {
+    id: "gps.weak_signal",
+    location: "sensor",
+    description: "",
+    channels: { allowed: ["satellites"], default: ["satellites"] },
+    params: [{ name: "satellites", unit: "count", default: 12, min: 0, max: 30, choices: null, type: "int", description: "" }],
+    default_duration_s: null,
+  },
+];
+
+function base() {
+  const s = emptyState();
+  s.name = "t";
+  s.phases = ["level", "glide"];
+  return s;
+}
+
+describe("campaign builder", () => {
+  it("checks parameters against the catalog as you type", () => {
+    const p = catalog[0].params[0];
+    expect(checkParam(p, "")).toBeNull();
+    expect(checkParam(p, "1.3")).toBeNull();
+    expect(checkParam(p, "5")).toBe("5 is above the maximum 3");
+    expect(checkParam(p, "-1")).toBe("-1 is below the minimum 0");
+    expect(checkParam(p, "abc")).toBe("must be a number");
+    expect(checkParam(catalog[1].params[0], "7.5")).toBe("must be a whole number");
+    expect(checkParam(catalog[0].params[1], "accel")).toMatch(/one of/);
+  });
+  it("names the field of each error as the backend does", () => {
+    const s = base();
+    s.name = "";
+    const l = newFaultLine("imu.multiplicative");
+    l.params.gain_x = "5";
+    l.sweep.gain_x = "1, 9";
+    s.faults = [l];
+    const e = validate(s, catalog);
+    expect(e.name).toBeDefined();
+    expect(e["faults[0].params.gain_x"]).toMatch(/maximum/);
+    expect(e["faults[0].sweep.gain_x"]).toMatch(/maximum/);
+  });
+  it("validates phases, repetitions, random onset and picked channels", () => {
+    const s = base();
+    s.phases = [];
+    s.repetitions = "0";
+    s.onsetRandom = true;
+    s.onsetMin = "10";
+    s.onsetMax = "5";
+    const l = newFaultLine("imu.multiplicative");
+    l.channelMode = "pick";
+    s.faults = [l];
+    const e = validate(s, catalog);
+    expect(Object.keys(e).sort()).toEqual(["faults[0].channels", "onset_offset_s", "phases", "repetitions"]);
+  });
+  it("counts runs like the backend's expansion", () => {
+    const s = base();
+    s.repetitions = "2";
+    const a = newFaultLine("imu.multiplicative");
+    a.sweep.gain_x = "1.1, 1.2, 1.3";
+    const b = newFaultLine("gps.weak_signal");
+    b.onsetKind = "time";
+    b.onset = "30";
+    s.faults = [a, b];
+    // 2 reps × (1 baseline + 2 phases × 3 sweeps + 1 absolute-onset run) = 16
+    expect(countRuns(s)).toBe(16);
+    s.baselines = false;
+    expect(countRuns(s)).toBe(14);
+  });
+  it("builds a spec and reads it back (clone)", () => {
+    const s = base();
+    s.pacing = "realtime";
+    const a = newFaultLine("imu.multiplicative");
+    a.params.gain_x = "1.3";
+    a.params.signal = "rate";
+    a.channelMode = "random";
+    a.onsetKind = "offset_random";
+    a.onsetMin = "1";
+    a.onsetMax = "4";
+    const r = newFaultLine("");
+    r.random = true;
+    r.random_of = ["imu.multiplicative", "gps.weak_signal"];
+    s.faults = [a, r];
+    expect(validate(s, catalog)).toEqual({});
+    const spec = toSpec(s, catalog);
+    expect(spec.faults).toEqual([
+      { id: "imu.multiplicative", channels: "random", params: { gain_x: 1.3, signal: "rate" }, onset_offset_s: { min: 1, max: 4 } },
+      { random_of: ["imu.multiplicative", "gps.weak_signal"] },
+    ]);
+    expect(spec.execution).toEqual({ pacing: "realtime" });
+    const back = toSpec(fromSpec(spec), catalog);
+    expect(back).toEqual(spec);
+  });
+});

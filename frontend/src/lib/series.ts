@@ -1,0 +1,31 @@
+// Time-series helpers for the analysis panels: per-channel decimated series joined onto one time base.
+import type uPlot from "uplot";
+
+export interface Series {
+  t_s: number[];
+  values: (number | null)[];
+}
+
+/**
+ * Outer-join several (t, v) series onto the union of their time stamps; a series has null where it has no
+ * sample (uPlot draws across with spanGaps). `scale` converts units (e.g. rad → deg).
+ */
+export function joinSeries(list: (Series | undefined)[], scale: number[] = []): uPlot.AlignedData {
+  const times = new Set<number>();
+  for (const s of list) if (s) for (const t of s.t_s) times.add(t);
+  const xs = Float64Array.from(times).sort();
+  const index = new Map<number, number>();
+  xs.forEach((t, i) => index.set(t, i));
+  const ys = list.map((s, k) => {
+    const col: (number | null)[] = new Array(xs.length).fill(null);
+    if (s) {
+      const f = scale[k] ?? 1;
+      for (let i = 0; i < s.t_s.length; i++) {
+        const v = s.values[i];
+        col[index.get(s.t_s[i])!] = v === null || v === undefined ? null : v * f;
+      }
+    }
+    return col;
+  });
+  return [Array.from(xs), ...ys] as unknown as uPlot.AlignedData;
+}

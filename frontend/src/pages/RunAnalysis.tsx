@@ -1,0 +1,294 @@
+import { useQuery } from "@tanstack/react-query";
+import { useMemo, useState } from "react";
+import { Link, useParams } from "react-router-dom";
+import { api, download, errorMessage, unwrap } from "../api/client";
+import { useRun } from "../api/queries";
+import TimeChart, { type Band, type Marker, type SeriesDef } from "../components/TimeChart";
+import Trajectory from "../components/Trajectory";
+import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
+import { RAD2DEG, fmtDuration, fmtTime, metricDisplay } from "../lib/format";
+import { MODE_COLORS } from "../lib/live";
+import { joinSeries, type Series } from "../lib/series";
+import { interp } from "./LiveRun";
+
+const D = RAD2DEG;
+const PANELS: { title: string; ch: string[]; labels: string[]; scale: number[]; colors: string[] }[] = [
+  { title: "roll / pitch (°)", ch: ["roll_rad", "pitch_rad"], labels: ["roll", "pitch"], scale: [D, D], colors: ["#4fc3f7", "#ffb74d"] },
+  { title: "heading (°)", ch: ["yaw_rad"], labels: ["yaw"], scale: [D], colors: ["#aed581"] },
+  { title: "rates (°/s)", ch: ["p_radps", "q_radps", "r_radps"], labels: ["p", "q", "r"], scale: [D, D, D], colors: ["#4fc3f7", "#ffb74d", "#aed581"] },
+  { title: "airspeed (m/s)", ch: ["airspeed_mps"], labels: ["airspeed"], scale: [1], colors: ["#ba68c8"] },
+  { title: "altitude AGL (m)", ch: ["alt_agl_m"], labels: ["altitude"], scale: [1], colors: ["#81c784"] },
+  { title: "throttle (%)", ch: ["pos_throttle_norm"], labels: ["throttle"], scale: [100], colors: ["#e57373"] },
+  {
+    title: "servo positions (°)",
+    ch: ["pos_front_left_aileron_rad", "pos_front_right_aileron_rad", "pos_left_ruddervator_rad", "pos_right_ruddervator_rad"],
+    labels: ["front L ail", "front R ail", "L rudv", "R rudv"],
+    scale: [D, D, D, D],
+    colors: ["#4fc3f7", "#ffb74d", "#aed581", "#f06292"],
+  },
+];
+const CHANNELS = [...new Set([...PANELS.flatMap((p) => p.ch), "north_m", "east_m"])].join(",");
+const FORMATS = ["csv", "parquet", "hdf5", "mat"] as const;
+const EVENT_COLOR: Record<string, string> = { fault_onset: "#ff5252", fault_end: "#ff8a80", detection: "#ffd54f", mode: "#4dd0e1", phase: "#90a4ae", end: "#e0e0e0" };
+
+async function loadSeries(runId: number) {
+  return unwrap(
+    await api.GET("/api/v1/runs/{run_id}/timeseries", { params: { path: { run_id: runId }, query: { channels: CHANNELS, max_points: 2000 } } }),
+  ).channels as Record<string, Series>;
+}
+
+interface Ev {
+  t_s: number;
+  kind: string;
+  name: string;
+  reason: string;
+}
+
+export default function RunAnalysis() {
+  const id = Number(useParams().id);
+  const run = useRun(id);
+  const r = run.data;
+  const [overlay, setOverlay] = useState(true);
+  const [msg, setMsg] = useState<string | null>(null);
+  const report = useQuery({
+    queryKey: ["run-report", id],
+    queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}/report", { params: { path: { run_id: id } } })) as Record<string, unknown>,
+    enabled: r?.status === "completed",
+  });
+  const series = useQuery({ queryKey: ["series", id], queryFn: () => loadSeries(id), enabled: !!r && r.n_samples > 0, staleTime: 600_000 });
+  const bid = r?.baseline_run_id ?? null;
+  const base = useQuery({ queryKey: ["series", bid], queryFn: () => loadSeries(bid!), enabled: !!bid, staleTime: 600_000 });
+
+  const events: Ev[] = useMemo(() => (r?.events ?? []) as Ev[], [r]);
+  const tEnd = events.find((e) => e.kind === "end")?.t_s ?? (series.data?.roll_rad?.t_s.at(-1) ?? 0);
+  const markers: Marker[] = useMemo(
+    () =>
+      events
+        .filter((e) => e.kind === "fault_onset" || e.kind === "detection" || e.kind === "fault_end")
+        .map((e) => ({ t: e.t_s, label: e.kind === "fault_onset" ? `fault ${e.name}` : e.name, color: EVENT_COLOR[e.kind] })),
+    [events],
+  );
+  const bands: Band[] = useMemo(() => {
+    const modes = events.filter((e) => e.kind === "mode");
+    return modes
+      .map((m, i) => ({ t0: m.t_s, t1: modes[i + 1]?.t_s ?? tEnd, color: MODE_COLORS[m.name] ?? "rgba(120,144,156,0.15)", label: m.name }))
+      .filter((b) => b.label !== "nominal");
+  }, [events, tEnd]);
+
+  if (run.isLoading) return <Loading what="loading run" />;
+  if (run.error) return <ErrorBox error={run.error} retry={() => run.refetch()} />;
+  if (!r) return null;
+  const mission = (r.spec as { mission?: { target_north_m: number; target_east_m: number; strike_radius_m: number } }).mission;
+  const rep = report.data as { metrics?: Record<string, unknown>; baseline?: { run_id: number; outcome: string; metrics: Record<string, unknown> } | null } | undefined;
+  const metrics = (rep?.metrics ?? r.metrics ?? {}) as Record<string, unknown>;
+  const bmetrics = (rep?.baseline?.metrics ?? {}) as Record<string, unknown>;
+  const s = series.data;
+  const b = overlay ? base.data : undefined;
+  const path = s?.north_m && s.east_m ? { north: s.north_m.values.map((v) => v ?? NaN), east: interp(s.north_m.t_s, s.east_m.t_s, s.east_m.values) } : null;
+  const bpath = b?.north_m && b.east_m ? { north: b.north_m.values.map((v) => v ?? NaN), east: interp(b.north_m.t_s, b.east_m.t_s, b.east_m.values) } : null;
+  const fault = r.fault as { id?: string; channels?: string[]; params?: Record<string, unknown>; onset_phase?: string; onset_offset_s?: number; onset_time_s?: number } | null;
+
+  return (
+    <div className="page analysis">
+      <div className="titlebar">
+        <h1>
+          Run {r.id} · {r.key} <StatusBadge status={r.status} /> <OutcomeBadge outcome={r.outcome} />
+        </h1>
+        <div className="actions no-print">
+          <Link className="button" to={`/campaigns/${r.campaign_id}`}>
+            campaign #{r.campaign_id}
+          </Link>
+          <Link className="button" to={`/campaigns/${r.campaign_id}/report`}>
+            campaign report
+          </Link>
+          {(r.status === "running" || r.status === "queued") && (
+            <Link className="button primary" to={`/runs/${r.id}/live`}>
+              live
+            </Link>
+          )}
+          <button type="button" onClick={() => window.print()}>
+            Print damage report
+          </button>
+        </div>
+      </div>
+      {msg && <ErrorBox error={msg} />}
+      <div className="grid2">
+        <Section title="Damage assessment">
+          <div className="assessment" data-testid="assessment">
+            <p className="big">
+              <OutcomeBadge outcome={r.outcome} /> {r.end_reason ? <span className="muted">ended by {r.end_reason}</span> : null}
+            </p>
+            {r.error && <ErrorBox error={r.error} />}
+            <table className="table compact">
+              <thead>
+                <tr>
+                  <th>figure</th>
+                  <th>this run</th>
+                  <th>baseline{rep?.baseline ? ` (run ${rep.baseline.run_id})` : ""}</th>
+                </tr>
+              </thead>
+              <tbody>
+                {Object.keys(metrics).length === 0 && (
+                  <tr>
+                    <td colSpan={3} className="muted">
+                      no figures yet
+                    </td>
+                  </tr>
+                )}
+                {Object.entries(metrics).map(([k, v]) => {
+                  const a = metricDisplay(k, v);
+                  return (
+                    <tr key={k}>
+                      <td>{a.label}</td>
+                      <td>{a.value}</td>
+                      <td className="muted">{k in bmetrics ? metricDisplay(k, bmetrics[k]).value : "—"}</td>
+                    </tr>
+                  );
+                })}
+              </tbody>
+            </table>
+          </div>
+        </Section>
+        <Section title="Run">
+          <dl className="kv">
+            <dt>fault</dt>
+            <dd>
+              {fault ? (
+                <>
+                  <code>{fault.id}</code> on {fault.channels?.join(", ")} · {JSON.stringify(fault.params)}
+                </>
+              ) : (
+                "none (baseline)"
+              )}
+            </dd>
+            <dt>onset</dt>
+            <dd>
+              {fault ? (fault.onset_time_s != null ? `${fault.onset_time_s} s after launch` : `${fault.onset_offset_s ?? "?"} s into ${fault.onset_phase}`) : "—"}
+            </dd>
+            <dt>seed</dt>
+            <dd>{r.seed}</dd>
+            <dt>worker</dt>
+            <dd>
+              {r.worker_name ?? "—"} · attempt {r.attempt}
+            </dd>
+            <dt>timing</dt>
+            <dd>
+              started {fmtTime(r.started_at)} · wall {fmtDuration(r.wall_time_s)} · {r.n_samples} samples
+            </dd>
+            <dt>baseline</dt>
+            <dd>{bid ? <Link to={`/runs/${bid}`}>run {bid}</Link> : "—"}</dd>
+          </dl>
+          <div className="exports no-print" data-testid="exports">
+            export:{" "}
+            {FORMATS.map((f) => (
+              <button key={f} type="button" className="small" onClick={() => download(`/api/v1/runs/${r.id}/export?format=${f}`, `run_${r.id}.${f}`).catch((e) => setMsg(errorMessage(e)))}>
+                {f}
+              </button>
+            ))}
+          </div>
+        </Section>
+      </div>
+      <Section title="Event timeline">
+        <Timeline events={events} tEnd={tEnd} />
+        <table className="table compact" data-testid="events">
+          <thead>
+            <tr>
+              <th>t (s)</th>
+              <th>kind</th>
+              <th>name</th>
+              <th>reason</th>
+            </tr>
+          </thead>
+          <tbody>
+            {events.map((e, i) => (
+              <tr key={i}>
+                <td>{e.t_s.toFixed(2)}</td>
+                <td>
+                  <span className="dot" style={{ background: EVENT_COLOR[e.kind] ?? "#9e9e9e" }} /> {e.kind}
+                </td>
+                <td>{e.name}</td>
+                <td className="muted">{e.reason}</td>
+              </tr>
+            ))}
+          </tbody>
+        </table>
+      </Section>
+      <Section
+        title="Time series"
+        actions={
+          <label className="check no-print">
+            <input type="checkbox" checked={overlay} onChange={(e) => setOverlay(e.target.checked)} disabled={!bid} /> overlay baseline (dashed)
+          </label>
+        }
+      >
+        <p className="muted no-print">Drag across a panel to zoom all panels; double-click to reset. Shaded: degraded flight-computer modes.</p>
+        {series.isLoading ? (
+          <Loading what="loading time series" />
+        ) : series.error ? (
+          <ErrorBox error={series.error} />
+        ) : !s ? (
+          <Empty>No time series recorded for this run.</Empty>
+        ) : (
+          <div className="charts" data-testid="analysis-charts">
+            {PANELS.map((p) => {
+              const defs: SeriesDef[] = p.labels.map((l, i) => ({ label: l, color: p.colors[i] }));
+              const list = p.ch.map((c) => s[c]);
+              const scale = [...p.scale];
+              if (b) {
+                p.labels.forEach((l, i) => defs.push({ label: `${l} baseline`, color: p.colors[i] + "99", dash: [6, 4], width: 1 }));
+                list.push(...p.ch.map((c) => b[c]));
+                scale.push(...p.scale);
+              }
+              return (
+                <TimeChart key={p.title + (b ? "b" : "")} title={p.title} series={defs} data={joinSeries(list, scale)} syncKey={`run-${id}`} markers={markers} bands={bands} height={170} />
+              );
+            })}
+            {path && (
+              <div className="panel-inner">
+                <h3>Trajectory (local metres)</h3>
+                <Trajectory
+                  path={path}
+                  baseline={bpath}
+                  target={mission ? { north_m: mission.target_north_m, east_m: mission.target_east_m, radius_m: mission.strike_radius_m } : null}
+                  width={560}
+                  height={300}
+                />
+              </div>
+            )}
+          </div>
+        )}
+      </Section>
+    </div>
+  );
+}
+
+function Timeline({ events, tEnd }: { events: Ev[]; tEnd: number }) {
+  const W = 1000;
+  const H = 54;
+  const x = (t: number) => 10 + ((W - 20) * t) / Math.max(1, tEnd);
+  const phases = events.filter((e) => e.kind === "phase");
+  const shades = ["#263238", "#2c3e50", "#1b3a4b", "#3e2f4f", "#4a2c2c"];
+  return (
+    <svg className="timeline" viewBox={`0 0 ${W} ${H}`} role="img" aria-label="event timeline" preserveAspectRatio="none">
+      {phases.map((p, i) => (
+        <g key={i}>
+          <rect x={x(p.t_s)} y={4} width={Math.max(1, x(phases[i + 1]?.t_s ?? tEnd) - x(p.t_s))} height={20} fill={shades[i % shades.length]} />
+          <text x={x(p.t_s) + 4} y={18} fill="#cfd8dc" fontSize="11">
+            {p.name}
+          </text>
+        </g>
+      ))}
+      {events
+        .filter((e) => e.kind !== "phase")
+        .map((e, i) => (
+          <g key={i}>
+            <line x1={x(e.t_s)} x2={x(e.t_s)} y1={26} y2={46} stroke={EVENT_COLOR[e.kind] ?? "#9e9e9e"} strokeWidth="2" />
+            <title>{`${e.t_s.toFixed(1)} s ${e.kind} ${e.name}: ${e.reason}`}</title>
+          </g>
+        ))}
+      <text x={W - 10} y={H - 2} fill="#78909c" fontSize="10" textAnchor="end">
+        {tEnd.toFixed(0)} s
+      </text>
+    </svg>
+  );
+}

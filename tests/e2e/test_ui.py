@@ -1,0 +1,183 @@
+"""The operator's path through the UI in a real browser: sign in, build and start a campaign, watch a run
+live, open the run analysis and the campaign report, download an export."""
+
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from uavsim_e2e import ADMIN_PASSWORD, shot
+
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(600)]
+
+
+def sign_in(page: Any, base: str) -> None:
+    page.goto(base + "/")
+    page.get_by_label("User name").fill("admin")
+    page.get_by_label("Password").fill(ADMIN_PASSWORD)
+    page.get_by_role("button", name="Sign in").click()
+    page.get_by_test_id("who").wait_for()
+
+
+def wait_campaign_status(page: Any, statuses: set[str], timeout_s: float = 180) -> str:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        badge = page.locator("h1 [data-status]").first
+        if badge.count():
+            st = badge.get_attribute("data-status")
+            if st in statuses:
+                return str(st)
+        time.sleep(0.5)
+    raise AssertionError(f"campaign did not reach {statuses} in {timeout_s} s")
+
+
+def api_token(base: str) -> str:
+    r = httpx.post(f"{base}/api/v1/auth/token", data={"username": "admin", "password": ADMIN_PASSWORD})
+    r.raise_for_status()
+    return str(r.json()["access_token"])
+
+
+def test_operator_flow(server: str, page: Any, tmp_path: Path) -> None:
+    base = server
+    # -- sign in (a wrong password first) ------------------------------------------------------------------
+    page.goto(base + "/")
+    page.get_by_label("User name").fill("admin")
+    page.get_by_label("Password").fill("wrong")
+    page.get_by_role("button", name="Sign in").click()
+    page.get_by_role("alert").wait_for()
+    assert "wrong" in page.get_by_role("alert").inner_text()
+    shot(page, "01-sign-in")
+    sign_in(page, base)
+
+    # -- dashboard: the local worker registers -------------------------------------------------------------
+    page.get_by_role("heading", name="Dashboard").wait_for()
+    page.get_by_test_id("workers").wait_for(timeout=30_000)
+    assert "sitl" in page.get_by_test_id("workers").inner_text()
+
+    # -- campaign builder ----------------------------------------------------------------------------------
+    page.get_by_role("link", name="New campaign").first.click()
+    page.get_by_role("heading", name="New campaign").wait_for()
+    page.locator("input[name=name]").fill("e2e smoke")
+    page.locator("select[name=mission]").select_option("short")
+    page.locator("fieldset.phases").first.get_by_label("glide").uncheck()
+    page.locator("input[name=onset]").fill("5")
+    for fid in ("gps.spoofing", "servo.damage", "imu.bias"):
+        page.get_by_test_id("add-fault-select").select_option(fid)
+        page.get_by_role("button", name="Add fault").click()
+    gain = page.get_by_test_id("fault-1").locator("input[data-param=gain]")
+    gain.fill("5")  # out of range: validated as you type
+    page.get_by_test_id("fault-1").get_by_text("above the maximum").wait_for()
+    assert page.get_by_test_id("save-start").is_disabled()
+    gain.fill("0.7")
+    assert page.get_by_test_id("run-count").inner_text().strip() == "4 runs"
+    page.get_by_test_id("server-check").filter(has_text="accepts").wait_for(timeout=10_000)
+    shot(page, "02-campaign-builder")
+    page.get_by_test_id("save-start").click()
+    page.wait_for_url(re.compile(r".*#/campaigns/\d+$"))
+    campaign_id = int(page.url.rsplit("/", 1)[-1])
+    assert wait_campaign_status(page, {"completed", "failed"}) == "completed"
+    page.get_by_test_id("runs").wait_for()
+    shot(page, "03-campaign-detail")
+
+    # -- live view: a copy of the campaign flown in real time ----------------------------------------------
+    page.get_by_role("link", name="Edit a copy").click()
+    page.locator("input[name=name]").wait_for()
+    page.wait_for_function("document.querySelector('input[name=name]').value.includes('(copy)')")
+    page.locator("select[name=pacing]").select_option("realtime")
+    page.get_by_test_id("server-check").filter(has_text="accepts").wait_for(timeout=10_000)
+    page.get_by_test_id("save-start").click()
+    page.wait_for_url(re.compile(r".*#/campaigns/\d+$"))
+    live_campaign = int(page.url.rsplit("/", 1)[-1])
+    assert live_campaign != campaign_id
+    page.get_by_role("link", name="live").first.wait_for(timeout=60_000)
+    page.get_by_role("link", name="live").first.click()
+    pfd = page.get_by_test_id("pfd")
+    page.wait_for_function("document.querySelector('[data-testid=pfd]')?.dataset.t !== undefined", timeout=60_000)
+    t1 = float(pfd.get_attribute("data-t"))
+    pts1 = int(page.get_by_test_id("chart-roll").get_attribute("data-points"))
+    roll1 = pfd.get_attribute("data-roll")
+    time.sleep(3)
+    t2 = float(pfd.get_attribute("data-t"))
+    pts2 = int(page.get_by_test_id("chart-roll").get_attribute("data-points"))
+    roll2 = pfd.get_attribute("data-roll")
+    assert t2 > t1 + 1.5, (t1, t2)  # the attitude display follows the stream
+    assert pts2 > pts1, (pts1, pts2)  # and so do the strip charts
+    assert roll1 != roll2 or pfd.get_attribute("data-pitch") is not None
+    assert page.get_by_test_id("stream-state").inner_text().startswith("stream: open")
+    assert page.locator(".charts canvas").count() >= 6
+    assert int(page.get_by_test_id("trajectory").get_attribute("data-points")) > 10
+    page.get_by_role("button", name="show").click()  # the 3D view: embedded or a clear message
+    page.locator("[data-testid=viewer-frame], [data-testid=viewer-off]").first.wait_for(timeout=10_000)
+    shot(page, "04-live-view", full_page=True)
+    # stop the real-time copy
+    page.goto(f"{base}/#/campaigns/{live_campaign}")
+    page.get_by_role("button", name="Cancel").click()
+    wait_campaign_status(page, {"cancelled"}, 60)
+
+    # -- run analysis of a fault run -----------------------------------------------------------------------
+    tok = api_token(base)
+    runs = httpx.get(
+        f"{base}/api/v1/runs",
+        params={"campaign_id": campaign_id, "fault_id": "gps.spoofing"},
+        headers={"Authorization": f"Bearer {tok}"},
+    ).json()["items"]
+    run_id = runs[0]["id"]
+    page.goto(f"{base}/#/runs/{run_id}")
+    page.get_by_test_id("analysis-charts").wait_for(timeout=30_000)
+    page.wait_for_function("document.querySelectorAll('[data-testid=analysis-charts] canvas').length >= 7")
+    assert "miss distance" in page.get_by_test_id("assessment").inner_text()
+    assert "fault_onset" in page.get_by_test_id("events").inner_text()
+    shot(page, "05-run-analysis")
+    with page.expect_download() as dl:
+        page.get_by_test_id("exports").get_by_role("button", name="csv").click()
+    d = dl.value
+    assert d.suggested_filename == f"run_{run_id}.csv"
+    out = tmp_path / d.suggested_filename
+    d.save_as(out)
+    head = out.read_text().splitlines()
+    assert len(head) > 100 and "roll_rad" in "\n".join(head[:30])
+
+    # -- campaign report: matrix, a cell's runs, print layout ----------------------------------------------
+    page.goto(f"{base}/#/campaigns/{campaign_id}/report")
+    matrix = page.get_by_test_id("matrix")
+    matrix.wait_for()
+    cells = matrix.locator("button.cell")
+    assert cells.count() == 3
+    assert all(cells.nth(i).get_attribute("data-outcome") for i in range(3))
+    cells.first.click()
+    page.get_by_test_id("cell-detail").get_by_role("link").first.wait_for()
+    shot(page, "06-campaign-report")
+    page.emulate_media(media="print")
+    shot(page, "07-campaign-report-print")
+    page.emulate_media(media="screen")
+    page.get_by_test_id("cell-detail").get_by_role("link").first.click()
+    page.get_by_test_id("assessment").wait_for()
+
+    # -- dashboard with history ----------------------------------------------------------------------------
+    page.goto(base + "/#/")
+    page.get_by_test_id("recent-runs").wait_for(timeout=15_000)
+    shot(page, "08-dashboard")
+
+
+def test_viewer_sees_no_controls(server: str, page: Any) -> None:
+    tok = api_token(server)
+    h = {"Authorization": f"Bearer {tok}"}
+    r = httpx.post(
+        f"{server}/api/v1/users",
+        json={"username": "watcher", "password": "watcher-pass-123", "role": "viewer"},
+        headers=h,
+    )
+    assert r.status_code in (201, 409), r.text
+    page.goto(server + "/")
+    page.get_by_label("User name").fill("watcher")
+    page.get_by_label("Password").fill("watcher-pass-123")
+    page.get_by_role("button", name="Sign in").click()
+    page.get_by_test_id("who").wait_for()
+    assert "viewer" in page.get_by_test_id("who").inner_text()
+    page.get_by_role("link", name="Campaigns", exact=True).click()
+    page.get_by_role("heading", name="Campaigns", exact=True).wait_for()
+    assert page.get_by_role("link", name="New campaign").count() == 0
+    page.goto(server + "/#/campaigns/new")
+    page.get_by_text("cannot create campaigns").wait_for()
