@@ -181,3 +181,18 @@ def test_viewer_sees_no_controls(server: str, page: Any) -> None:
     assert page.get_by_role("link", name="New campaign").count() == 0
     page.goto(server + "/#/campaigns/new")
     page.get_by_text("cannot create campaigns").wait_for()
+
+
+def test_reference_campaign_from_the_builder(server: str, page: Any) -> None:
+    """A new operator's path: one click fills the reference campaign; the server accepts it as it is."""
+    sign_in(page, server)
+    page.goto(server + "/#/campaigns/new")
+    page.get_by_test_id("load-reference").click()
+    n_faults = len(httpx.get(f"{server}/api/v1/faults", headers={"Authorization": f"Bearer {api_token(server)}"}).json())
+    expected = f"{2 * n_faults + 1} runs"
+    page.wait_for_function(
+        "want => document.querySelector('[data-testid=run-count]').innerText.trim() === want", arg=expected
+    )
+    page.get_by_test_id("server-check").wait_for(timeout=15_000)
+    assert page.get_by_test_id("server-check").inner_text().startswith("✓")
+    shot(page, "10-builder-reference")

@@ -1,5 +1,15 @@
 import { describe, expect, it } from "vitest";
-import { type CatalogFault, checkParam, countRuns, emptyState, fromSpec, newFaultLine, toSpec, validate } from "./builder";
+import {
+  type CatalogFault,
+  checkParam,
+  countRuns,
+  emptyState,
+  fromSpec,
+  newFaultLine,
+  referenceState,
+  toSpec,
+  validate,
+} from "./builder";
 
 const catalog: CatalogFault[] = [
   {
@@ -103,5 +113,18 @@ describe("campaign builder", () => {
     expect(spec.execution).toEqual({ pacing: "realtime" });
     const back = toSpec(fromSpec(spec), catalog);
     expect(back).toEqual(spec);
+  });
+});
+
+describe("referenceState", () => {
+  it("holds every catalog fault at its defaults in level and glide, with a baseline", () => {
+    const s = referenceState(catalog);
+    expect(s.faults.map((f) => f.id)).toEqual(catalog.map((f) => f.id));
+    expect(s.phases).toEqual(["level", "glide"]);
+    expect(s.mission).toBe("reference");
+    expect(validate(s, catalog)).toEqual({});
+    expect(countRuns(s)).toBe(catalog.length * 2 + 1);
+    const spec = toSpec(s, catalog) as { faults: Array<{ params?: Record<string, unknown> }> };
+    expect(spec.faults.every((f) => !f.params || Object.keys(f.params).length === 0)).toBe(true);
   });
 });

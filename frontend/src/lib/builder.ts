@@ -110,6 +110,19 @@ export function newFaultLine(id: string): FaultLine {
   };
 }
 
+/** The reference campaign (SPEC): every catalog fault at its reference injection, level and glide, baselines. */
+export function referenceState(catalog: CatalogFault[]): BuilderState {
+  return {
+    ...emptyState(),
+    name: "reference",
+    description: "every catalog fault at its reference injection, in the level and glide phases",
+    mission: "reference",
+    seed: "0",
+    phases: ["level", "glide"],
+    faults: catalog.map((f) => newFaultLine(f.id)),
+  };
+}
+
 /** Parse a number typed in a field; NaN when not a number, null when blank. */
 export function parseNum(text: string): number | null {
   const t = text.trim();

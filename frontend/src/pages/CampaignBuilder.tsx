@@ -16,6 +16,7 @@ import {
   emptyState,
   fromSpec,
   newFaultLine,
+  referenceState,
   toSpec,
   validate,
 } from "../lib/builder";
@@ -423,6 +424,14 @@ export default function CampaignBuilder() {
               }}
             >
               Add fault
+            </button>
+            <button
+              type="button"
+              onClick={() => setS(referenceState(cat))}
+              title="every catalog fault at its reference injection, level and glide phases, with baselines"
+              data-testid="load-reference"
+            >
+              Reference campaign
             </button>
           </>
         }
