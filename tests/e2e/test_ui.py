@@ -188,7 +188,8 @@ def test_reference_campaign_from_the_builder(server: str, page: Any) -> None:
     sign_in(page, server)
     page.goto(server + "/#/campaigns/new")
     page.get_by_test_id("load-reference").click()
-    n_faults = len(httpx.get(f"{server}/api/v1/faults", headers={"Authorization": f"Bearer {api_token(server)}"}).json())
+    auth = {"Authorization": f"Bearer {api_token(server)}"}
+    n_faults = len(httpx.get(f"{server}/api/v1/faults", headers=auth).json())
     expected = f"{2 * n_faults + 1} runs"
     page.wait_for_function(
         "want => document.querySelector('[data-testid=run-count]').innerText.trim() === want", arg=expected
