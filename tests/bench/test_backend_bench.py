@@ -65,6 +65,7 @@ def _env(monkeypatch: pytest.MonkeyPatch, url: str, **extra: str) -> None:
     monkeypatch.setenv("UAVSIM_ADMIN_PASSWORD", "bench-admin-pass")
     monkeypatch.setenv("UAVSIM_SECRET_KEY", "bench-secret-key-0123456789-abcdefghij")
     monkeypatch.setenv("UAVSIM_REAPER_INTERVAL_S", "0")
+    monkeypatch.setenv("UAVSIM_VISER_PORT", "0")
     for k, v in extra.items():
         monkeypatch.setenv(f"UAVSIM_{k}", v)
     reset_caches()
