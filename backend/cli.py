@@ -43,7 +43,9 @@ def _reset() -> None:
     reset_caches()
 
 
-def _celery_argv(*, queue: str, concurrency: int, name: str, loglevel: str = "WARNING") -> list[str]:
+def _celery_argv(
+    *, queue: str, concurrency: int, name: str, loglevel: str = "WARNING", pool: str = "prefork"
+) -> list[str]:
     return [
         "worker",
         "-Q",
@@ -51,7 +53,7 @@ def _celery_argv(*, queue: str, concurrency: int, name: str, loglevel: str = "WA
         "--concurrency",
         str(concurrency),
         "--pool",
-        "prefork",
+        pool,
         "-n",
         name,
         "--loglevel",
@@ -117,8 +119,35 @@ def worker(
     concurrency: Annotated[int, typer.Option("--concurrency", "-c", min=1, help="runs in parallel")] = 1,
     name: Annotated[str | None, typer.Option(help="worker name (default: <queue>-<pid>@host)")] = None,
     loglevel: Annotated[str, typer.Option(help="Celery log level")] = "INFO",
+    bench: Annotated[
+        str | None,
+        typer.Option(help="a BenchSpec file: fly runs of queue hil.<bench name> through this bench's link"),
+    ] = None,
+    spawn_fcc: Annotated[
+        bool, typer.Option("--spawn-fcc", help="with --bench: start (and restart before each run) `uavsim fcc`")
+    ] = False,
 ) -> None:
-    """A simulation worker consuming runs from the broker (Redis in production: UAVSIM_REDIS_URL)."""
+    """A simulation worker consuming runs from the broker (Redis in production: UAVSIM_REDIS_URL).
+
+    With --bench the worker is the bench's HIL worker: one process (Celery solo pool, concurrency 1)
+    consuming only hil.<bench>, registered with its link and its link state.
+    """
+    pool = "prefork"
+    if bench is not None:
+        from sim_worker.campaign.load import SpecError
+        from sim_worker.hil.bench import load_bench
+
+        try:
+            bspec = load_bench(bench)
+        except (SpecError, ValueError, OSError) as exc:
+            raise _err(f"--bench {bench}: {exc}", EXIT_BAD_INPUT) from None
+        if queue not in ("sitl", bspec.queue):
+            raise _err(f"--queue {queue}: bench {bspec.name!r} consumes {bspec.queue}", EXIT_BAD_INPUT)
+        queue, concurrency, pool = bspec.queue, 1, "solo"
+        os.environ["UAVSIM_WORKER_BENCH_FILE"] = str(Path(bench).resolve())
+        os.environ["UAVSIM_WORKER_SPAWN_FCC"] = "true" if spawn_fcc else "false"
+    elif spawn_fcc:
+        raise _err("--spawn-fcc: needs --bench", EXIT_BAD_INPUT)
     if queue != "sitl" and not queue.startswith("hil."):
         raise _err(f"--queue: expected sitl or hil.<bench>, got {queue!r}", EXIT_BAD_INPUT)
     if queue.startswith("hil."):
@@ -127,8 +156,15 @@ def worker(
     _reset()
     from backend.worker.celery_app import celery_app
 
+    if bench is not None:
+        from backend.worker.bench import current
+
+        try:
+            current()  # open the listener now: a busy port is an error at start, not at the first run
+        except OSError as exc:
+            raise _err(f"--bench {bench}: {exc}", EXIT_BAD_INPUT) from None
     argv = _celery_argv(
-        queue=queue, concurrency=concurrency, name=name or f"{queue}-{os.getpid()}@%h", loglevel=loglevel
+        queue=queue, concurrency=concurrency, name=name or f"{queue}-{os.getpid()}@%h", loglevel=loglevel, pool=pool
     )
     celery_app.worker_main(argv)
 

@@ -3,7 +3,7 @@
 from backend.auth.models import ApiToken, User
 from backend.campaigns.models import Campaign
 from backend.core.db import Base
-from backend.runs.models import Run, RunEvent, RunSeries
+from backend.runs.models import Run, RunEvent, RunSeries, RunTlog
 from backend.workers.models import Worker
 
-__all__ = ["ApiToken", "Base", "Campaign", "Run", "RunEvent", "RunSeries", "User", "Worker"]
+__all__ = ["ApiToken", "Base", "Campaign", "Run", "RunEvent", "RunSeries", "RunTlog", "User", "Worker"]

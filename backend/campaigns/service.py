@@ -31,12 +31,33 @@ def validate_spec(*, data: Any) -> Any:
         raise _spec_error(exc) from None
 
 
-def create_campaign(*, session: Session, data: Any, queue: str = "sitl", user: User | None = None) -> Campaign:
+def bench_queue(*, session: Session, spec: Any, queue: str, check_served: bool = True) -> str:
+    """The queue of a campaign: `hil.<bench>` when its spec names a bench (refused when no live worker
+    serves that bench, or when `queue` names another one), else `queue`."""
+    bench = getattr(spec, "bench", None)
+    if bench is None:
+        return queue
+    if queue not in ("sitl", f"hil.{bench}"):
+        raise BadRequest("bench", f"the spec names bench {bench!r} (queue hil.{bench}) but queue {queue} was asked")
+    if check_served:
+        from backend.workers.service import bench_served
+
+        if not bench_served(session=session, bench=bench):
+            raise BadRequest(
+                "bench", f"no live worker serves bench {bench!r} (start one: uavsim worker --bench BENCH.yaml)"
+            )
+    return f"hil.{bench}"
+
+
+def create_campaign(
+    *, session: Session, data: Any, queue: str = "sitl", user: User | None = None, check_bench: bool = True
+) -> Campaign:
     """Validate `data`, expand it into runs and store both (status draft)."""
     from sim_worker.campaign.expand import expand_campaign
     from sim_worker.campaign.load import SpecError
 
     spec = validate_spec(data=data)
+    queue = bench_queue(session=session, spec=spec, queue=queue, check_served=check_bench)
     try:
         planned = expand_campaign(spec)
     except SpecError as exc:
@@ -216,7 +237,7 @@ def cancel_campaign(*, session: Session, campaign: Campaign, reason: str) -> Cam
 
 def clone_campaign(*, session: Session, campaign: Campaign, user: User | None) -> Campaign:
     """A new draft campaign from the same spec."""
-    clone = create_campaign(session=session, data=campaign.spec, queue=campaign.queue, user=user)
+    clone = create_campaign(session=session, data=campaign.spec, queue=campaign.queue, user=user, check_bench=False)
     clone.cloned_from_id = campaign.id
     return clone
 

@@ -36,6 +36,10 @@ class Settings(BaseSettings):
     CORS_ORIGINS: str = ""
     WORKER_KIND: Literal["sitl", "hil"] = "sitl"
     WORKER_BENCH: str = ""
+    # A HIL worker wired to a bench: its BenchSpec file (`uavsim worker --bench`), and whether the worker
+    # itself starts (and restarts before each run) the virtual flight computer `uavsim fcc` against it.
+    WORKER_BENCH_FILE: str = ""
+    WORKER_SPAWN_FCC: bool = False
     # The viser 3D view, started by the API process; 0 turns it off (tests, API-only replicas).
     VISER_PORT: int = 8081
 

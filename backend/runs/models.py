@@ -95,6 +95,8 @@ class Run(Base):
     peak_rate_radps: Mapped[float | None] = mapped_column(Float, nullable=True)
     detection_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
     mode_changes: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    # what the engine reports beside the series, e.g. the paced-mode jitter figures and `overrun_flag`
+    extra: Mapped[dict[str, Any] | None] = mapped_column(JSONType, nullable=True)
 
 
 class RunEvent(Base):
@@ -124,4 +126,15 @@ class RunSeries(Base):
     n: Mapped[int] = mapped_column(Integer)
     vmin: Mapped[float | None] = mapped_column(Float, nullable=True)
     vmax: Mapped[float | None] = mapped_column(Float, nullable=True)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+
+
+class RunTlog(Base):
+    """The MAVLink traffic of a HIL run (simulator <-> flight computer) as a `.tlog`, zstd-compressed."""
+
+    __tablename__ = "run_tlogs"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), unique=True)
+    size: Mapped[int] = mapped_column(Integer)  # bytes of the .tlog, uncompressed
+    codec: Mapped[str] = mapped_column(String(20), default="zstd")
     data: Mapped[bytes] = mapped_column(LargeBinary)

@@ -51,6 +51,8 @@ class RunDetail(RunOut):
     spec: dict[str, Any]
     events: list[EventOut]
     channels: list[str]
+    extra: dict[str, Any] | None = None
+    tlog_bytes: int | None = None
 
 
 class RunPage(BaseModel):

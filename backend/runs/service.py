@@ -7,7 +7,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.core.errors import NotFound
-from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries
+from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries, RunTlog
 from backend.timeseries import service as ts
 
 
@@ -95,6 +95,31 @@ def store_result(
                 data=dict(ev.get("data") or {}),
             )
         )
+
+
+def store_tlog(*, session: Session, run: Run, data: bytes) -> None:
+    """Keep a HIL run's `.tlog` (replacing one from an earlier attempt)."""
+    import zstandard
+
+    session.query(RunTlog).filter(RunTlog.run_id == run.id).delete()
+    session.add(
+        RunTlog(run_id=run.id, size=len(data), codec="zstd", data=zstandard.ZstdCompressor(level=3).compress(data))
+    )
+
+
+def tlog_size(*, session: Session, run_id: int) -> int | None:
+    """Bytes of the run's `.tlog`, None when it has none."""
+    return session.scalar(select(RunTlog.size).where(RunTlog.run_id == run_id))
+
+
+def load_tlog(*, session: Session, run_id: int) -> bytes | None:
+    """The run's `.tlog` bytes, None when it has none."""
+    row = session.scalar(select(RunTlog).where(RunTlog.run_id == run_id))
+    if row is None:
+        return None
+    import zstandard
+
+    return zstandard.ZstdDecompressor().decompress(row.data, max_output_size=max(row.size, 1))
 
 
 def set_assessment(*, session: Session, run: Run, outcome: str, metrics: dict[str, Any]) -> None:

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
 from backend.api.deps import CurrentUser, SessionDep
-from backend.core.errors import BadRequest
+from backend.core.errors import APIError, BadRequest
 from backend.runs import service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import Run, RunStatus
@@ -70,6 +70,26 @@ def get_run(session: SessionDep, _: CurrentUser, run_id: int) -> RunDetail:
         spec=run.spec,
         events=[EventOut.model_validate(e) for e in service.events_of(session=session, run_id=run_id)],
         channels=service.channel_names(session=session, run_id=run_id),
+        extra=run.extra,
+        tlog_bytes=service.tlog_size(session=session, run_id=run_id),
+    )
+
+
+@router.get(
+    "/{run_id}/tlog",
+    response_class=Response,
+    responses={200: {"content": {"application/octet-stream": {}}, "description": "the run's .tlog"}},
+)
+def get_tlog(session: SessionDep, _: CurrentUser, run_id: int) -> Response:
+    """A HIL run's MAVLink traffic (simulator <-> flight computer) as a `.tlog` (pymavlink, MAVExplorer, QGC)."""
+    run = service.get_run(session=session, run_id=run_id)
+    data = service.load_tlog(session=session, run_id=run.id)
+    if data is None:
+        raise APIError(404, f"run {run.id} has no tlog (only runs flown on a HIL bench keep one)", field="tlog")
+    return Response(
+        data,
+        media_type="application/octet-stream",
+        headers={"Content-Disposition": f'attachment; filename="run_{run.id}.tlog"'},
     )
 
 

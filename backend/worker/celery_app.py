@@ -4,6 +4,7 @@ Job state lives in the database, not in a result backend. Tasks are acknowledged
 process, and a task whose worker process dies is rejected back onto the queue (`task_reject_on_worker_lost`).
 """
 
+import contextlib
 import logging
 import os
 import socket
@@ -54,12 +55,14 @@ _state: dict[str, str] = {}
 
 
 def _heartbeat_loop(name: str, interval: float) -> None:
+    from backend.worker.bench import current
     from backend.workers.service import heartbeat
 
     while not _stop.wait(interval):
         try:
+            host = current()
             with session_scope() as s:
-                heartbeat(session=s, name=name)
+                heartbeat(session=s, name=name, link_state=host.link_state() if host is not None else None)
         except Exception as exc:
             log.warning("heartbeat failed: %s", exc)
 
@@ -79,15 +82,19 @@ def _register(sender: Any = None, **_: Any) -> None:
     name = str(getattr(sender, "hostname", None) or f"worker@{socket.gethostname()}-{os.getpid()}")
     _state["name"] = name
     concurrency = int(getattr(getattr(sender, "controller", None), "concurrency", 1) or 1)
+    from backend.worker.bench import current
+
+    host = current()  # a bench worker opens its bench (listener, MAVLink out) here, in its only process
     with session_scope() as s:
         register(
             session=s,
             name=name,
-            kind=settings.WORKER_KIND,
-            bench=settings.WORKER_BENCH or None,
+            kind="hil" if host is not None else settings.WORKER_KIND,
+            bench=host.name if host is not None else settings.WORKER_BENCH or None,
             hostname=socket.gethostname(),
             pid=os.getpid(),
             concurrency=concurrency,
+            link=host.info() if host is not None else None,
         )
     threading.Thread(
         target=_heartbeat_loop, args=(name, settings.HEARTBEAT_INTERVAL_S), daemon=True, name="heartbeat"
@@ -101,6 +108,10 @@ def _unregister(**_: Any) -> None:
     from backend.workers.service import mark_offline
 
     _stop.set()
+    from backend.worker.bench import close_bench
+
+    with contextlib.suppress(Exception):
+        close_bench()
     name = _state.get("name")
     if name:
         try:

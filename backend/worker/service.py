@@ -5,9 +5,11 @@ the run tables, see docs/deploy.md); live frames go over Redis (production) or H
 """
 
 import logging
+import tempfile
 import time
 import traceback
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy import select
@@ -20,6 +22,7 @@ from backend.live.publisher import LivePublisher
 from backend.runs import service as run_service
 from backend.runs.models import FINAL_RUN, Run, RunStatus
 from backend.timeseries import service as ts
+from backend.worker import bench as bench_host
 from backend.workers import service as worker_service
 from backend.workers.service import fail_run
 from sim_worker.engine.result import RunResult
@@ -28,6 +31,7 @@ from sim_worker.specs.run import RunSpec
 
 log = logging.getLogger("uavsim.worker")
 FINAL = {s.value for s in FINAL_RUN}
+LINK_LOST = "link_lost"
 
 
 def load_result(*, run_id: int) -> RunResult | None:
@@ -121,6 +125,7 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
     from sim_worker.engine.run import run_flight
 
     spec = RunSpec.model_validate(raw_spec)
+    bench = bench_host.current()  # a HIL worker: the run flies through its bench's link
     publisher = LivePublisher(settings=settings, run_id=run_id)
     wall0 = time.perf_counter()
     status = RunStatus.completed.value
@@ -128,24 +133,41 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
     outcome: str | None = None
     metrics: dict[str, Any] | None = None
     result: RunResult | None = None
-    try:
-        result = run_flight(
-            spec,
-            on_frame=publisher.frame,
-            frame_rate_hz=settings.LIVE_FRAME_RATE_HZ,
-            should_stop=_stopper(run_id),
-        )
-        for ev in result.events:
-            publisher.put({"type": "event", "run_id": run_id, **ev.model_dump(mode="json")})
-        with new_session() as s:
-            baseline_id = s.scalar(select(Run.baseline_run_id).where(Run.id == run_id))
-        baseline = load_result(run_id=baseline_id) if baseline_id else None
-        o, m = assess_run(run=result, baseline=baseline, mission=spec.mission)
-        outcome, metrics = str(o), m.model_dump(mode="json")
-    except Exception as exc:
-        log.exception("run %s failed", run_id)
-        status, outcome = RunStatus.failed.value, "error"
-        error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=5)}"
+    flown: RunSpec | None = None
+    tlog: bytes | None = None
+    with tempfile.TemporaryDirectory(prefix="uavsim-tlog-") as tmp:
+        tlog_path = Path(tmp) / f"run-{run_id}.tlog"
+        try:
+            kwargs: dict[str, Any] = {
+                "frame_rate_hz": settings.LIVE_FRAME_RATE_HZ,
+                "should_stop": _stopper(run_id),
+            }
+            if bench is None:
+                result = run_flight(spec, on_frame=publisher.frame, **kwargs)
+            else:
+                flown, result = bench.run(spec, tlog_path=tlog_path, fly=run_flight, on_frame=publisher.frame, **kwargs)
+                spec = flown
+            for ev in result.events:
+                publisher.put({"type": "event", "run_id": run_id, **ev.model_dump(mode="json")})
+            if result.end_reason == LINK_LOST:
+                # the flight computer went away: the data up to the loss is kept, the run is not assessed
+                status, outcome = RunStatus.failed.value, "error"
+                lost = next((e for e in result.events if e.kind == "link"), None)
+                error = f"flight-computer link lost at t={result.end_time_s:.2f} s" + (
+                    f": {lost.reason}" if lost is not None and lost.reason else ""
+                )
+            else:
+                with new_session() as s:
+                    baseline_id = s.scalar(select(Run.baseline_run_id).where(Run.id == run_id))
+                baseline = load_result(run_id=baseline_id) if baseline_id else None
+                o, m = assess_run(run=result, baseline=baseline, mission=spec.mission)
+                outcome, metrics = str(o), m.model_dump(mode="json")
+        except Exception as exc:
+            log.exception("run %s failed", run_id)
+            status, outcome = RunStatus.failed.value, "error"
+            error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=5)}"
+        if tlog_path.exists() and tlog_path.stat().st_size:
+            tlog = tlog_path.read_bytes()
     wall = time.perf_counter() - wall0
     with session_scope() as s:
         run = s.get(Run, run_id)
@@ -160,6 +182,11 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
                 events=[e.model_dump(mode="json") for e in result.events],
             )
             run.end_reason = result.end_reason
+            run.extra = dict(result.extra) or None
+        if flown is not None:
+            run.spec = flown.model_dump(mode="json")  # as the bench flew it (its execution settings)
+        if tlog is not None:
+            run_service.store_tlog(session=s, run=run, data=tlog)
         if run.status == RunStatus.cancelled.value:
             status = RunStatus.cancelled.value
         else:

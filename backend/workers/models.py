@@ -25,3 +25,8 @@ class Worker(Base):
     current_run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"), nullable=True)
     started_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
     last_heartbeat: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow, index=True)
+    # HIL workers wired to a bench (`uavsim worker --bench`): the link and its state, refreshed by heartbeats
+    protocol: Mapped[str | None] = mapped_column(String(30), nullable=True)
+    endpoint: Mapped[str | None] = mapped_column(String(200), nullable=True)
+    link_state: Mapped[str | None] = mapped_column(String(20), nullable=True)  # connected | listening | lost
+    mavlink_out: Mapped[str | None] = mapped_column(String(300), nullable=True)

@@ -22,3 +22,7 @@ class WorkerOut(BaseModel):
     started_at: datetime
     last_heartbeat: datetime
     alive: bool = False
+    protocol: str | None = None
+    endpoint: str | None = None
+    link_state: str | None = None
+    mavlink_out: str | None = None

@@ -2,6 +2,7 @@
 
 import logging
 from datetime import timedelta
+from typing import Any
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -23,14 +24,25 @@ def queue_for(*, kind: str, bench: str | None) -> str:
 
 
 def register(
-    *, session: Session, name: str, kind: str, bench: str | None, hostname: str, pid: int, concurrency: int
+    *,
+    session: Session,
+    name: str,
+    kind: str,
+    bench: str | None,
+    hostname: str,
+    pid: int,
+    concurrency: int,
+    link: dict[str, Any] | None = None,
 ) -> Worker:
-    """Create or refresh the row of a starting worker."""
+    """Create or refresh the row of a starting worker (`link`: a bench's protocol, endpoint, state, MAVLink out)."""
     w = session.scalar(select(Worker).where(Worker.name == name))
     if w is None:
         w = Worker(name=name)
         session.add(w)
     w.kind, w.bench, w.queue = kind, bench, queue_for(kind=kind, bench=bench)
+    link = link or {}
+    w.protocol, w.endpoint = link.get("protocol"), link.get("endpoint")
+    w.link_state, w.mavlink_out = link.get("link_state"), link.get("mavlink_out")
     w.hostname, w.pid, w.concurrency = hostname, pid, concurrency
     w.status, w.current_run_id = "idle", None
     w.started_at = w.last_heartbeat = utcnow()
@@ -38,11 +50,13 @@ def register(
     return w
 
 
-def heartbeat(*, session: Session, name: str) -> None:
-    """Refresh a worker's heartbeat."""
+def heartbeat(*, session: Session, name: str, link_state: str | None = None) -> None:
+    """Refresh a worker's heartbeat (and a bench worker's link state)."""
     w = session.scalar(select(Worker).where(Worker.name == name))
     if w is not None:
         w.last_heartbeat = utcnow()
+        if link_state is not None:
+            w.link_state = link_state
         if w.status == "offline":
             w.status = "idle"
 
@@ -61,6 +75,11 @@ def mark_offline(*, session: Session, name: str) -> None:
     w = session.scalar(select(Worker).where(Worker.name == name))
     if w is not None:
         w.status, w.current_run_id = "offline", None
+
+
+def bench_served(*, session: Session, bench: str) -> bool:
+    """A live worker consumes `hil.<bench>`."""
+    return any(is_alive(w) for w in session.scalars(select(Worker).where(Worker.queue == f"hil.{bench}")))
 
 
 def is_alive(worker: Worker) -> bool:

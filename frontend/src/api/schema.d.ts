@@ -476,6 +476,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/runs/{run_id}/tlog": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tlog
+         * @description A HIL run's MAVLink traffic (simulator <-> flight computer) as a `.tlog` (pymavlink, MAVExplorer, QGC).
+         */
+        get: operations["get_tlog_api_v1_runs__run_id__tlog_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/users": {
         parameters: {
             query?: never;
@@ -907,6 +927,10 @@ export interface components {
             error: string | null;
             /** Events */
             events: components["schemas"]["EventOut"][];
+            /** Extra */
+            extra?: {
+                [key: string]: unknown;
+            } | null;
             /** Fault */
             fault: {
                 [key: string]: unknown;
@@ -945,6 +969,8 @@ export interface components {
             started_at: string | null;
             /** Status */
             status: string;
+            /** Tlog Bytes */
+            tlog_bytes?: number | null;
             /** Wall Time S */
             wall_time_s: number | null;
             /** Worker Name */
@@ -1162,6 +1188,8 @@ export interface components {
             concurrency: number;
             /** Current Run Id */
             current_run_id: number | null;
+            /** Endpoint */
+            endpoint?: string | null;
             /** Hostname */
             hostname: string;
             /** Id */
@@ -1173,10 +1201,16 @@ export interface components {
              * Format: date-time
              */
             last_heartbeat: string;
+            /** Link State */
+            link_state?: string | null;
+            /** Mavlink Out */
+            mavlink_out?: string | null;
             /** Name */
             name: string;
             /** Pid */
             pid: number;
+            /** Protocol */
+            protocol?: string | null;
             /** Queue */
             queue: string;
             /**
@@ -1986,6 +2020,37 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["TimeseriesOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_tlog_api_v1_runs__run_id__tlog_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the run's .tlog */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/octet-stream": unknown;
                 };
             };
             /** @description Validation Error */

@@ -63,7 +63,7 @@ export default function Dashboard() {
                   <tr key={w.id}>
                     <td>{w.name}</td>
                     <td>{w.kind}</td>
-                    <td>{w.bench ?? "—"}</td>
+                    <td>{w.bench ? `${w.bench}${w.link_state ? ` · link ${w.link_state}` : ""}` : "—"}</td>
                     <td>
                       <StatusBadge status={w.alive ? w.status : "offline"} />
                     </td>
