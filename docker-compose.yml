@@ -33,6 +33,7 @@ services:
     command: ["sh", "-c", "alembic upgrade head && uavsim serve --host 0.0.0.0 --port 8000 --workers 0 --no-migrate"]
     ports:
       - "8000:8000"
+      - "8081:8081"   # the viser 3D view the UI embeds (UAVSIM_VISER_PORT)
     volumes:
       - data:/app/data
     depends_on:
@@ -62,17 +63,14 @@ services:
     restart: unless-stopped
 
   ui:
-    image: nginx:1.27
-    volumes:
-      - ./frontend/dist:/usr/share/nginx/html:ro
-      - ./frontend/nginx.conf:/etc/nginx/conf.d/default.conf:ro
+    build: ./frontend
     ports:
       - "8080:80"
     depends_on:
       backend:
         condition: service_healthy
     healthcheck:
-      test: ["CMD", "curl", "-fsS", "http://127.0.0.1/"]
+      test: ["CMD-SHELL", "bash -c '</dev/tcp/127.0.0.1/80' || exit 1"]
       interval: 10s
       timeout: 3s
       retries: 10
