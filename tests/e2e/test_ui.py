@@ -110,6 +110,10 @@ def test_operator_flow(server: str, page: Any, tmp_path: Path) -> None:
     assert int(page.get_by_test_id("trajectory").get_attribute("data-points")) > 10
     page.get_by_role("button", name="show").click()  # the 3D view: embedded or a clear message
     page.locator("[data-testid=viewer-frame], [data-testid=viewer-off]").first.wait_for(timeout=10_000)
+    if page.get_by_test_id("viewer-frame").count():
+        # the viser client draws into a canvas once it has connected to its server
+        page.frame_locator("[data-testid=viewer-frame]").locator("canvas").first.wait_for(timeout=20_000)
+        time.sleep(1.0)
     shot(page, "04-live-view", full_page=True)
     # stop the real-time copy
     page.goto(f"{base}/#/campaigns/{live_campaign}")
