@@ -3,7 +3,7 @@
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, status
+from fastapi import Depends, HTTPException, Path, Query, status
 from fastapi.security import OAuth2PasswordBearer
 from sqlalchemy.orm import Session
 
@@ -32,6 +32,11 @@ def get_session() -> Iterator[Session]:
 # client already has its 2xx, so an immediate follow-up request could read the state from before the change
 # (and a failing commit would go unreported).
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
+
+# Ids are 32-bit positive integers on every database: a bigger number is a 422 naming the field, not a 500.
+MAX_ID = 2**31 - 1
+IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]
+OffsetQuery = Annotated[int, Query(ge=0, le=MAX_ID)]
 TokenDep = Annotated[str | None, Depends(oauth2_scheme)]
 
 _UNAUTHORIZED = HTTPException(

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends, HTTPException, status
 from fastapi.security import OAuth2PasswordRequestForm
 from sqlalchemy import select
 
-from backend.api.deps import AdminUser, CurrentUser, SessionDep
+from backend.api.deps import AdminUser, CurrentUser, IdPath, SessionDep
 from backend.auth import service
 from backend.auth.models import ApiToken, Role, User
 from backend.auth.schemas import ApiTokenCreate, ApiTokenOut, TokenOut, UserCreate, UserOut, UserUpdate
@@ -50,7 +50,7 @@ def create_token(session: SessionDep, user: CurrentUser, body: ApiTokenCreate) -
 
 
 @router.delete("/tokens/{token_id}", status_code=204)
-def revoke_token(session: SessionDep, user: CurrentUser, token_id: int) -> None:
+def revoke_token(session: SessionDep, user: CurrentUser, token_id: IdPath) -> None:
     """Revoke an API token."""
     service.revoke_api_token(session=session, user=user, token_id=token_id)
 
@@ -74,7 +74,7 @@ def create_user(session: SessionDep, _: AdminUser, body: UserCreate) -> User:
 
 
 @users_router.patch("/{user_id}", response_model=UserOut)
-def update_user(session: SessionDep, admin: AdminUser, user_id: int, body: UserUpdate) -> User:
+def update_user(session: SessionDep, admin: AdminUser, user_id: IdPath, body: UserUpdate) -> User:
     """Change a user's role, name, password or active flag (admin)."""
     user = session.get(User, user_id)
     if user is None:

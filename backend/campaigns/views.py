@@ -6,7 +6,7 @@ from fastapi import APIRouter, Body, Query
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
-from backend.api.deps import CurrentUser, OperatorUser, SessionDep
+from backend.api.deps import CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
 from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CancelBody, Progress
@@ -58,7 +58,7 @@ def list_campaigns(
     _: CurrentUser,
     status: CampaignStatus | None = None,
     q: Annotated[str | None, Query(max_length=200, description="name contains")] = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: OffsetQuery = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> CampaignPage:
     """Campaigns, newest first, filtered by status and name."""
@@ -69,13 +69,13 @@ def list_campaigns(
 
 
 @router.get("/{campaign_id}", response_model=CampaignDetail)
-def get_campaign(session: SessionDep, _: CurrentUser, campaign_id: int) -> CampaignOut:
+def get_campaign(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> CampaignOut:
     """A campaign with status, progress counts and spec."""
     return _out(session, service.get_campaign(session=session, campaign_id=campaign_id), detail=True)
 
 
 @router.post("/{campaign_id}/start", response_model=CampaignOut)
-def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: int) -> CampaignOut:
+def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath) -> CampaignOut:
     """Queue a draft campaign's runs."""
     c = service.start_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
     return _out(session, c)
@@ -83,7 +83,7 @@ def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: int) -> Ca
 
 @router.post("/{campaign_id}/cancel", response_model=CampaignOut)
 def cancel_campaign(
-    session: SessionDep, _: OperatorUser, campaign_id: int, body: CancelBody | None = None
+    session: SessionDep, _: OperatorUser, campaign_id: IdPath, body: CancelBody | None = None
 ) -> CampaignOut:
     """Cancel a campaign: queued and running runs are revoked and recorded as cancelled."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
@@ -92,7 +92,7 @@ def cancel_campaign(
 
 
 @router.post("/{campaign_id}/clone", response_model=CampaignDetail, status_code=201)
-def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: int) -> CampaignOut:
+def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: IdPath) -> CampaignOut:
     """A new draft from the same spec."""
     c = service.clone_campaign(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id), user=user
@@ -102,13 +102,13 @@ def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: int) ->
 
 
 @router.delete("/{campaign_id}", status_code=204)
-def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: int) -> None:
+def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath) -> None:
     """Delete a campaign that is not queued or running."""
     service.delete_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
 
 
 @router.get("/{campaign_id}/report")
-def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: int) -> dict[str, Any]:
+def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> dict[str, Any]:
     """The fault x phase -> outcome matrix, with the figures behind every cell."""
     return service.campaign_report(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id)
@@ -117,7 +117,7 @@ def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: int) -> di
 
 @router.get("/{campaign_id}/export")
 def export_campaign(
-    session: SessionDep, _: CurrentUser, campaign_id: int, format: ExportFormat = ExportFormat.csv
+    session: SessionDep, _: CurrentUser, campaign_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:
     """Every run's time series in one file (a run_id column, or one group per run), streamed."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)

@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect, status
 
-from backend.api.deps import WorkerAuth, user_from_token
+from backend.api.deps import IdPath, WorkerAuth, user_from_token
 from backend.core.db import new_session
 from backend.core.errors import BadRequest
 from backend.live.hub import get_hub
@@ -18,7 +18,7 @@ router = APIRouter(tags=["live"])
 
 
 @router.post("/ingest/runs/{run_id}/live", dependencies=[WorkerAuth], status_code=204)
-async def ingest(run_id: int, request: Request) -> None:
+async def ingest(run_id: IdPath, request: Request) -> None:
     """Workers push a batch of live messages (JSON list) of a running run."""
     try:
         batch = json.loads(await request.body())
@@ -39,7 +39,7 @@ def _authorised(token: str | None, run_id: int) -> tuple[bool, str | None]:
 
 
 @router.websocket("/ws/runs/{run_id}")
-async def run_stream(websocket: WebSocket, run_id: int) -> None:
+async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
     """Frames (≥ 25 Hz) and events of a running run; a late joiner first gets the recent past.
 
     Auth: `?token=<JWT or API token>` or an `Authorization: Bearer` header. Messages are JSON objects with

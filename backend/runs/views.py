@@ -7,7 +7,7 @@ import numpy as np
 from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
-from backend.api.deps import CurrentUser, SessionDep
+from backend.api.deps import MAX_ID, CurrentUser, IdPath, OffsetQuery, SessionDep
 from backend.core.errors import APIError, BadRequest
 from backend.runs import service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
@@ -38,12 +38,12 @@ def run_meta(run: Run) -> dict[str, Any]:
 def list_runs(
     session: SessionDep,
     _: CurrentUser,
-    campaign_id: int | None = None,
+    campaign_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
     fault_id: Annotated[str | None, Query(description="catalog id, or 'baseline'")] = None,
     phase: Phase | None = None,
     outcome: Outcome | None = None,
     status: RunStatus | None = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: OffsetQuery = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> RunPage:
     """Runs filtered by campaign, fault, phase, outcome, status; paginated."""
@@ -61,7 +61,7 @@ def list_runs(
 
 
 @router.get("/{run_id}", response_model=RunDetail)
-def get_run(session: SessionDep, _: CurrentUser, run_id: int) -> RunDetail:
+def get_run(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunDetail:
     """A run: spec, seed, status, worker, timings, events, outcome, metrics, stored channels."""
     run = service.get_run(session=session, run_id=run_id)
     base = RunOut.model_validate(run).model_dump()
@@ -80,7 +80,7 @@ def get_run(session: SessionDep, _: CurrentUser, run_id: int) -> RunDetail:
     response_class=Response,
     responses={200: {"content": {"application/octet-stream": {}}, "description": "the run's .tlog"}},
 )
-def get_tlog(session: SessionDep, _: CurrentUser, run_id: int) -> Response:
+def get_tlog(session: SessionDep, _: CurrentUser, run_id: IdPath) -> Response:
     """A HIL run's MAVLink traffic (simulator <-> flight computer) as a `.tlog` (pymavlink, MAVExplorer, QGC)."""
     run = service.get_run(session=session, run_id=run_id)
     data = service.load_tlog(session=session, run_id=run.id)
@@ -104,7 +104,7 @@ def _floats(a: np.ndarray) -> list[Any]:
 def get_timeseries(
     session: SessionDep,
     _: CurrentUser,
-    run_id: int,
+    run_id: IdPath,
     channels: Annotated[str | None, Query(description="comma-separated channel names; all when absent")] = None,
     t0: float | None = None,
     t1: float | None = None,
@@ -143,7 +143,7 @@ def get_timeseries(
 
 
 @router.get("/{run_id}/report")
-def get_report(session: SessionDep, _: CurrentUser, run_id: int) -> dict[str, Any]:
+def get_report(session: SessionDep, _: CurrentUser, run_id: IdPath) -> dict[str, Any]:
     """A run's damage report: outcome, metrics, baseline figures, events, channel stats."""
     run = service.get_run(session=session, run_id=run_id)
     return service.run_report(session=session, run=run)
@@ -151,7 +151,7 @@ def get_report(session: SessionDep, _: CurrentUser, run_id: int) -> dict[str, An
 
 @router.get("/{run_id}/export")
 def export_run(
-    session: SessionDep, _: CurrentUser, run_id: int, format: ExportFormat = ExportFormat.csv
+    session: SessionDep, _: CurrentUser, run_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:
     """The run's time series as a file (csv, parquet, hdf5, mat), streamed."""
     run = service.get_run(session=session, run_id=run_id)

@@ -7,7 +7,7 @@ Include with `api_router.include_router(backend.viewer.views.router)`; start the
 from fastapi import APIRouter
 from pydantic import BaseModel
 
-from backend.api.deps import CurrentUser
+from backend.api.deps import CurrentUser, IdPath
 from backend.viewer.service import get_viewer
 
 router = APIRouter(prefix="/viewer", tags=["viewer"])
@@ -36,7 +36,7 @@ def viewer_status(_: CurrentUser) -> ViewerStatus:
 
 
 @router.post("/runs/{run_id}", response_model=ViewerStatus)
-def viewer_show_run(_: CurrentUser, run_id: int) -> ViewerStatus:
+def viewer_show_run(_: CurrentUser, run_id: IdPath) -> ViewerStatus:
     """Show this run in the 3D viewer (live while it flies, else its stored path)."""
     v = get_viewer()
     if v is not None:

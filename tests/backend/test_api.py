@@ -104,6 +104,12 @@ def test_bad_query_parameters_name_the_field(client: Any, viewer: dict[str, str]
         ("/api/v1/runs?outcome=great", "outcome"),
         ("/api/v1/runs/abc", "run_id"),
         ("/api/v1/runs?campaign_id=x", "campaign_id"),
+        # ids beyond what a database integer holds: a 422, not an overflow deep in the driver (found by fuzzing)
+        ("/api/v1/runs/99999999999999999999", "run_id"),
+        ("/api/v1/campaigns/3000000000", "campaign_id"),
+        ("/api/v1/runs?campaign_id=99999999999999999999", "campaign_id"),
+        ("/api/v1/campaigns?offset=99999999999999999999", "offset"),
+        ("/api/v1/runs/0", "run_id"),
     ]:
         r = client.get(url, headers=viewer)
         assert r.status_code == 422, (url, r.text)
