@@ -65,8 +65,49 @@ def _loc_field(loc: tuple[Any, ...] | list[Any]) -> str:
     return out
 
 
+class RejectNul:
+    """ASGI middleware: a NUL character in the path or a query parameter is a 422 naming it.
+
+    No database stores NUL in text (PostgreSQL refuses it outright), so it is refused at the door, named,
+    instead of failing deep in the driver.
+    """
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] == "http":
+            field = _nul_field(scope)
+            if field:
+                resp = JSONResponse(_body(field, "must not contain NUL characters"), status_code=422)
+                await resp(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
+def _nul_field(scope: dict[str, Any]) -> str:
+    from urllib.parse import parse_qsl, unquote
+
+    if "\x00" in unquote(scope.get("path", "")):
+        return "path"
+    qs = scope.get("query_string", b"").decode("latin-1")
+    for name, value in parse_qsl(qs, keep_blank_values=True):
+        if "\x00" in name or "\x00" in value:
+            return name.replace("\x00", "") or "query"
+    return ""
+
+
 def install_error_handlers(app: FastAPI) -> None:
     """Register the handlers on `app`."""
+    from sqlalchemy.exc import DataError
+
+    app.add_middleware(RejectNul)
+
+    @app.exception_handler(DataError)
+    async def _data_error(_: Request, exc: DataError) -> JSONResponse:
+        # a value that passed validation but the database cannot store (e.g. NUL in a JSON string)
+        reason = str(exc.orig).splitlines()[0] if exc.orig is not None else "invalid value"
+        return JSONResponse(_body("body", f"a value cannot be stored: {reason}"), status_code=422)
 
     @app.exception_handler(APIError)
     async def _api_error(_: Request, exc: APIError) -> JSONResponse:

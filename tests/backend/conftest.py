@@ -26,7 +26,7 @@ def db_url(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFact
         yield url
         return
     if not pg_available():
-        pytest.skip("PostgreSQL not running (scripts/services.sh starts it)")
+        pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
     url = create_pg_database()
     try:
         upgrade(url)

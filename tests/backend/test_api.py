@@ -110,6 +110,7 @@ def test_bad_query_parameters_name_the_field(client: Any, viewer: dict[str, str]
         ("/api/v1/runs?campaign_id=99999999999999999999", "campaign_id"),
         ("/api/v1/campaigns?offset=99999999999999999999", "offset"),
         ("/api/v1/runs/0", "run_id"),
+        ("/api/v1/campaigns?q=a%00b", "q"),  # NUL: no database stores it (found by fuzzing)
     ]:
         r = client.get(url, headers=viewer)
         assert r.status_code == 422, (url, r.text)

@@ -168,11 +168,11 @@ class Service:
 def svc(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
     if request.param == "postgresql":
         if not pg_available():
-            pytest.skip("PostgreSQL not running (scripts/services.sh starts it)")
+            pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
         try:
             redis.Redis.from_url(REDIS_URL).ping()
         except Exception:
-            pytest.skip("Redis not running (scripts/services.sh starts it)")
+            pytest.fail("Redis not running: the tests need the real service (scripts/services.sh starts it)")
     s = Service(request.param, tmp_path_factory.mktemp(f"svc-{request.param}"))
     try:
         yield s

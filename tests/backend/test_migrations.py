@@ -19,7 +19,7 @@ def empty_url(request: pytest.FixtureRequest, tmp_path: Path):  # type: ignore[n
         yield f"sqlite:///{tmp_path}/m.db"
         return
     if not pg_available():
-        pytest.skip("PostgreSQL not running")
+        pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
     url = create_pg_database()
     yield url
     drop_pg_database(url)

@@ -41,7 +41,7 @@ def pg_url() -> Any:
     try:
         psycopg.connect(PG_ADMIN, connect_timeout=2).close()
     except Exception:
-        pytest.skip("PostgreSQL not running")
+        pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
     name = f"uavsim_bench_{uuid.uuid4().hex[:8]}"
     with psycopg.connect(PG_ADMIN, autocommit=True) as c:
         c.execute(f'CREATE DATABASE "{name}"')
@@ -157,7 +157,7 @@ def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> Non
     try:
         redis.Redis.from_url(REDIS).ping()
     except Exception:
-        pytest.skip("Redis not running")
+        pytest.fail("Redis not running: the tests need the real service (scripts/services.sh starts it)")
     port = _free_port()
     _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/14", API_URL=f"http://127.0.0.1:{port}")
     redis.Redis.from_url(f"{REDIS}/14").flushdb()
@@ -297,7 +297,7 @@ def test_platform_campaign_throughput_1_vs_2_workers(
     try:
         redis.Redis.from_url(REDIS).ping()
     except Exception:
-        pytest.skip("Redis not running")
+        pytest.fail("Redis not running: the tests need the real service (scripts/services.sh starts it)")
     _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/13", HEARTBEAT_INTERVAL_S="1")
     env = {k: v for k, v in os.environ.items()}
     tag = uuid.uuid4().hex[:6]
