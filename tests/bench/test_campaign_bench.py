@@ -18,9 +18,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.mark.bench
 def test_campaign_throughput_1_vs_2_workers(tmp_path: Path) -> None:
-    spec = load_campaign(ROOT / "examples" / "smoke.yaml").model_copy(update={"repetitions": 2})
+    spec = load_campaign(ROOT / "examples" / "smoke.yaml").model_copy(update={"repetitions": 4})
     plan = expand_campaign(spec)
-    assert len(plan) == 8  # 2 baselines + 3 faults x 1 phase x 2 repetitions: even, splits over 2 cores
+    assert len(plan) == 16  # 4 baselines + 3 faults x 1 phase x 4 repetitions: enough runs to even out the tail
 
     # warm-up: start the forkserver (it imports the engine once) so neither timing pays for it
     run_campaign(spec=spec, out_dir=tmp_path / "warm", workers=1, progress=False, planned=plan[:1])
