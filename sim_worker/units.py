@@ -47,6 +47,7 @@ ISA_T0_K = 288.15
 ISA_LAPSE_KPM = 0.0065
 ISA_R = 287.05287
 ISA_EXP = G0_MPS2 / (ISA_R * ISA_LAPSE_KPM)
+ISA_RHO0_KGPM3 = ISA_P0_PA / (ISA_R * ISA_T0_K)  # sea-level density: the indicated-airspeed convention
 
 # Mean earth radius for the small-area flat-earth conversions of the flight computer.
 EARTH_RADIUS_M = 6_371_000.0
@@ -74,6 +75,22 @@ def alt_m_from_pressure_pa(p_pa: float) -> float:
     return ISA_T0_K / ISA_LAPSE_KPM * (1.0 - (p_pa / ISA_P0_PA) ** (1.0 / ISA_EXP))
 
 
+def isa_density_kgpm3(alt_m: float) -> float:
+    """ISA air density at a pressure altitude (troposphere)."""
+    return ISA_RHO0_KGPM3 * (1.0 - ISA_LAPSE_KPM * alt_m / ISA_T0_K) ** (ISA_EXP - 1.0)
+
+
+def ias_mps_from_diff_pressure(diff_pressure_hpa: float) -> float:
+    """Signed indicated airspeed from pitot differential pressure (incompressible, ISA sea-level density)."""
+    q = diff_pressure_hpa * HPA_TO_PA
+    return math.copysign(math.sqrt(2.0 * abs(q) / ISA_RHO0_KGPM3), q)
+
+
+def diff_pressure_hpa_from_ias(ias_mps: float) -> float:
+    """Inverse of `ias_mps_from_diff_pressure`."""
+    return 0.5 * ISA_RHO0_KGPM3 * ias_mps * abs(ias_mps) * PA_TO_HPA
+
+
 def wrap_pi(angle_rad: float) -> float:
     """Wrap an angle to [-pi, pi)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
@@ -84,19 +101,23 @@ def wrap_2pi(angle_rad: float) -> float:
     return angle_rad % (2.0 * math.pi)
 
 
+def metres_per_degree(*, lat0_deg: float) -> tuple[float, float]:
+    """Metres per degree of latitude and of longitude around `lat0_deg`, flat-earth."""
+    m_per_deg_lat = DEG_TO_RAD * EARTH_RADIUS_M
+    return m_per_deg_lat, m_per_deg_lat * math.cos(lat0_deg * DEG_TO_RAD)
+
+
 def ned_from_geodetic(
     *, lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float
 ) -> tuple[float, float]:
     """North/east offset in metres of a point from a reference, flat-earth (missions span a few km)."""
-    north_m = (lat_deg - lat0_deg) * DEG_TO_RAD * EARTH_RADIUS_M
-    east_m = (lon_deg - lon0_deg) * DEG_TO_RAD * EARTH_RADIUS_M * math.cos(lat0_deg * DEG_TO_RAD)
-    return north_m, east_m
+    k_lat, k_lon = metres_per_degree(lat0_deg=lat0_deg)
+    return (lat_deg - lat0_deg) * k_lat, (lon_deg - lon0_deg) * k_lon
 
 
 def geodetic_from_ned(
     *, north_m: float, east_m: float, lat0_deg: float, lon0_deg: float
 ) -> tuple[float, float]:
     """Inverse of `ned_from_geodetic`."""
-    lat_deg = lat0_deg + north_m / EARTH_RADIUS_M * RAD_TO_DEG
-    lon_deg = lon0_deg + east_m / (EARTH_RADIUS_M * math.cos(lat0_deg * DEG_TO_RAD)) * RAD_TO_DEG
-    return lat_deg, lon_deg
+    k_lat, k_lon = metres_per_degree(lat0_deg=lat0_deg)
+    return lat0_deg + north_m / k_lat, lon0_deg + east_m / k_lon

@@ -11,18 +11,21 @@ import pytest
 
 from sim_worker.faults.catalog import CATALOG, allowed_channels, catalog_json, resolve_fault
 from sim_worker.faults.errors import FaultSpecError
-from sim_worker.faults.injector import (
-    FaultInjector,
-    diff_pressure_hpa_from_ias,
-    ias_mps_from_diff_pressure,
-)
+from sim_worker.faults.injector import FaultInjector
 from sim_worker.fcc.packets import GpsPacket, SensorPacket
 from sim_worker.sensors.config import SensorConfig
 from sim_worker.sensors.suite import SensorSuite
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import SERVO_CHANNELS, Phase
 from sim_worker.specs.faults import FaultSpec, Onset, ResolvedFault, UniformRange
-from sim_worker.units import DEG_TO_RAD, PA_TO_HPA, alt_m_from_pressure_pa, pressure_pa_from_alt_m
+from sim_worker.units import (
+    DEG_TO_RAD,
+    PA_TO_HPA,
+    alt_m_from_pressure_pa,
+    diff_pressure_hpa_from_ias,
+    ias_mps_from_diff_pressure,
+    pressure_pa_from_alt_m,
+)
 
 FC = 50.0
 DT = 1.0 / FC

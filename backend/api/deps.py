@@ -10,22 +10,15 @@ from sqlalchemy.orm import Session
 from backend.auth import service as auth_service
 from backend.auth.models import Role, User
 from backend.core import security
-from backend.core.db import new_session
+from backend.core.db import session_scope
 
 oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/v1/auth/token", auto_error=False)
 
 
 def get_session() -> Iterator[Session]:
     """A session per request, committed when the handler returns without error."""
-    session = new_session()
-    try:
+    with session_scope() as session:
         yield session
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
-    finally:
-        session.close()
 
 
 # scope="function": commit before the response is sent. With the default ("request") FastAPI commits after the

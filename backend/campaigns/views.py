@@ -11,9 +11,9 @@ from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
 from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CancelBody, Progress
 from backend.core.db import new_session
+from backend.runs import service as runs_service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import Run
-from backend.runs.views import run_meta
 from backend.timeseries import service as ts
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"])
@@ -129,7 +129,7 @@ def export_campaign(
             for rid in run_ids:
                 run = s.get(Run, rid)
                 if run is not None:
-                    yield run_meta(run), ts.load_columns(session=s, run_id=rid)
+                    yield runs_service.run_meta(run), ts.load_columns(session=s, run_id=rid)
 
     return StreamingResponse(
         stream_export(format, loader, campaign=campaign_meta),

@@ -131,6 +131,21 @@ def set_assessment(*, session: Session, run: Run, outcome: str, metrics: dict[st
         setattr(run, name, value)
 
 
+def run_meta(run: Run) -> dict[str, Any]:
+    """Identity of a run as written into exports."""
+    return {
+        "run_id": run.id,
+        "campaign_id": run.campaign_id,
+        "key": run.key,
+        "fault": run.fault,
+        "phase": run.phase,
+        "seed": run.seed,
+        "repetition": run.repetition,
+        "outcome": run.outcome,
+        "metrics": run.metrics,
+    }
+
+
 def run_report(*, session: Session, run: Run) -> dict[str, Any]:
     """A run's report: identity, fault, outcome, metrics, events, the baseline's figures beside them."""
     baseline = session.get(Run, run.baseline_run_id) if run.baseline_run_id else None
@@ -139,15 +154,8 @@ def run_report(*, session: Session, run: Run) -> dict[str, Any]:
         for s in ts.list_channels(session=session, run_id=run.id)
     ]
     return {
-        "run_id": run.id,
-        "campaign_id": run.campaign_id,
-        "key": run.key,
-        "fault": run.fault,
-        "phase": run.phase,
-        "seed": run.seed,
+        **run_meta(run),
         "status": run.status,
-        "outcome": run.outcome,
-        "metrics": run.metrics,
         "error": run.error,
         "end_reason": run.end_reason,
         "wall_time_s": run.wall_time_s,

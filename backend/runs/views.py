@@ -11,27 +11,12 @@ from backend.api.deps import MAX_ID, CurrentUser, IdPath, OffsetQuery, SessionDe
 from backend.core.errors import APIError, BadRequest
 from backend.runs import service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
-from backend.runs.models import Run, RunStatus
+from backend.runs.models import RunStatus
 from backend.runs.schemas import EventOut, RunDetail, RunOut, RunPage, TimeseriesOut
 from backend.timeseries import service as ts
 from sim_worker.specs.common import Outcome, Phase
 
 router = APIRouter(prefix="/runs", tags=["runs"])
-
-
-def run_meta(run: Run) -> dict[str, Any]:
-    """Identity of a run as written into exports."""
-    return {
-        "run_id": run.id,
-        "campaign_id": run.campaign_id,
-        "key": run.key,
-        "fault": run.fault,
-        "phase": run.phase,
-        "seed": run.seed,
-        "repetition": run.repetition,
-        "outcome": run.outcome,
-        "metrics": run.metrics,
-    }
 
 
 @router.get("", response_model=RunPage)
@@ -155,7 +140,7 @@ def export_run(
 ) -> StreamingResponse:
     """The run's time series as a file (csv, parquet, hdf5, mat), streamed."""
     run = service.get_run(session=session, run_id=run_id)
-    meta = run_meta(run)
+    meta = service.run_meta(run)
     cols = ts.load_columns(session=session, run_id=run.id)
 
     def loader() -> Any:

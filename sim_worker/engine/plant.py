@@ -4,12 +4,11 @@ Reads the true state into a `Truth` in place, writes servo commands, steps. Noth
 step; every JSBSim property is looked up once.
 """
 
-import math
 
 from sim_worker.model.fdm import initialize, open_exec
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.mission import MissionSpec
-from sim_worker.units import DEG_TO_RAD, EARTH_RADIUS_M, FT_TO_M, PSF_TO_PA, RANKINE_TO_KELVIN, ned_from_geodetic
+from sim_worker.units import DEG_TO_RAD, FT_TO_M, PSF_TO_PA, RANKINE_TO_KELVIN, metres_per_degree
 
 _CMD_PROPS = (
     "fcs/front-left-aileron-cmd-rad",
@@ -116,10 +115,7 @@ class Plant:
         self.truth = Truth()
         self.lat0_deg = mission.launch_lat_deg
         self.lon0_deg = mission.launch_lon_deg
-        self._m_per_deg_lat = DEG_TO_RAD * EARTH_RADIUS_M
-        self._m_per_deg_lon = DEG_TO_RAD * EARTH_RADIUS_M * math.cos(self.lat0_deg * DEG_TO_RAD)
-        n, _ = ned_from_geodetic(lat_deg=1.0, lon_deg=1.0, lat0_deg=0.0, lon0_deg=0.0)
-        assert abs(n - self._m_per_deg_lat) < 1e-6  # the inlined conversion is units.ned_from_geodetic's
+        self._m_per_deg_lat, self._m_per_deg_lon = metres_per_degree(lat0_deg=self.lat0_deg)
 
     def read_truth(self, t_s: float) -> None:
         """Refresh `self.truth` from the FDM."""
@@ -127,7 +123,7 @@ class Plant:
         tr.t_s = t_s
         tr.lat_deg = lat = self._lat()
         tr.lon_deg = lon = self._lon()
-        # ned_from_geodetic, inlined: this runs every tick
+        # units.ned_from_geodetic with its factors computed once: this runs every tick
         tr.north_m = (lat - self.lat0_deg) * self._m_per_deg_lat
         tr.east_m = (lon - self.lon0_deg) * self._m_per_deg_lon
         tr.alt_msl_m = self._hsl()

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES
+from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES, SERVO_NAMES
 from sim_worker.engine.flight_computer_link import FlightComputerLink, builtin_link
 from sim_worker.engine.pacing import Pacer
 from sim_worker.engine.plant import Plant
@@ -235,8 +235,6 @@ def _frame(
     gps: GpsPacket,
     injector: FaultInjector,
 ) -> dict[str, Any]:
-    from sim_worker.engine.columns import SERVO_NAMES
-
     return {
         "run_id": run_id,
         "t_s": t,

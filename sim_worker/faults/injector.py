@@ -30,17 +30,14 @@ from sim_worker.specs.faults import ResolvedFault
 from sim_worker.specs.results import Event
 from sim_worker.units import (
     DEG_TO_RAD,
-    HPA_TO_PA,
-    ISA_P0_PA,
-    ISA_R,
-    ISA_T0_K,
     PA_TO_HPA,
+    diff_pressure_hpa_from_ias,
+    ias_mps_from_diff_pressure,
     pressure_pa_from_alt_m,
 )
 
 TWO_PI = 2.0 * math.pi
 EPS_S = 1e-9  # tolerance on tick times (t accumulated in floats)
-RHO0_KGPM3 = ISA_P0_PA / (ISA_R * ISA_T0_K)  # ISA sea-level density: the indicated-airspeed convention
 GPS_UNKNOWN_ERR_M = 99.99  # eph/epv when unknown (the packet default)
 THROTTLE_INDEX = SERVO_CHANNELS.index(ServoChannel.throttle)
 _AXIS = {"x": 0, "y": 1, "z": 2}
@@ -147,17 +144,6 @@ class _AirspeedBias(_SensorEffect):
             sensor.diff_pressure_hpa = diff_pressure_hpa_from_ias(
                 ias_mps_from_diff_pressure(sensor.diff_pressure_hpa) + self.bias_mps
             )
-
-
-def ias_mps_from_diff_pressure(diff_pressure_hpa: float) -> float:
-    """Signed indicated airspeed from pitot differential pressure (incompressible, ISA sea-level density)."""
-    q = diff_pressure_hpa * HPA_TO_PA
-    return math.copysign(math.sqrt(2.0 * abs(q) / RHO0_KGPM3), q)
-
-
-def diff_pressure_hpa_from_ias(ias_mps: float) -> float:
-    """Inverse of `ias_mps_from_diff_pressure`."""
-    return 0.5 * RHO0_KGPM3 * ias_mps * abs(ias_mps) * PA_TO_HPA
 
 
 def _sensor_effects(f: ResolvedFault) -> tuple[list[_SensorEffect], int | None]:

@@ -15,18 +15,7 @@ from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.specs.common import FlightMode, Phase
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.results import Event
-from sim_worker.units import (
-    DEG_TO_RAD,
-    G0_MPS2,
-    HPA_TO_PA,
-    ISA_EXP,
-    ISA_LAPSE_KPM,
-    ISA_T0_K,
-    wrap_pi,
-)
-
-_RHO0 = 1.225
-_RHO_EXP = ISA_EXP - 1.0
+from sim_worker.units import DEG_TO_RAD, G0_MPS2, HPA_TO_PA, ISA_RHO0_KGPM3, isa_density_kgpm3, wrap_pi
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,8 +211,7 @@ class FlightComputer:
         self._set_mode(t)
 
         # air data
-        p_hpa = s.abs_pressure_hpa
-        rho = _RHO0 * (1.0 - ISA_LAPSE_KPM * s.pressure_alt_m / ISA_T0_K) ** _RHO_EXP if p_hpa > 0 else _RHO0
+        rho = isa_density_kgpm3(s.pressure_alt_m) if s.abs_pressure_hpa > 0 else ISA_RHO0_KGPM3
         q = s.diff_pressure_hpa * HPA_TO_PA
         self.airspeed_mps = airspeed = math.sqrt(2.0 * q / rho) if q > 0.0 else 0.0
 

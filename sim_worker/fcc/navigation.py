@@ -8,7 +8,7 @@ drift exactly as an inertial solution would.
 import math
 
 from sim_worker.fcc.packets import GpsPacket, SensorPacket
-from sim_worker.units import G0_MPS2, HPA_TO_PA, alt_m_from_pressure_pa, ned_from_geodetic
+from sim_worker.units import G0_MPS2, ned_from_geodetic
 
 
 class Navigator:
@@ -119,13 +119,3 @@ class Navigator:
         e += gps.ve_mps * latency_s
         return math.hypot(n - self.north_m, e - self.east_m)
 
-
-def airspeed_from_diff_pressure_mps(diff_pressure_hpa: float, *, rho_kgpm3: float = 1.225) -> float:
-    """Indicated airspeed from pitot differential pressure (incompressible)."""
-    q = diff_pressure_hpa * HPA_TO_PA
-    return math.sqrt(2.0 * q / rho_kgpm3) if q > 0.0 else 0.0
-
-
-def baro_alt_m(abs_pressure_hpa: float) -> float:
-    """Pressure altitude from static pressure."""
-    return alt_m_from_pressure_pa(abs_pressure_hpa * HPA_TO_PA)

@@ -97,7 +97,8 @@ class SensorSuite:
             sensor_faults = [f for f in faults if f.location == "sensor"]
             injector = FaultInjector(faults=sensor_faults, seed=seed, fc_rate_hz=fc_rate_hz)
         self.injector = injector
-        self._has_faults = self.injector.has_faults
+        # a shared injector is updated by its owner once per tick; the suite updates only its own
+        self._updates_injector = self._owns_injector and injector.has_faults
         self.clean_sensor = SensorPacket()
         self.clean_gps = GpsPacket()
         self.tick = 0
@@ -128,7 +129,7 @@ class SensorSuite:
         i = ia if ia < self.n_ticks else ia % self.n_ticks
         t = truth.t_s
         inj = self.injector
-        if self._has_faults:
+        if self._updates_injector:
             inj.update(t_s=t)
         cs = self.clean_sensor
         sensor.time_s = cs.time_s = t
