@@ -46,7 +46,7 @@ def test_columns_are_si_named_time_first_at_the_record_rate(baseline_run: RunRes
     lengths = {v.shape for v in baseline_run.columns.values()}
     assert lengths == {(baseline_run.n_samples,)}
     unitless = {"t_s", "phase", "mode", "fault_active", "gps_satellites", "gps_fix_type"}
-    suffixes = ("_s", "_m", "_mps", "_rad", "_radps", "_mps2", "_deg", "_norm", "_pa")
+    suffixes = ("_s", "_m", "_mps", "_rad", "_radps", "_mps2", "_deg", "_norm", "_pa", "_gauss")
     assert all(c in unitless or c.endswith(suffixes) for c in cols), [c for c in cols if not c.endswith(suffixes)]
 
 

@@ -13,6 +13,7 @@ Run ids: `baseline-r<r>` and `r<r>-<line:03d>-<fault id>-<phase>[-s<sweep index>
 given as a time.
 """
 
+import math
 from typing import Any
 
 import numpy as np
@@ -22,9 +23,11 @@ from sim_worker.campaign.load import sweep_combinations
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.common import Phase
 from sim_worker.specs.faults import FaultSpec, Onset, UniformRange
+from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import RunSpec
 
 DRAW_TAG = 0xD2A3  # separates the draw streams from the repetition seeds
+WEATHER_TAG = 0xE3A7  # the weather stream of a repetition
 ABSOLUTE_ONSET = "absolute"  # the matrix column of faults with an onset time instead of a phase
 
 
@@ -62,6 +65,26 @@ def draw_rng(
     )
 
 
+def repetition_mission(spec: CampaignSpec, repetition: int) -> MissionSpec:
+    """The mission repetition `repetition` flies: the campaign's, with its weather draw if it has one."""
+    mission = spec.mission_spec()
+    w = spec.weather
+    if w is None:
+        return mission
+    rng = np.random.default_rng(np.random.SeedSequence([spec.seed, WEATHER_TAG, repetition]))
+    speed = _draw(w.wind_speed_mps, rng)
+    from_rad = math.radians(_draw(w.wind_from_deg, rng))
+    turbulence = w.turbulence[int(rng.integers(len(w.turbulence)))]
+    # a wind from the north blows towards the south: the velocity points away from `from`
+    return mission.model_copy(
+        update={
+            "wind_north_mps": round(-speed * math.cos(from_rad), 6),
+            "wind_east_mps": round(-speed * math.sin(from_rad), 6),
+            "turbulence": turbulence,
+        }
+    )
+
+
 def _draw(value: float | UniformRange, rng: np.random.Generator) -> float:
     if isinstance(value, UniformRange):
         return float(rng.uniform(value.min, value.max))
@@ -83,6 +106,7 @@ def _fault_run(
     sweep_index: int,
     repetition: int,
     seed: int,
+    mission: MissionSpec,
     baseline_id: str | None,
     catalog: Any,
 ) -> PlannedRun:
@@ -132,7 +156,7 @@ def _fault_run(
     run = RunSpec(
         id=run_id,
         aircraft=spec.aircraft,
-        mission=spec.mission_spec(),
+        mission=mission,
         faults=[resolved],
         seed=seed,
         execution=spec.execution,
@@ -157,16 +181,16 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
     """
     from sim_worker.faults import catalog
 
-    mission = spec.mission_spec()
     out: list[PlannedRun] = []
     seeds = [repetition_seed(spec.seed, r) for r in range(spec.repetitions)]
+    missions = [repetition_mission(spec, r) for r in range(spec.repetitions)]
     baseline_ids: list[str | None] = [None] * spec.repetitions
     if spec.baselines:
         for r in range(spec.repetitions):
             bid = f"baseline-r{r}"
             baseline_ids[r] = bid
             run = RunSpec(
-                id=bid, aircraft=spec.aircraft, mission=mission, seed=seeds[r], execution=spec.execution
+                id=bid, aircraft=spec.aircraft, mission=missions[r], seed=seeds[r], execution=spec.execution
             )
             out.append(PlannedRun(id=bid, run=run, repetition=r))
     for r in range(spec.repetitions):
@@ -186,6 +210,7 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
                             sweep_index=si,
                             repetition=r,
                             seed=seeds[r],
+                            mission=missions[r],
                             baseline_id=baseline_ids[r],
                             catalog=catalog,
                         )

@@ -1,6 +1,6 @@
 """The recorded columns of a run, in order. SI units in every name; `t_s` first.
 
-Groups: true state (no prefix), what the flight computer saw (`imu_`, `gps_`, `air_`, `baro_`), its
+Groups: true state (no prefix), what the flight computer saw (`imu_`, `mag_`, `gps_`, `air_`, `baro_`), its
 estimates and targets (`nav_`, `fc_`), its servo commands (`cmd_`), the servos' actual positions (`pos_`),
 and labels (`phase`, `mode`, `fault_active`) that make each row a labelled fault-data sample.
 """
@@ -42,14 +42,19 @@ SENSED_COLUMNS: tuple[str, ...] = (
     "imu_ax_mps2",
     "imu_ay_mps2",
     "imu_az_mps2",
+    "mag_x_gauss",
+    "mag_y_gauss",
+    "mag_z_gauss",
     "gps_lat_deg",
     "gps_lon_deg",
     "gps_alt_m",
     "gps_vn_mps",
     "gps_ve_mps",
+    "gps_vd_mps",
     "gps_satellites",
     "gps_fix_type",
     "gps_eph_m",
+    "gps_epv_m",
     "air_diff_pressure_pa",
     "baro_alt_m",
 )

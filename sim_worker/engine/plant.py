@@ -5,7 +5,11 @@ step; every JSBSim property is looked up once.
 """
 
 
-from sim_worker.model.fdm import initialize, open_exec
+import math
+
+import numpy as np
+
+from sim_worker.model.fdm import initialize, open_exec, set_turbulence, start_gust
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.units import DEG_TO_RAD, FT_TO_M, PSF_TO_PA, RANKINE_TO_KELVIN, metres_per_degree
@@ -26,10 +30,18 @@ _POS_PROPS = (
 )
 
 
+TURBULENCE_TAG = 0x7A5B  # separates the turbulence stream from the sensor-noise streams of the same seed
+
+
+def turbulence_seed(seed: int) -> int:
+    """The seed of JSBSim's turbulence generator for a run seed."""
+    return int(np.random.SeedSequence([seed, TURBULENCE_TAG]).generate_state(1, dtype=np.uint32)[0])
+
+
 class Plant:
     """JSBSim aircraft + atmosphere, launched as the mission says."""
 
-    def __init__(self, *, aircraft: str, mission: MissionSpec, fdm_rate_hz: float) -> None:
+    def __init__(self, *, aircraft: str, mission: MissionSpec, fdm_rate_hz: float, seed: int = 0) -> None:
         self.mission = mission
         self.fdm = fdm = open_exec(aircraft=aircraft, rate_hz=fdm_rate_hz)
         launch_alt = mission.ground_elev_m + mission.launch_alt_agl_m
@@ -47,6 +59,9 @@ class Plant:
             wind_north_mps=mission.wind_north_mps,
             wind_east_mps=mission.wind_east_mps,
         )
+        set_turbulence(fdm, level=mission.turbulence, seed=turbulence_seed(seed))
+        self._gusts = sorted(mission.gusts, key=lambda g: g.start_s)
+        self.next_gust_s = self._gusts[0].start_s if self._gusts else math.inf
         pm = fdm.get_property_manager()
 
         def node(path: str):  # type: ignore[no-untyped-def]
@@ -116,6 +131,21 @@ class Plant:
         self.lat0_deg = mission.launch_lat_deg
         self.lon0_deg = mission.launch_lon_deg
         self._m_per_deg_lat, self._m_per_deg_lon = metres_per_degree(lat0_deg=self.lat0_deg)
+
+    def start_due_gusts(self, t_s: float) -> None:
+        """Start the gusts whose time has come (the engine calls this once `t_s >= next_gust_s`)."""
+        while self._gusts and self._gusts[0].start_s <= t_s:
+            g = self._gusts.pop(0)
+            start_gust(
+                self.fdm,
+                rise_s=g.rise_s,
+                hold_s=g.hold_s,
+                decay_s=g.decay_s,
+                north_mps=g.north_mps,
+                east_mps=g.east_mps,
+                down_mps=g.down_mps,
+            )
+        self.next_gust_s = self._gusts[0].start_s if self._gusts else math.inf
 
     def read_truth(self, t_s: float) -> None:
         """Refresh `self.truth` from the FDM."""

@@ -50,7 +50,7 @@ def run_flight(
     fc_dt = steps_per_fc / fdm_rate
     n_fc_ticks = int(mission.max_duration_s / fc_dt) + 1
 
-    plant = Plant(aircraft=spec.aircraft, mission=mission, fdm_rate_hz=fdm_rate)
+    plant = Plant(aircraft=spec.aircraft, mission=mission, fdm_rate_hz=fdm_rate, seed=spec.seed)
     truth = plant.truth
     # one injector for sensor and servo faults: one schedule, one set of events
     injector = FaultInjector(faults=spec.faults, seed=spec.seed, fc_rate_hz=ex.fc_rate_hz)
@@ -123,14 +123,19 @@ def run_flight(
             sensor.xacc_mps2,
             sensor.yacc_mps2,
             sensor.zacc_mps2,
+            sensor.xmag_gauss,
+            sensor.ymag_gauss,
+            sensor.zmag_gauss,
             gps.lat_deg,
             gps.lon_deg,
             gps.alt_m,
             gps.vn_mps,
             gps.ve_mps,
+            gps.vd_mps,
             gps.satellites_visible,
             gps.fix_type,
             gps.eph_m,
+            gps.epv_m,
             sensor.diff_pressure_hpa * HPA_TO_PA,
             sensor.pressure_alt_m,
             *fc.recorded(),
@@ -154,6 +159,8 @@ def run_flight(
         if should_stop is not None and tick % 25 == 0 and should_stop():
             end_reason = "cancelled"
             break
+        if t >= plant.next_gust_s:
+            plant.start_due_gusts(t)
         injector.update(t_s=t)
         suite.sample(truth, sensor, gps)
         sensor.time_s = t

@@ -27,7 +27,7 @@ from collections.abc import Iterator
 import jsbsim
 
 from sim_worker.aircraft import AIRCRAFT_ROOT
-from sim_worker.units import M_TO_FT
+from sim_worker.units import KT_TO_MPS, M_TO_FT
 
 MAX_DEFLECTION_RAD = 0.436332  # +-25 deg servo travel
 SERVO_RATE_LIMIT_RAD_S = 5.236  # 300 deg/s
@@ -165,6 +165,56 @@ def initialize(
         if not fdm.run_ic():
             raise RuntimeError("JSBSim run_ic() failed")
         fdm["propulsion/set-running"] = -1
+
+
+# MIL-F-8785C turbulence (docs/aircraft.md, "Atmosphere"): JSBSim's probability-of-exceedance index for
+# the high-altitude intensities and the wind speed at 20 ft that sets the low-altitude ones.
+TURBULENCE_LEVELS: dict[str, tuple[int, float]] = {
+    "none": (0, 0.0),
+    "light": (3, 15.0 * KT_TO_MPS),
+    "moderate": (4, 30.0 * KT_TO_MPS),
+    "severe": (6, 45.0 * KT_TO_MPS),
+}
+TURBULENCE_TUSTIN = 4  # atmosphere/turb-type: Dryden spectrum, Tustin discretisation (Yeager 1998)
+JSBSIM_SEED_MODULUS = 2**31 - 1  # simulation/randomseed is a C int
+
+
+def set_turbulence(fdm: jsbsim.FGFDMExec, *, level: str, seed: int) -> None:
+    """Turn on JSBSim's MIL-F-8785C turbulence at `level`, its random generator seeded by `seed`."""
+    severity, w20_mps = TURBULENCE_LEVELS[level]
+    # the generator is the FDM's own: seeding it makes the gust sequence a function of the run seed alone
+    fdm["simulation/randomseed"] = seed % JSBSIM_SEED_MODULUS
+    if severity == 0:
+        fdm["atmosphere/turb-type"] = 0
+        return
+    fdm["atmosphere/turb-type"] = TURBULENCE_TUSTIN
+    fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = w20_mps * M_TO_FT
+    fdm["atmosphere/turbulence/milspec/severity"] = severity
+
+
+def start_gust(
+    fdm: jsbsim.FGFDMExec,
+    *,
+    rise_s: float,
+    hold_s: float,
+    decay_s: float,
+    north_mps: float,
+    east_mps: float,
+    down_mps: float,
+) -> None:
+    """Start a '1 - cosine' gust in the local NED frame now (JSBSim's cosine-gust model)."""
+    magnitude = math.sqrt(north_mps * north_mps + east_mps * east_mps + down_mps * down_mps)
+    if magnitude == 0.0:
+        return
+    fdm["atmosphere/cosine-gust/startup-duration-sec"] = rise_s
+    fdm["atmosphere/cosine-gust/steady-duration-sec"] = hold_s
+    fdm["atmosphere/cosine-gust/end-duration-sec"] = decay_s
+    fdm["atmosphere/cosine-gust/magnitude-ft_sec"] = magnitude * M_TO_FT
+    fdm["atmosphere/cosine-gust/frame"] = 3  # local NED
+    fdm["atmosphere/cosine-gust/X-velocity-ft_sec"] = north_mps * M_TO_FT
+    fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = east_mps * M_TO_FT
+    fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = down_mps * M_TO_FT
+    fdm["atmosphere/cosine-gust/start"] = 1
 
 
 def zero_norm_commands(fdm: jsbsim.FGFDMExec) -> None:

@@ -6,7 +6,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from sim_worker.specs.common import Phase
 from sim_worker.specs.faults import ParamValue, UniformRange
-from sim_worker.specs.mission import BUILTIN_MISSIONS, MissionSpec
+from sim_worker.specs.mission import BUILTIN_MISSIONS, MissionSpec, Turbulence
 from sim_worker.specs.run import ExecutionSpec
 
 
@@ -42,6 +42,33 @@ class CampaignFault(BaseModel):
         return self
 
 
+class WeatherSpec(BaseModel):
+    """The day each repetition flies in: wind and turbulence drawn per repetition from the campaign seed.
+
+    A repetition's baseline and its fault runs share the draw, so a fault run differs from its baseline by the
+    fault alone. `wind_from_deg` is where the wind blows from (meteorological convention, 0 = from the north).
+    """
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    wind_speed_mps: Annotated[float, Field(ge=0.0, le=20.0)] | UniformRange = 0.0
+    wind_from_deg: Annotated[float, Field(ge=0.0, le=360.0)] | UniformRange = 0.0
+    turbulence: list[Turbulence] = Field(
+        default_factory=lambda: list[Turbulence](["none"]), min_length=1, max_length=4, description="one drawn per repetition"
+    )
+
+    @model_validator(mode="after")
+    def _bounded(self) -> "WeatherSpec":
+        if isinstance(self.wind_speed_mps, UniformRange) and not (
+            self.wind_speed_mps.min >= 0.0 and self.wind_speed_mps.max <= 20.0
+        ):
+            raise ValueError("wind_speed_mps: the range must lie within 0..20 m/s")
+        if isinstance(self.wind_from_deg, UniformRange) and not (
+            self.wind_from_deg.min >= 0.0 and self.wind_from_deg.max <= 360.0
+        ):
+            raise ValueError("wind_from_deg: the range must lie within 0..360 deg")
+        return self
+
+
 class CampaignSpec(BaseModel):
     """A whole campaign as written in YAML/JSON by an operator or a CI pipeline."""
 
@@ -55,6 +82,9 @@ class CampaignSpec(BaseModel):
     phases: list[Phase] = Field(default_factory=lambda: [Phase.level, Phase.glide], min_length=1)
     onset_offset_s: Annotated[float, Field(ge=0.0)] | UniformRange = 10.0
     baselines: bool = True
+    weather: WeatherSpec | None = Field(
+        default=None, description="wind and turbulence drawn per repetition; None: the mission's own"
+    )
     faults: list[CampaignFault] = Field(default_factory=list)
     execution: ExecutionSpec = Field(default_factory=ExecutionSpec)
     bench: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]{0,62}$")] | None = Field(

@@ -1,10 +1,27 @@
 """Mission specification: launch, target and the altitudes/speeds of each phase (SPEC §3)."""
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 PositiveFloat = Annotated[float, Field(gt=0.0)]
+
+# Atmospheric turbulence levels (docs/aircraft.md, "Atmosphere"): MIL-F-8785C intensities flown by JSBSim's
+# Dryden/Tustin model, seeded from the run seed.
+Turbulence = Literal["none", "light", "moderate", "severe"]
+
+
+class GustSpec(BaseModel):
+    """A discrete '1 - cosine' gust in the local NED frame: ramps up, holds, ramps down."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    start_s: Annotated[float, Field(ge=0.0, le=86400.0)] = Field(description="time the gust starts")
+    rise_s: Annotated[float, Field(gt=0.0, le=60.0)] = 1.0
+    hold_s: Annotated[float, Field(ge=0.0, le=600.0)] = 2.0
+    decay_s: Annotated[float, Field(gt=0.0, le=60.0)] = 1.0
+    north_mps: Annotated[float, Field(ge=-30.0, le=30.0)] = 0.0
+    east_mps: Annotated[float, Field(ge=-30.0, le=30.0)] = 0.0
+    down_mps: Annotated[float, Field(ge=-30.0, le=30.0)] = 0.0
 
 
 class MissionSpec(BaseModel):
@@ -30,6 +47,8 @@ class MissionSpec(BaseModel):
     terminal_alt_agl_m: Annotated[float, Field(ge=0.0, le=500.0)] = 40.0
     wind_north_mps: Annotated[float, Field(ge=-20.0, le=20.0)] = 0.0
     wind_east_mps: Annotated[float, Field(ge=-20.0, le=20.0)] = 0.0
+    turbulence: Turbulence = "none"
+    gusts: list[GustSpec] = Field(default_factory=list, max_length=32)
     max_duration_s: PositiveFloat = 600.0
     strike_radius_m: PositiveFloat = Field(default=30.0, description="impact within this of the target: hit")
 
