@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: run test venv lint typecheck unit bench services system-deps reference clean
+.PHONY: run test venv lint typecheck unit bench services system-deps reference diagnoser clean
 
 include frontend.mk
 
@@ -50,6 +50,13 @@ bench: venv
 
 reference: venv
 	$(BIN)/uavsim campaign run examples/reference.yaml --out data/reference
+
+## diagnoser: rebuild the shipped diagnoser from its training campaign (bit for bit the committed file)
+DIAGNOSER_OUT ?= sim_worker/diagnosis/data/default.skops
+DIAGNOSER_RUNS ?= data/diagnosis-train
+diagnoser: venv
+	$(BIN)/uavsim campaign run examples/diagnosis-train.yaml --out $(DIAGNOSER_RUNS) --quiet
+	$(BIN)/uavsim diagnose train $(DIAGNOSER_RUNS) --out $(DIAGNOSER_OUT)
 
 clean:
 	rm -rf $(VENV) data .pytest_cache .mypy_cache .ruff_cache

@@ -466,3 +466,25 @@ def test_runner_without_baselines_and_failed_baseline(fake_core: list[Any], tmp_
         "r0-000-imu.bias-level": None,
         "r0-000-imu.bias-glide": None,
     }
+
+
+def test_sample_flies_a_seeded_subset_of_each_repetition() -> None:
+    raw = {
+        "name": "sampled",
+        "mission": "short",
+        "repetitions": 3,
+        "sample": 4,
+        "phases": ["climb", "level", "glide"],
+        "faults": [{"id": "servo.stuck"}, {"id": "imu.bias", "sweep": {"bias_x": [1.0, 2.0, 3.0]}}],
+    }
+    spec = CampaignSpec.model_validate(raw)
+    plan = expand_campaign(spec)
+    assert len(plan) == count_runs(spec) == 3 * (4 + 1)
+    full = {p.id: p for p in expand_campaign(CampaignSpec.model_validate({**raw, "sample": None}))}
+    fault_ids = [p.id for p in plan if not p.is_baseline]
+    assert len(set(fault_ids)) == len(fault_ids) == 12
+    # a sampled run is the very run the full design plans (same draws), and repetitions sample differently
+    assert all(full[p.id] == p for p in plan)
+    picks = [sorted(i.split("-", 1)[1] for i in fault_ids if i.startswith(f"r{r}-")) for r in range(3)]
+    assert len({tuple(p) for p in picks}) > 1
+    assert expand_campaign(spec) == plan

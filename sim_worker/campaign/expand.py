@@ -28,6 +28,7 @@ from sim_worker.specs.run import RunSpec
 
 DRAW_TAG = 0xD2A3  # separates the draw streams from the repetition seeds
 WEATHER_TAG = 0xE3A7  # the weather stream of a repetition
+SAMPLE_TAG = 0x5A4D  # the stream choosing a repetition's sampled fault runs
 ABSOLUTE_ONSET = "absolute"  # the matrix column of faults with an onset time instead of a phase
 
 
@@ -177,7 +178,8 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
     """Every run of the campaign, baselines first, in a stable order (same spec -> identical list).
 
     Count: repetitions x (1 baseline if `baselines`) + sum over lines of
-    (phases, or 1 for an absolute onset) x (sweep combinations) x repetitions.
+    (phases, or 1 for an absolute onset) x (sweep combinations) x repetitions; with `sample`, each
+    repetition keeps `sample` of its fault runs (a draw of the campaign seed).
     """
     from sim_worker.faults import catalog
 
@@ -194,12 +196,13 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
             )
             out.append(PlannedRun(id=bid, run=run, repetition=r))
     for r in range(spec.repetitions):
+        rep: list[PlannedRun] = []
         for li, line in enumerate(spec.faults):
             phases: list[Phase | None]
             phases = [None] if line.onset_time_s is not None else list(line.phases or spec.phases)
             for pi, phase in enumerate(phases):
                 for si, combo in enumerate(sweep_combinations(line)):
-                    out.append(
+                    rep.append(
                         _fault_run(
                             spec=spec,
                             line=line,
@@ -215,7 +218,17 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
                             catalog=catalog,
                         )
                     )
+        out.extend(_sampled(spec, r, rep))
     return out
+
+
+def _sampled(spec: CampaignSpec, repetition: int, runs: list[PlannedRun]) -> list[PlannedRun]:
+    """The `sample` runs of a repetition, drawn without replacement and kept in plan order."""
+    if spec.sample is None or spec.sample >= len(runs):
+        return runs
+    rng = np.random.default_rng(np.random.SeedSequence([spec.seed, SAMPLE_TAG, repetition]))
+    keep = np.sort(rng.choice(len(runs), size=spec.sample, replace=False))
+    return [runs[int(i)] for i in keep]
 
 
 def count_runs(spec: CampaignSpec) -> int:
@@ -225,4 +238,6 @@ def count_runs(spec: CampaignSpec) -> int:
         phases = 1 if line.onset_time_s is not None else len(line.phases or spec.phases)
         sweeps = len(sweep_combinations(line))
         n += phases * sweeps
+    if spec.sample is not None:
+        n = min(n, spec.sample)
     return spec.repetitions * (n + (1 if spec.baselines else 0))

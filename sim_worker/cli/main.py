@@ -79,6 +79,9 @@ from sim_worker.cli.hil import fcc_cmd, hil_app  # noqa: E402  (hardware in the 
 
 app.command("fcc")(fcc_cmd)
 app.add_typer(hil_app, name="hil")
+from sim_worker.cli.diagnose import diagnose_app  # noqa: E402  (damage analysis, docs/diagnosis.md)
+
+app.add_typer(diagnose_app, name="diagnose")
 
 
 class FailOn(StrEnum):

@@ -53,7 +53,10 @@ class WeatherSpec(BaseModel):
     wind_speed_mps: Annotated[float, Field(ge=0.0, le=20.0)] | UniformRange = 0.0
     wind_from_deg: Annotated[float, Field(ge=0.0, le=360.0)] | UniformRange = 0.0
     turbulence: list[Turbulence] = Field(
-        default_factory=lambda: list[Turbulence](["none"]), min_length=1, max_length=4, description="one drawn per repetition"
+        default_factory=lambda: list[Turbulence](["none"]),
+        min_length=1,
+        max_length=4,
+        description="one drawn per repetition",
     )
 
     @model_validator(mode="after")
@@ -82,6 +85,11 @@ class CampaignSpec(BaseModel):
     phases: list[Phase] = Field(default_factory=lambda: [Phase.level, Phase.glide], min_length=1)
     onset_offset_s: Annotated[float, Field(ge=0.0)] | UniformRange = 10.0
     baselines: bool = True
+    sample: Annotated[int, Field(ge=1, le=100_000)] | None = Field(
+        default=None,
+        description="fly only this many of each repetition's fault runs, drawn from the campaign seed "
+        "(a random design over a large fault space); None: all of them",
+    )
     weather: WeatherSpec | None = Field(
         default=None, description="wind and turbulence drawn per repetition; None: the mission's own"
     )

@@ -1,0 +1,203 @@
+"""Fault-free calibration: the detection thresholds and the healthy actuator models (docs/diagnosis.md §3.1).
+
+A threshold is `margin` times the largest value the statistic took in fault-free flight, per mission phase as
+the flight computer reports it (a climb is livelier than a cruise), never below the statistic's floor. The
+actuator models are identified from the same flights by least squares. Everything here is learnt from
+baselines only: no fault run takes part.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sim_worker.diagnosis.observables import POSITION_RESOLUTION_RAD, THROTTLE_RESOLUTION, Observables
+from sim_worker.diagnosis.signals import (
+    ACTUATOR_LAGS_S,
+    DEFAULT_FDM_RATE_HZ,
+    SERVO_CHANNELS,
+    ActuatorModel,
+    SignalStream,
+    default_actuators,
+    servo_columns,
+)
+
+PHASES = (1, 2, 3, 4)  # climb, level, glide, terminal (launch is never evidence: see signals.SETTLE_S)
+DEFAULT_MARGIN = 1.5
+# Lowest thresholds, for statistics that are exactly 0 in healthy flight (codes, counts, dead outputs).
+FLOORS: dict[str, float] = {
+    "gps_fix_loss": 0.5,  # any loss of the 3D fix
+    "gps_sats_drop": 1.5,  # two satellites below the usual count (one is ordinary wander)
+    "gps_eph_rise": 0.5,  # accuracy 1.5x worse than usual
+    "imu_dead": 2.5,  # three consecutive exact zeros
+}
+FLOOR_DEFAULT = 1e-6
+
+
+def stat_family(name: str) -> str:
+    """`ahrs_jump_x` -> `ahrs_jump`, `servo_rms_throttle` -> `servo_rms`, `gps_air_n` -> `gps_air`."""
+    for prefix in ("servo_rms_", "servo_mean_"):
+        if name.startswith(prefix):
+            return prefix[:-1]
+    if name.startswith("servo_"):
+        return "servo"
+    head, _, tail = name.rpartition("_")
+    if tail in ("x", "y", "z", "n", "e", "norm", "along", "cross", "roll", "pitch"):
+        return head
+    return name
+
+
+def stat_channel(name: str) -> str:
+    """The channel a statistic belongs to: an axis, a servo, a GPS component, or '' for a single one."""
+    fam = stat_family(name)
+    return name[len(fam) + 1 :] if len(name) > len(fam) else ""
+
+
+# Servo statistics cannot be trusted below the position feedback's resolution: a throttle pinned at full power
+# in the climb gives a calibration peak of exactly 0, and the first quantisation step would look like a fault.
+_SERVO_FLOOR_STEPS = {"servo": 2.0, "servo_rms": 1.0, "servo_mean": 6.0}
+
+
+def floor_of(name: str) -> float:
+    """The floor of a statistic's threshold."""
+    fam = stat_family(name)
+    if fam in _SERVO_FLOOR_STEPS:
+        step = THROTTLE_RESOLUTION if stat_channel(name) == "throttle" else POSITION_RESOLUTION_RAD
+        return _SERVO_FLOOR_STEPS[fam] * step
+    return FLOORS.get(fam, FLOOR_DEFAULT)
+
+
+@dataclass
+class Calibration:
+    """Thresholds per statistic and phase, the actuator lags, and what they were learnt from."""
+
+    thresholds: dict[str, dict[int, float]]
+    actuator_lags_s: dict[str, float]
+    margin: float = DEFAULT_MARGIN
+    runs: int = 0
+    flight_hours: float = 0.0
+    sources: list[str] = field(default_factory=list)
+
+    def actuators(self, *, record_rate_hz: float, fdm_rate_hz: float | None) -> dict[str, ActuatorModel]:
+        """The actuator models for a log's rates."""
+        return default_actuators(
+            record_rate_hz=record_rate_hz, fdm_rate_hz=fdm_rate_hz or DEFAULT_FDM_RATE_HZ, lags_s=self.actuator_lags_s
+        )
+
+    def stream(self, obs: Observables) -> SignalStream:
+        """A signal stream for this log."""
+        return SignalStream(
+            site=obs.site,
+            dt_s=obs.dt_s,
+            actuators=self.actuators(record_rate_hz=1.0 / obs.dt_s, fdm_rate_hz=obs.fdm_rate_hz),
+            positions_measured=obs.servo_positions_measured,
+        )
+
+    def table(self, name: str) -> np.ndarray:
+        """Thresholds of statistic `name` indexed by phase code 0..7 (inf for an unknown statistic)."""
+        per = self.thresholds.get(name)
+        out = np.full(8, max(per.values()) if per else np.inf)
+        for code, value in (per or {}).items():
+            out[code] = value
+        return out
+
+    def threshold_array(self, name: str, phase: np.ndarray) -> np.ndarray:
+        """The threshold of statistic `name` at each sample (by the reported phase)."""
+        return self.table(name)[phase_index(phase)]
+
+    def as_json(self) -> dict[str, Any]:
+        """For the model file."""
+        return {
+            "thresholds": {k: {str(p): v for p, v in per.items()} for k, per in self.thresholds.items()},
+            "actuator_lags_s": dict(self.actuator_lags_s),
+            "margin": self.margin,
+            "runs": self.runs,
+            "flight_hours": self.flight_hours,
+            "sources": self.sources,
+        }
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> Calibration:
+        """Inverse of `as_json`."""
+        return cls(
+            thresholds={k: {int(p): float(v) for p, v in per.items()} for k, per in d["thresholds"].items()},
+            actuator_lags_s={k: float(v) for k, v in d["actuator_lags_s"].items()},
+            margin=float(d.get("margin", DEFAULT_MARGIN)),
+            runs=int(d.get("runs", 0)),
+            flight_hours=float(d.get("flight_hours", 0.0)),
+            sources=list(d.get("sources", [])),
+        )
+
+
+def phase_index(phase: np.ndarray) -> np.ndarray:
+    """Phase codes as table indices (an unknown phase counts as level flight)."""
+    return np.clip(np.nan_to_num(phase, nan=2.0), 0, 7).astype(np.int64)
+
+
+def fit_actuators(flights: Iterable[Observables]) -> dict[str, ActuatorModel]:
+    """Healthy actuator models identified from fault-free flights by least squares (a check of the documented
+    lags: a throttle that sits at full power in the climb does not excite the fit well enough to replace them)."""
+    pos: dict[str, list[np.ndarray]] = {ch: [] for ch in SERVO_CHANNELS}
+    cmd: dict[str, list[np.ndarray]] = {ch: [] for ch in SERVO_CHANNELS}
+    for obs in flights:
+        if not obs.servo_positions_measured:
+            continue
+        # the linear model holds away from the travel limits and the launch
+        for ch in SERVO_CHANNELS:
+            cname, pname = servo_columns(ch)
+            if pname in obs:
+                pos[ch].append(obs[pname])
+                cmd[ch].append(obs[cname])
+    out = default_actuators()
+    for ch in SERVO_CHANNELS:
+        rows_p, rows_c = [], []
+        for p, c in zip(pos[ch], cmd[ch], strict=True):
+            keep = np.abs(c - p) < 0.1
+            keep[:50] = False
+            idx = np.flatnonzero(keep[2:] & keep[1:-1] & keep[:-2])
+            if idx.size > 100:
+                rows_p.append(np.stack((p[idx], p[idx + 1], p[idx + 2])))
+                rows_c.append(np.stack((c[idx], c[idx + 1], c[idx + 2])))
+        if not rows_p:
+            continue
+        pp = np.concatenate(rows_p, axis=1)
+        cc = np.concatenate(rows_c, axis=1)
+        a = np.column_stack((pp[1], cc[0], cc[1]))
+        coef, *_ = np.linalg.lstsq(a, pp[2], rcond=None)
+        out[ch] = ActuatorModel(a=float(coef[0]), b1=float(coef[1]), b0=float(coef[2]))
+    return out
+
+
+def calibrate(flights: list[Observables], *, margin: float = DEFAULT_MARGIN) -> Calibration:
+    """Thresholds and actuator models from fault-free flights."""
+    if not flights:
+        raise ValueError("calibration needs at least one fault-free flight")
+    cal = Calibration(thresholds={}, actuator_lags_s=dict(ACTUATOR_LAGS_S), margin=margin)
+    peaks: dict[str, dict[int, float]] = {}
+    seconds = 0.0
+    for obs in flights:
+        _, stats = cal.stream(obs).push(obs.columns)
+        phase = np.nan_to_num(obs["phase"], nan=2.0).astype(np.int64)
+        seconds += float(obs.t_s[-1] - obs.t_s[0]) if obs.n > 1 else 0.0
+        for name, values in stats.items():
+            per = peaks.setdefault(name, {})
+            for code in PHASES:
+                sel = values[phase == code]
+                if sel.size:
+                    per[code] = max(per.get(code, 0.0), float(np.max(sel)))
+    thresholds = {
+        name: {code: max(margin * peak, floor_of(name)) for code, peak in per.items()} for name, per in peaks.items()
+    }
+    # a phase no calibration flight reached takes the strictest known threshold's neighbour: the largest
+    for per in thresholds.values():
+        top = max(per.values()) if per else 0.0
+        for code in PHASES:
+            per.setdefault(code, top)
+    cal.thresholds = thresholds
+    cal.runs = len(flights)
+    cal.flight_hours = seconds / 3600.0
+    cal.sources = [o.source for o in flights]
+    return cal

@@ -1,0 +1,104 @@
+"""The judgement on real flights: truth never reaches it, files are checked, layers agree (docs/diagnosis.md)."""
+
+import io
+import math
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from flights import fly
+
+from sim_worker.diagnosis.calibration import calibrate
+from sim_worker.diagnosis.judge import diagnose
+from sim_worker.diagnosis.model import Diagnoser, DiagnoserFileError
+from sim_worker.diagnosis.observables import from_run
+from sim_worker.engine.columns import TRUE_COLUMNS
+from sim_worker.engine.result import RunResult
+
+
+@pytest.fixture(scope="module")
+def rules_only(baseline_run: RunResult) -> Diagnoser:
+    """Thresholds from the reference baseline, no classifier."""
+    return Diagnoser(calibration=calibrate([from_run(baseline_run)]), classifier=None, name="test-rules")
+
+
+def test_a_baseline_raises_no_alarm_on_its_own_calibration(baseline_run: RunResult, rules_only: Diagnoser) -> None:
+    dx = diagnose(from_run(baseline_run), rules_only)
+    assert not dx.detected and dx.component == "none" and dx.mode is None
+
+
+def test_truth_cannot_reach_the_judgement(spoofed_run: RunResult, rules_only: Diagnoser) -> None:
+    honest = diagnose(from_run(spoofed_run), rules_only)
+    assert honest.detected and honest.component == "gps" and honest.mode == "gps.spoofing"
+    # scramble everything the simulator knows and the sensors do not: the judgement cannot change
+    rng = np.random.default_rng(0)
+    cols = dict(spoofed_run.columns)
+    for name in (*TRUE_COLUMNS, "fault_active"):
+        cols[name] = rng.normal(size=cols[name].size) * 1e3
+    scrambled = RunResult(
+        spec=spoofed_run.spec,
+        columns=cols,
+        events=[e for e in spoofed_run.events if e.kind != "fault_onset"],
+        end_reason="timeout",
+        end_time_s=0.0,
+    )
+    assert diagnose(from_run(scrambled), rules_only) == honest
+
+
+def test_spoofing_is_located_timed_and_explained(spoofed_run: RunResult, rules_only: Diagnoser) -> None:
+    dx = diagnose(from_run(spoofed_run), rules_only)
+    onset = next(e.t_s for e in spoofed_run.events if e.kind == "fault_onset")
+    assert dx.detection_time_s is not None and 0.0 <= dx.detection_time_s - onset <= 0.5  # the next fix or two
+    assert dx.channel == "lat,lon"
+    jump = next(e for e in dx.evidence if e.feature == "gps_jump_n")
+    assert jump.value == pytest.approx(0.05 * math.pi / 180 * 6_371_000, rel=0.02)  # 0.05 deg of latitude
+    assert "gps.spoofing" in dx.summary and dx.prediction is not None
+
+
+def test_a_stuck_servo_is_found_on_its_channel(rules_only: Diagnoser) -> None:
+    run = fly("servo.stuck", channels=["left_ruddervator"])
+    dx = diagnose(from_run(run), rules_only)
+    assert (dx.component, dx.mode, dx.channel) == ("servo", "servo.stuck", "left_ruddervator")
+    # without measured positions the servo residual does not exist: the judgement says what it can
+    blind = diagnose(from_run(run, servo_positions_measured=False), rules_only)
+    assert blind.component != "servo" or blind.channel != "left_ruddervator" or not blind.detected
+
+
+def _roundtrip_bytes(dg: Diagnoser) -> bytes:
+    return dg.to_bytes()
+
+
+def test_a_diagnoser_file_round_trips_byte_for_byte(rules_only: Diagnoser, tmp_path: Path) -> None:
+    data = _roundtrip_bytes(rules_only)
+    assert data == _roundtrip_bytes(rules_only)  # fixed timestamps: the same content, the same bytes
+    path = tmp_path / "d.skops"
+    rules_only.save(path)
+    again = Diagnoser.load(path)
+    assert again.calibration.thresholds == rules_only.calibration.thresholds and again.classifier is None
+
+
+def test_files_that_are_not_diagnosers_are_refused(rules_only: Diagnoser, tmp_path: Path) -> None:
+    import skops.io as sio
+
+    bad = tmp_path / "bad.skops"
+    bad.write_bytes(b"\x80\x04 a pickle is never loaded")
+    with pytest.raises(DiagnoserFileError, match="not a skops diagnoser file"):
+        Diagnoser.load(bad)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        z.writestr("hello.txt", "a zip, not a skops archive")
+    bad.write_bytes(buf.getvalue())
+    with pytest.raises(DiagnoserFileError, match="not a skops diagnoser file"):
+        Diagnoser.load(bad)
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import FunctionTransformer
+
+    bad.write_bytes(sio.dumps({"format": "uavsim-diagnoser/1", "x": Pipeline([("f", FunctionTransformer(print))])}))
+    with pytest.raises(DiagnoserFileError, match="refused"):
+        Diagnoser.load(bad)
+    bad.write_bytes(sio.dumps({"format": "something-else/9"}))
+    with pytest.raises(DiagnoserFileError, match="format"):
+        Diagnoser.load(bad)
+    with pytest.raises(DiagnoserFileError, match="No such file"):
+        Diagnoser.load(tmp_path / "missing.skops")
