@@ -31,6 +31,7 @@ DEFAULT_MARGIN = 1.5
 FLOORS: dict[str, float] = {
     "gps_fix_loss": 0.5,  # any loss of the 3D fix
     "gps_sats_drop": 1.5,  # two satellites below the usual count (one is ordinary wander)
+    "gps_sats_deficit": 1.0,  # one satellite below the usual count on average over 20 s
     "gps_eph_rise": 0.5,  # accuracy 1.5x worse than usual
     "imu_dead": 2.5,  # three consecutive exact zeros
 }

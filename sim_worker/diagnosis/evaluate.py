@@ -1,8 +1,9 @@
 """Scoring a diagnoser on a campaign it never saw (docs/diagnosis.md §5).
 
 The paired baseline (same seed, same weather, no fault) is used to *score* only: it decides whether a run
-has a signature at all (some observable differs from the baseline by more than that channel's noise,
-`SIGNATURE_SIGMAS` noise levels for `SIGNATURE_HOLD_S`), and the truth it knows (fault id, channels, onset,
+has a signature at all (some observable differs from the baseline beyond that channel's noise:
+`SIGNATURE_SIGMAS` noise levels for `SIGNATURE_HOLD_S`, or `SIGNATURE_SPIKE_SIGMAS` for `SIGNATURE_SPIKE_S`),
+and the truth it knows (fault id, channels, onset,
 where the aircraft came down) grades the judgement, which was made from the run's own observables alone.
 Runs without a signature are reported on their own line; they are never dropped silently.
 """
@@ -25,7 +26,9 @@ from sim_worker.diagnosis.train import LabelledRun, campaign_runs, load_observab
 from sim_worker.specs.diagnosis import Diagnosis
 
 SIGNATURE_SIGMAS = 3.0
-SIGNATURE_HOLD_S = 0.2
+SIGNATURE_HOLD_S = 1.0
+SIGNATURE_SPIKE_SIGMAS = 10.0  # ... or by this much for SIGNATURE_SPIKE_S: a spike no noise explains
+SIGNATURE_SPIKE_S = 0.1
 # One noise level per observable channel (docs/diagnosis.md §5): the sensor's 1-sigma noise, or its
 # resolution for codes and counts. SI units as the channel's name says.
 NOISE: dict[str, float] = {
@@ -63,6 +66,7 @@ def signature(run: Observables, baseline: Observables, onset_s: float) -> list[s
     n = min(run.n, baseline.n)
     k0 = int(np.searchsorted(run.t_s[:n], onset_s))
     hold = max(1, round(SIGNATURE_HOLD_S / run.dt_s))
+    spike = max(1, round(SIGNATURE_SPIKE_S / run.dt_s))
     out: list[str] = []
     for name, sigma in NOISE.items():
         a, b = run.get(name), baseline.get(name)
@@ -71,15 +75,17 @@ def signature(run: Observables, baseline: Observables, onset_s: float) -> list[s
         d = np.abs(a[k0:n] - b[k0:n])
         if name == "imu_yaw_rad":
             d = np.abs((a[k0:n] - b[k0:n] + np.pi) % (2 * np.pi) - np.pi)
-        over = d > SIGNATURE_SIGMAS * sigma
-        if (
-            over.size >= hold
-            and np.convolve(over.astype(np.int64), np.ones(hold, dtype=np.int64), "valid").max() >= hold
-        ):
+        if _sustained(d > SIGNATURE_SIGMAS * sigma, hold) or _sustained(d > SIGNATURE_SPIKE_SIGMAS * sigma, spike):
             out.append(name)
     if abs(run.n - baseline.n) > hold and not out:
         out.append("t_s")  # the flight ended at another time: that is seen too
     return out
+
+
+def _sustained(mask: np.ndarray, n: int) -> bool:
+    """True when mask holds for n consecutive samples somewhere."""
+    m = mask.astype(np.int64)
+    return m.size >= n and int(np.convolve(m, np.ones(n, dtype=np.int64), "valid").max()) >= n
 
 
 def _pct(values: list[float], q: float) -> float | None:

@@ -15,7 +15,7 @@ from scipy.signal import welch
 
 from sim_worker.diagnosis.calibration import stat_channel, stat_family
 from sim_worker.diagnosis.detect import Analysed
-from sim_worker.diagnosis.observables import Observables
+from sim_worker.diagnosis.observables import POSITION_RESOLUTION_RAD, THROTTLE_RESOLUTION, Observables
 from sim_worker.diagnosis.signals import AXES, servo_columns
 from sim_worker.engine.columns import MODE_NAMES
 
@@ -32,6 +32,7 @@ FAMILIES: tuple[str, ...] = (
     "baro_step",
     "air_step",
     "gps_sats_drop",
+    "gps_sats_deficit",
     "gps_fix_loss",
     "gps_eph_rise",
     "servo",
@@ -64,8 +65,11 @@ FEATURE_DOC: dict[str, str] = {
     "imu_growth_rad": "... accumulated from 0.5 s to 15 s after the detection, rad",
     "imu_return": "how far the accumulated disagreement returned to its value before (1: back; 0: stayed)",
     "imu_jump_events": "separate AHRS jumps (score > 1 after >= 0.2 s without) in the segment",
-    "imu_corr_angle": "|correlation| of the disagreement with the attitude step (a scale-factor on attitude)",
-    "imu_corr_rate": "|correlation| of the disagreement with rate x dt (a scale-factor on the gyro)",
+    "imu_corr_motion": "|correlation| of the AHRS-gyro disagreement with the gyros' attitude step, from 0.5 s after"
+    " the detection (a scale factor makes the disagreement follow the motion)",
+    "imu_cum_corr": "the same on the accumulated disagreement and the accumulated motion",
+    "imu_scale": "least-squares slope of the accumulated disagreement on the accumulated motion (k - 1 or 1 - k)",
+    "imu_step_over_angle": "the step at the detection over the attitude then (at least 1 deg): k - 1 of a scale factor",
     "imu_grav_ratio": "gravity-reference disagreement over the AHRS-gyro one (attitude vs rate faults)",
     "imu_dead_signals": "IMU signals (attitude, rate, accel) reading exact zeros",
     "servo_gain": "fitted transmission gain of the worst servo (pos = k u + d) over 10 s",
@@ -75,6 +79,9 @@ FEATURE_DOC: dict[str, str] = {
     "servo_burst_frac": "fraction of 0.5 s windows with the servo residual above its threshold",
     "servo_backlash": "|correlation| of the servo residual with the direction of the command's motion",
     "servo_is_throttle": "1 when the worst servo channel is the throttle",
+    "servo_moves_per_s": "position changes of more than the feedback resolution per second, to the end of the log",
+    "servo_range_ratio": "range of the position over range of the command, to the end of the log",
+    "servo_frozen": "1 when the position never changed again after the detection (a stuck servo does not)",
     "gps_jump_log_m": "log10(1 + largest position jump) in the segment, m",
     "gps_drift_log_m": "log10(1 + largest 5 s position inconsistency), m",
     "gps_sats_min": "fewest satellites in the segment",
@@ -122,6 +129,7 @@ class Segment:
 
     values: dict[str, float]
     localisation: Localisation
+    late_localisation: Localisation  # the same over the whole segment (a slow channel shows late)
     imu_axis: str | None
     servo_channel: str | None
     detection_index: int
@@ -170,6 +178,7 @@ def segment_features(obs: Observables, an: Analysed) -> Segment | None:
         if fam in fam_scores:
             fam_scores[fam].append(name)
     localisation = Localisation()
+    late_localisation = Localisation()
     for fam, names in fam_scores.items():
         if not names:
             for suffix in ("trig", "early", "seg", "persist", "late", "nch"):
@@ -187,6 +196,9 @@ def segment_features(obs: Observables, an: Analysed) -> Segment | None:
             stat_channel(n): float(stack[i, loc].max()) if stack[i, loc].size else 0.0 for i, n in enumerate(names)
         }
         localisation.by_family[fam] = peaks
+        late_localisation.by_family[fam] = {
+            stat_channel(n): float(stack[i, seg].max()) if stack[i, seg].size else 0.0 for i, n in enumerate(names)
+        }
         v[f"{fam}_nch"] = float(sum(1 for p in peaks.values() if p > 1.0))
 
     imu_axis = _imu_features(obs, an, v, td, seg, localisation)
@@ -195,7 +207,12 @@ def segment_features(obs: Observables, an: Analysed) -> Segment | None:
     _reaction_features(obs, an, v, td)
     v["positions_measured"] = 1.0 if obs.servo_positions_measured else 0.0
     return Segment(
-        values=v, localisation=localisation, imu_axis=imu_axis, servo_channel=servo_channel, detection_index=k0
+        values=v,
+        localisation=localisation,
+        late_localisation=late_localisation,
+        imu_axis=imu_axis,
+        servo_channel=servo_channel,
+        detection_index=k0,
     )
 
 
@@ -230,11 +247,20 @@ def _imu_features(
     else:
         v["imu_jump_events"] = 0.0
     angle = obs[_IMU_ANGLE[axis]]
-    rate = obs[_IMU_RATE[axis]]
-    dang = np.diff(angle, prepend=angle[0])
-    dang = (dang + np.pi) % (2 * np.pi) - np.pi
-    v["imu_corr_angle"] = _corr(e[seg], dang[seg])
-    v["imu_corr_rate"] = _corr(e[seg], rate[seg])
+    # after the step: does the disagreement follow the motion the gyros report?
+    k1 = min(cum.size - 1, int(np.searchsorted(t, td + 0.5)))
+    after = slice(k1, min(cum.size, int(np.searchsorted(t, td + SEGMENT_S))))
+    motion = an.residuals[f"ahrs_pred_{axis}"]
+    v["imu_corr_motion"] = _corr(e[after], motion[after])
+    cum_motion = np.cumsum(motion[after])
+    cum_err = cum[after] - cum[k1]
+    v["imu_cum_corr"] = _corr(cum_err, cum_motion)
+    span = float(np.ptp(cum_motion)) if cum_motion.size else 0.0
+    v["imu_scale"] = float(np.polyfit(cum_motion, cum_err, 1)[0]) if span > np.radians(0.5) else 0.0
+    at_angle = float(angle[an.detection_index]) if an.detection_index is not None else 0.0
+    if axis == "z":
+        at_angle = (at_angle + np.pi) % (2 * np.pi) - np.pi
+    v["imu_step_over_angle"] = float(v["imu_step_rad"] / max(abs(at_angle), np.radians(1.0)))
     grav = max(v.get("grav_seg", 0.0), v.get("mag_seg", 0.0))
     ahrs = max(v.get("ahrs_jump_seg", 0.0), v.get("ahrs_rate_seg", 0.0), v.get("ahrs_drift_seg", 0.0))
     v["imu_grav_ratio"] = float(grav / ahrs) if ahrs > 0 else 0.0
@@ -248,7 +274,16 @@ def _imu_features(
 
 
 def _servo_features(obs: Observables, an: Analysed, v: dict[str, float], td: float, loc: Localisation) -> str | None:
-    names = ("servo_gain", "servo_offset", "servo_r2", "servo_pos_var_ratio", "servo_burst_frac", "servo_backlash")
+    names = (
+        "servo_gain",
+        "servo_offset",
+        "servo_r2",
+        "servo_pos_var_ratio",
+        "servo_burst_frac",
+        "servo_backlash",
+        "servo_moves_per_s",
+        "servo_range_ratio",
+    )
     peaks: dict[str, float] = {}
     for fam in ("servo", "servo_rms", "servo_mean"):
         for ch, p in loc.by_family.get(fam, {}).items():
@@ -259,6 +294,8 @@ def _servo_features(obs: Observables, an: Analysed, v: dict[str, float], td: flo
         v["servo_gain"] = 1.0
         v["servo_r2"] = 1.0
         v["servo_pos_var_ratio"] = 1.0
+        v["servo_range_ratio"] = 1.0
+        v["servo_frozen"] = 0.0
         v["servo_is_throttle"] = 0.0
         return None
     ch = max(peaks, key=lambda c: peaks[c])
@@ -298,6 +335,17 @@ def _servo_features(obs: Observables, an: Analysed, v: dict[str, float], td: flo
     direction = np.sign(np.diff(obs[cmd_name][seg], prepend=obs[cmd_name][seg][:1]))
     v["servo_backlash"] = _corr(e, direction)
     v["servo_is_throttle"] = 1.0 if ch == "throttle" else 0.0
+    # to the end of the log: a stuck servo never moves again, a loose one does once the command pushes through
+    rest = slice(int(np.searchsorted(t, td + 0.2)), None)
+    pos_rest, cmd_rest = obs[pos_name][rest], obs[cmd_name][rest]
+    quantum = THROTTLE_RESOLUTION if ch == "throttle" else POSITION_RESOLUTION_RAD
+    duration = max(float(t[-1] - t[rest.start]), obs.dt_s) if rest.start < t.size else obs.dt_s
+    v["servo_moves_per_s"] = (
+        float(np.sum(np.abs(np.diff(pos_rest)) > 1.5 * quantum) / duration) if pos_rest.size > 1 else 0.0
+    )
+    cmd_range = float(np.ptp(cmd_rest)) if cmd_rest.size else 0.0
+    v["servo_range_ratio"] = float(np.ptp(pos_rest) / cmd_range) if cmd_range > 0 else 1.0
+    v["servo_frozen"] = 1.0 if pos_rest.size > 1 and np.ptp(pos_rest) == 0.0 and cmd_range > 0 else 0.0
     return ch
 
 

@@ -105,8 +105,13 @@ def locate(mode: str, seg: Segment, an: Analysed) -> tuple[str | None, str | Non
         return ",".join(c for c in ("lat", "lon") if c in chans) or "lat,lon", None
     if comp == "imu":
         axes: set[str] = set()
-        for fam in ("ahrs_jump", "ahrs_rate", "ahrs_drift", "imu_dead"):
+        # a dead axis names itself; the others' consistency checks lean on it through the kinematics
+        families = ("imu_dead",) if mode == "imu.disconnection" else ("ahrs_jump", "ahrs_rate", "ahrs_drift")
+        for fam in families:
             axes.update(c for c in loc.channels(fam, rel=0.1) if c in ("x", "y", "z"))
+        if mode == "imu.drift":  # a slow axis crosses its threshold later: look over the whole segment
+            for fam in families:
+                axes.update(c for c in seg.late_localisation.channels(fam, rel=0.1) if c in ("x", "y", "z"))
         signal = _imu_signal(mode, seg)
         return ",".join(a for a in ("x", "y", "z") if a in axes) or seg.imu_axis, signal
     if comp == "mag":

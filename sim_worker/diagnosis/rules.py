@@ -91,7 +91,8 @@ def _first(v: dict[str, float], family: str) -> float:
 
 
 def _gps_any(v: dict[str, float]) -> float:
-    return max(_first(v, f) for f in ("gps_jump", "gps_drift", "gps_sats_drop", "gps_fix_loss", "gps_eph_rise"))
+    families = ("gps_jump", "gps_drift", "gps_sats_drop", "gps_sats_deficit", "gps_fix_loss", "gps_eph_rise")
+    return max(_first(v, f) for f in families)
 
 
 def _imu_any(v: dict[str, float]) -> float:
@@ -122,7 +123,7 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
     out.append(r)
 
     r = _Rule("gps.weak_signal").need(gps, "the GPS gave the first evidence")
-    r.need(_ramp(drop, 1.5, 3.0), f"satellites fell by {drop:.0f}")
+    r.need(max(_ramp(drop, 1.5, 3.0), _hit(v, "gps_sats_deficit")), f"satellites fell by {drop:.0f}")
     r.need(1.0 if sats_min >= USABLE_SATELLITES else 0.0, f"{sats_min:.0f} satellites left: still usable")
     r.avoid(_ramp(jump_m, 30.0, 100.0), f"a position jump of {jump_m:.0f} m")
     out.append(r)
@@ -155,7 +156,8 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
     )
     r.avoid(_ramp(ret, 0.5, 0.8), "the attitude came back")
     r.avoid(
-        _ramp(max(v["imu_corr_angle"], v["imu_corr_rate"]), 0.3, 0.6), "the error follows the motion (a scale factor)"
+        _ramp(max(v["imu_corr_motion"], v["imu_cum_corr"]) * _ramp(abs(v["imu_scale"]), 0.03, 0.08), 0.5, 0.8),
+        "the error follows the motion (a scale factor)",
     )
     r.avoid(_hit(v, "imu_dead"), "IMU outputs read zeros")
     out.append(r)
@@ -171,7 +173,7 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
 
     r = _Rule("imu.multiplicative").need(imu, "the IMU consistency check gave the first evidence")
     r.need(
-        _ramp(max(v["imu_corr_angle"], v["imu_corr_rate"]), 0.3, 0.6),
+        _ramp(max(v["imu_corr_motion"], v["imu_cum_corr"]) * _ramp(abs(v["imu_scale"]), 0.03, 0.08), 0.5, 0.8),
         "the error is proportional to the motion (a scale factor)",
     )
     r.avoid(_hit(v, "imu_dead"), "IMU outputs read zeros")
@@ -196,8 +198,13 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
 
     gain, offset, ratio = v["servo_gain"], v["servo_offset"], v["servo_pos_var_ratio"]
     burst, backlash = v["servo_burst_frac"], v["servo_backlash"]
+    moves = v["servo_moves_per_s"]
     r = _Rule("servo.stuck").need(servo, "a servo's position disagrees with its command")
     r.need(_ramp(0.2 - ratio, 0.0, 0.15), f"its position moves {ratio:.0%} as much as its command")
+    r.need(
+        max(v["servo_frozen"], 0.3),
+        "its position never changed again" if v["servo_frozen"] else f"it still moved ({moves:.2f} times a second)",
+    )
     out.append(r)
 
     r = _Rule("servo.bias").need(servo, "a servo's position disagrees with its command")
@@ -214,7 +221,7 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
 
     r = _Rule("servo.loose").need(servo, "a servo's position disagrees with its command")
     r.need(_ramp(backlash, 0.2, 0.4), f"the error follows the direction of motion (free play, r = {backlash:.2f})")
-    r.need(_ramp(gain, 0.5, 0.7), f"the transmission gain is {gain:.2f}")
+    r.need(_ramp(moves, 0.1, 0.5), f"it still moves ({moves:.2f} times a second) once the command pushes through")
     out.append(r)
 
     r = _Rule("servo.jitter").need(servo, "a servo's position disagrees with its command")

@@ -34,6 +34,7 @@ from sim_worker.diagnosis.windows import (
     LowPass,
     Previous,
     RunLength,
+    WindowMean,
     WindowSlope,
     WindowStd,
     WindowSum,
@@ -170,6 +171,7 @@ class SignalStream:
         self._baro_res_hold = HoldLast()
         self._baro_res_lp = LowPass(tau_s=0.5, dt_s=dt_s, x0=0.0)
         self._sats = Learnt(tau_s=STATUS_TAU_S, dt_s=dt_s)
+        self._deficit = WindowMean(n(20.0))
         self._eph = Learnt(tau_s=STATUS_TAU_S, dt_s=dt_s)
         # servos
         self._servo_prev_pos = {ch: Previous() for ch in SERVO_CHANNELS}
@@ -233,6 +235,7 @@ class SignalStream:
             predicted = 0.5 * (rates[a] + prev_rate) * dt
             e = np.where(valid, step - predicted, 0.0)
             res[f"ahrs_gyro_{a}"] = e
+            res[f"ahrs_pred_{a}"] = predicted  # the attitude step the gyros say (the true motion, or k times it)
             cum = self._cum[a] + np.cumsum(e)
             if cum.size:
                 self._cum[a] = float(cum[-1])
@@ -347,6 +350,8 @@ class SignalStream:
         res["usual_satellites"] = usual_sats
         usual = np.where(np.isnan(usual_sats), sats, usual_sats)
         stat["gps_sats_drop"] = np.where(valid, np.maximum(usual - sats, 0.0), 0.0)
+        # a count that stays low: the wander of a healthy receiver averages out over 20 s, a lost share does not
+        stat["gps_sats_deficit"] = np.where(valid, self._deficit(usual - sats), 0.0)
         stat["gps_fix_loss"] = np.where(valid, np.maximum(3.0 - fix_type, 0.0), 0.0)
         eph_ratio = np.minimum(c["gps_eph_m"], 99.99) / np.maximum(np.nan_to_num(usual_eph, nan=1.0), 0.1)
         stat["gps_eph_rise"] = np.where(valid, np.maximum(eph_ratio - 1.0, 0.0), 0.0)

@@ -25,6 +25,7 @@ from sim_worker.diagnosis.observables import Observables, from_run
 
 HORIZONS_S = (3.0, 8.0)  # truncated copies of each training segment (plus the whole log)
 N_TREES = 300
+MAX_FEATURES = 0.3  # a share of the features per split: trees that look past the few loudest residuals
 RANDOM_STATE = 20261216
 
 
@@ -82,7 +83,7 @@ def train(
     progress: Callable[[str, float], None] | None = None,
 ) -> Diagnoser:
     """Calibrate on the campaigns' baselines and train the classifier on their detected fault runs."""
-    from sklearn.ensemble import ExtraTreesClassifier
+    from sklearn.ensemble import RandomForestClassifier
 
     dirs = [Path(d) for d in directories]
     runs = [r for d in dirs for r in campaign_runs(d)]
@@ -133,8 +134,13 @@ def train(
         raise ValueError("no fault run was detected: nothing to train the classifier on")
     x = np.vstack(rows)
     y = np.array(labels)
-    clf = ExtraTreesClassifier(
-        n_estimators=N_TREES, class_weight="balanced", random_state=RANDOM_STATE, n_jobs=1, min_samples_leaf=1
+    clf = RandomForestClassifier(
+        n_estimators=N_TREES,
+        max_features=MAX_FEATURES,
+        min_samples_leaf=2,
+        class_weight="balanced_subsample",
+        random_state=RANDOM_STATE,
+        n_jobs=1,
     )
     clf.fit(x, y)
     meta = {
@@ -146,6 +152,7 @@ def train(
         "features": len(FEATURE_NAMES),
         "per_mode": {m: {"runs": seen[m], "detected": detected[m]} for m in sorted(seen)},
         "calibration_hours": round(calibration.flight_hours, 3),
-        "classifier": f"ExtraTreesClassifier(n_estimators={N_TREES}, random_state={RANDOM_STATE})",
+        "classifier": f"RandomForestClassifier(n_estimators={N_TREES}, max_features={MAX_FEATURES}, "
+        f"min_samples_leaf=2, random_state={RANDOM_STATE})",
     }
     return Diagnoser(calibration=calibration, classifier=clf, name=name, meta=meta)
