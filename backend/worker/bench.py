@@ -101,16 +101,19 @@ class BenchHost:
                     pub.on_frame(f)
 
             if pub is not None:
-                pub.start_run(spec.id)
+                pub.start_run(spec.id, spec=flown)
+            ended = "error"
             try:
                 result = fly(flown, link=self.bench.link(flown, tlog_path=tlog_path), on_frame=frame, **kwargs)
+                ended = result.end_reason
             except Exception:
                 self.lost = not bool(self.bench.state().get("connected"))
                 raise
+            finally:
+                if pub is not None:
+                    with contextlib.suppress(OSError):
+                        pub.end_run(ended)  # disarmed, standing by until the next run
             self.lost = result.end_reason == "link_lost"
-            if pub is not None:
-                with contextlib.suppress(OSError):
-                    pub.text(f"run {spec.id} ended: {result.end_reason}")
             return flown, result
 
     def close(self) -> None:

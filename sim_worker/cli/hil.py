@@ -99,9 +99,12 @@ def hil_campaign(
         bench_spec = load_bench(bench)
     except (SpecError, ValueError, OSError) as exc:
         _fail(str(exc.line() if isinstance(exc, SpecError) else exc))
-    summary = run_bench_campaign(
-        campaign, bench_spec, out_dir=out, spawn_fcc=spawn_fcc, log=lambda m: print(m, file=sys.stderr)
-    )
+    try:
+        summary = run_bench_campaign(
+            campaign, bench_spec, out_dir=out, spawn_fcc=spawn_fcc, log=lambda m: print(m, file=sys.stderr)
+        )
+    except (ValueError, OSError) as exc:  # a fault the link cannot carry, the bench's port in use, ...
+        _fail(str(exc))
     brief = {k: summary[k] for k in ("n_runs", "counts", "matrix", "wall_time_s")}
     brief["overrun_runs"] = [r["id"] for r in summary["bench"]["runs"] if r["overrun_flag"]]
     brief["summary"] = str(out / "summary.json")

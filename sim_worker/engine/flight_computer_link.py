@@ -2,6 +2,9 @@
 
 `BuiltinLink` runs the built-in flight computer in process. An external flight computer (MAVLink HIL)
 implements the same protocol, so the run engine never changes when the computer under test does.
+A link may also define `bind_injector(injector)`: the engine hands it the run's `FaultInjector` before
+`initialize` (the ArduPilot JSON link builds its own per-frame IMU from the FDM and applies the faults to it,
+and drives ArduPilot's own sensor models' parameters from the active faults).
 """
 
 from functools import lru_cache

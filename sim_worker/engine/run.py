@@ -64,6 +64,9 @@ def run_flight(
         injector=injector,
     )
     fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=ex.fc_rate_hz)
+    bind = getattr(fc, "bind_injector", None)
+    if bind is not None:
+        bind(injector)  # a link that builds its own sensor frames (ArduPilot JSON) applies the run's faults itself
     sensor, gps, cmd = SensorPacket(), GpsPacket(), ActuatorCommand()
 
     n_rows = int(mission.max_duration_s * ex.record_rate_hz) + 2
@@ -255,6 +258,9 @@ def _frame(
         "airspeed_mps": truth.airspeed_mps,
         "groundspeed_mps": math.hypot(truth.vn_mps, truth.ve_mps),
         "climb_rate_mps": -truth.vd_mps,
+        "vn_mps": truth.vn_mps,
+        "ve_mps": truth.ve_mps,
+        "vd_mps": truth.vd_mps,
         "throttle_norm": positions[4],
         "servo_pos_rad": {SERVO_NAMES[i][:-4]: positions[i] for i in range(4)},
         "gps_satellites": gps.satellites_visible,

@@ -87,6 +87,7 @@ class CatalogEntry:
             "channels": {"allowed": list(self.allowed_channels), "default": list(self.default_channels)},
             "params": [p.as_json() for p in self.params],
             "default_duration_s": self.default_duration_s,
+            "links": {link: link_reach(self.id, link) for link in LINK_PROTOCOLS},
         }
 
 
@@ -447,3 +448,75 @@ def resolve_fault(
         onset_offset_s=offset,
         duration_s=duration,
     )
+
+
+# --------------------------------------------------------------------------------------------- links
+# What a fault can reach depends on the flight computer's link: the built-in computer and the PX4 simulator
+# API carry every faulted packet; ArduPilot SITL's JSON interface carries gyro, accel, airspeed and the true
+# state, and ArduPilot simulates its GPS, barometer and compass itself (faults act there through its SIM_*
+# parameters over MAVLink). `link_reach` says per link what each fault acts on; `link_refusal` says why a
+# fault cannot act through a link (None when it can).
+LINK_PROTOCOLS: tuple[str, ...] = ("builtin", "px4", "ardupilot_json")
+ARDUPILOT_SIM_PARAMS = "ArduPilot's own sensor simulation through SIM_* parameters over MAVLink"
+_AP_IMU = (
+    "JSON imu.gyro (signal rate) and imu.accel_body (signal accel), every physics frame; signal all also "
+    "shifts the JSON attitude, which ArduPilot uses only for its simulated compass; signal attitude is refused"
+)
+_AP_SERVO = "the PWM ArduPilot sends, decoded by the channel map, before the servo dynamics"
+ARDUPILOT_REACH: dict[str, tuple[str, bool]] = {
+    # fault id -> (what it acts on through ArduPilot JSON, needs the MAVLink parameter connection)
+    "gps.spoofing": ("SIM_GPS1_GLTCH_X/Y: the lat/lon offset (deg) of ArduPilot's simulated GPS, ramped", True),
+    "gps.weak_signal": (
+        "SIM_GPS1_NUMSATS = satellites and SIM_GPS1_ACC = the receiver model's accuracy for that count "
+        "(SIM_GPS1_ENABLE 0 below the model's minimum for a fix)",
+        True,
+    ),
+    "gps.weaker_signal": (
+        "SIM_GPS1_NUMSATS = satellites and SIM_GPS1_ACC = the receiver model's accuracy for that count "
+        "(SIM_GPS1_ENABLE 0 below the model's minimum for a fix)",
+        True,
+    ),
+    "gps.interruption": ("SIM_GPS1_ENABLE 0 and SIM_GPS1_NUMSATS 0 while active (no fix)", True),
+    "imu.multiplicative": (_AP_IMU, False),
+    "imu.bias": (_AP_IMU, False),
+    "imu.drift": (_AP_IMU, False),
+    "imu.transient": (_AP_IMU, False),
+    "imu.disconnection": (_AP_IMU, False),
+    "airspeed.bias": ("the JSON airspeed (EAS), read by ArduPilot's SITL airspeed sensor", False),
+    "baro.bias": ("SIM_BARO_GLITCH: metres added to ArduPilot's simulated barometer", True),
+    "mag.bias": ("SIM_MAG1_OFS_X/Y/Z: an uncompensated offset of ArduPilot's simulated compass (mGauss)", True),
+    "servo.bias": (_AP_SERVO, False),
+    "servo.stuck": (_AP_SERVO, False),
+    "servo.loose": (_AP_SERVO, False),
+    "servo.damage": (_AP_SERVO, False),
+    "servo.jitter": (_AP_SERVO, False),
+}
+
+
+def link_reach(fault_id: str, link: str) -> str:
+    """What `fault_id` acts on through `link` (builtin | px4 | ardupilot_json)."""
+    entry = CATALOG[fault_id]
+    if link == "ardupilot_json":
+        return ARDUPILOT_REACH[fault_id][0]
+    if link in ("builtin", "px4"):
+        return entry.applied
+    raise ValueError(f"unknown link {link!r}; known: {', '.join(LINK_PROTOCOLS)}")
+
+
+def link_refusal(fault: ResolvedFault, link: str, *, sim_params: bool = True) -> str | None:
+    """Why `fault` cannot act through `link` (None: it can). `sim_params`: ArduPilot's MAVLink is configured."""
+    if link != "ardupilot_json":
+        return None
+    what, needs_params = ARDUPILOT_REACH[fault.id]
+    if fault.id.startswith("imu.") and fault.params.get("signal") == "attitude":
+        return (
+            f"{fault.id} with signal 'attitude' cannot act through ArduPilot's JSON interface: ArduPilot "
+            "estimates attitude itself from gyro and accel (the JSON attitude only feeds its simulated "
+            "compass); use signal 'rate', 'accel' or 'all'"
+        )
+    if needs_params and not sim_params:
+        return (
+            f"{fault.id} acts through {ARDUPILOT_SIM_PARAMS} ({what.split(':')[0]}); "
+            "the bench needs link.ardupilot.mavlink"
+        )
+    return None

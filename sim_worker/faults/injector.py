@@ -436,6 +436,10 @@ class FaultInjector:
         self.servo_active = bool(servo)
         self.any_active = self.sensor_active or self.servo_active
 
+    def active_faults(self) -> list[tuple[ResolvedFault, float]]:
+        """The faults active now with their onset times (links that act through parameters read this)."""
+        return [(s.fault, s.start) for s in self._faults if s.state == 1 and s.start is not None]
+
     def apply_sensors(self, sensor: SensorPacket, gps: GpsPacket) -> None:
         """Apply the active sensor faults to the packets the sensor models just filled (refreshed fields)."""
         t = self.t_s

@@ -11,17 +11,24 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from sim_worker.hil.ardupilot_spec import ArduPilotSpec
 from sim_worker.hil.channels import ChannelMap
 from sim_worker.hil.transport import parse_endpoint
 from sim_worker.specs.run import ExecutionSpec, RunSpec
 
+RESEND_PERIOD_S = 1.1  # ArduPilot resends an unanswered frame after this (hil/ardupilot.py)
+DEFAULT_LINK_TIMEOUT_S = 3.0
 HIL_EXECUTION = ExecutionSpec(fdm_rate_hz=250.0, fc_rate_hz=250.0, record_rate_hz=50.0, pacing="fast")
+
+
+PX4_LINK_TIMEOUT_S = 0.5
+PX4_LINK_TIMEOUT_MAX_S = 1.0
 
 
 class LinkSpec(BaseModel):
@@ -34,18 +41,38 @@ class LinkSpec(BaseModel):
         description="px4: tcp:HOST:PORT (listen), udp:HOST:PORT, serial:DEVICE:BAUD; ardupilot_json: udp:HOST:9002",
     )
     channel_map: ChannelMap = Field(default_factory=ChannelMap)
-    link_timeout_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
-    connect_timeout_s: Annotated[float, Field(gt=0.0)] = 30.0
-    ardupilot_mavlink: str | None = Field(
-        default=None, description="ArduPilot's MAVLink port (e.g. tcp:127.0.0.1:5760) for SIM_* GPS parameters"
+    link_timeout_s: Annotated[float, Field(gt=0.0, le=30.0)] | None = Field(
+        default=None,
+        description="silence that loses the link: px4 <= 1 s (default 0.5), ardupilot_json > 1.1 s (default 3)",
     )
+    connect_timeout_s: Annotated[float, Field(gt=0.0, le=3600.0)] = 30.0
+    ardupilot: ArduPilotSpec = Field(default_factory=ArduPilotSpec, description="ardupilot_json: SITL's set-up")
 
-    @field_validator("endpoint", "ardupilot_mavlink")
+    @field_validator("endpoint")
     @classmethod
-    def _endpoint(cls, v: str | None) -> str | None:
-        if v is not None:
-            parse_endpoint(v)
+    def _endpoint(cls, v: str) -> str:
+        parse_endpoint(v)
         return v
+
+    @model_validator(mode="after")
+    def _per_protocol(self) -> "LinkSpec":
+        t = self.link_timeout_s
+        if self.protocol == "px4" and t is not None and t > PX4_LINK_TIMEOUT_MAX_S:
+            raise ValueError(f"link_timeout_s must be <= {PX4_LINK_TIMEOUT_MAX_S:g} s on a px4 link")
+        if self.protocol == "ardupilot_json":
+            if t is not None and t <= RESEND_PERIOD_S:
+                raise ValueError(
+                    f"link_timeout_s must exceed ArduPilot's {RESEND_PERIOD_S:g} s resend period on ardupilot_json"
+                )
+            self.ardupilot.check()
+        return self
+
+    @property
+    def timeout_s(self) -> float:
+        """The effective link timeout."""
+        if self.link_timeout_s is not None:
+            return self.link_timeout_s
+        return DEFAULT_LINK_TIMEOUT_S if self.protocol == "ardupilot_json" else PX4_LINK_TIMEOUT_S
 
 
 class BenchSpec(BaseModel):
@@ -74,10 +101,15 @@ class BenchSpec(BaseModel):
 
 
 def load_bench(path: str | Path) -> BenchSpec:
-    """A BenchSpec from YAML/JSON."""
+    """A BenchSpec from YAML/JSON (ArduPilot parameter files resolved relative to the bench file)."""
     from sim_worker.campaign.load import read_spec_file
 
-    return BenchSpec.model_validate(read_spec_file(str(path)))
+    spec = BenchSpec.model_validate(read_spec_file(str(path)))
+    ap = spec.link.ardupilot
+    if ap.defaults:
+        base = Path(path).resolve().parent
+        ap.defaults = [str((base / d).resolve()) for d in ap.defaults]
+    return spec
 
 
 class Bench:
@@ -93,7 +125,7 @@ class Bench:
             self.server = Px4SimServer(
                 ls.endpoint,
                 channel_map=ls.channel_map,
-                link_timeout_s=ls.link_timeout_s,
+                link_timeout_s=ls.timeout_s,
                 connect_timeout_s=ls.connect_timeout_s,
             )
         else:
@@ -102,9 +134,9 @@ class Bench:
             self.server = ArduPilotJsonServer(
                 ls.endpoint,
                 channel_map=ls.channel_map,
-                link_timeout_s=ls.link_timeout_s,
+                link_timeout_s=ls.timeout_s,
                 connect_timeout_s=ls.connect_timeout_s,
-                mavlink=ls.ardupilot_mavlink,
+                ardupilot=ls.ardupilot,
             )
 
     @property
@@ -134,6 +166,19 @@ class Bench:
         self.server.close()
 
 
+def link_refusals(runs: Iterable[RunSpec], link: LinkSpec) -> list[str]:
+    """Why faults of these runs cannot act through the bench's link (docs/faults.md, per link); [] if all can."""
+    from sim_worker.faults.catalog import link_refusal
+
+    out: list[str] = []
+    for run in runs:
+        for f in run.faults:
+            why = link_refusal(f, link.protocol, sim_params=link.ardupilot.mavlink is not None)
+            if why is not None and why not in out:
+                out.append(why)
+    return out
+
+
 def spawn_virtual_fc(port: int, host: str = "127.0.0.1") -> subprocess.Popen[bytes]:
     """Start `uavsim fcc` against a px4 bench on this machine."""
     cmd = [sys.executable, "-m", "sim_worker.cli", "fcc", "--connect", f"tcp:{host}:{port}", "-q"]
@@ -161,6 +206,9 @@ def run_bench_campaign(
     out = Path(out_dir)
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     planned = sorted(expand_campaign(campaign), key=lambda r: not r.is_baseline)
+    refused = link_refusals((pr.run for pr in planned), bench_spec.link)
+    if refused:
+        raise ValueError(f"bench {bench_spec.name} ({bench_spec.link.protocol}): {refused[0]}")
     wall0 = time.perf_counter()
     bench = Bench(bench_spec)
     pub = MavlinkOut(bench_spec.mavlink_out, bind=bench_spec.mavlink_out_bind) if bench_spec.mavlink_out else None
@@ -179,17 +227,17 @@ def run_bench_campaign(
             outcome, metrics = Outcome.error, Metrics()
             events: list[Any] = []
             extra: dict[str, Any] = {}
+            ended = "error"
             try:
                 if pub is not None:
-                    pub.start_run(pr.id)
+                    pub.start_run(pr.id, spec=spec, tlog_path=out / RUNS_DIR / f"{pr.id}.out.tlog")
                 res = run_flight(
                     spec, link=bench.link(spec, tlog_path=tlog), on_frame=pub.on_frame if pub else None
                 )
+                ended = res.end_reason
                 write_run_parquet(res, out / RUNS_DIR / f"{pr.id}.parquet")
                 events = res.events
                 extra = dict(res.extra)
-                if pub is not None:
-                    pub.text(f"run {pr.id} ended: {res.end_reason}")
                 if res.end_reason == "link_lost":
                     error = f"flight-computer link lost at t={res.end_time_s:.2f} s"
                 else:
@@ -199,6 +247,9 @@ def run_bench_campaign(
                     outcome, metrics = assess_run(run=res, baseline=base, mission=spec.mission)
             except Exception as exc:
                 error = f"{type(exc).__name__}: {exc}"
+            finally:
+                if pub is not None:
+                    pub.end_run(ended)
             wall = time.perf_counter() - t0
             summaries.append(
                 RunSummary(

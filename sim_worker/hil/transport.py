@@ -300,7 +300,10 @@ class MavStream:
     def send(self, *msgs: MAVLinkMessage) -> None:
         """Pack and send messages in one write."""
         mav = self.mav
-        bufs = [m.pack(mav) for m in msgs]
+        bufs = []
+        for m in msgs:
+            bufs.append(m.pack(mav))
+            mav.seq = (mav.seq + 1) % 256  # pack() uses the sequence number; advancing it is ours to do
         if self.tlog is not None:
             now = time.time()
             for b in bufs:
