@@ -8,5 +8,6 @@ onset_offset_s: 5.0
 faults:
   - id: gps.spoofing
   - id: imu.bias
+    params: {signal: rate}   # gyro bias: acts on every bench, ArduPilot's included (docs/faults.md, links)
   - id: servo.damage
     params: {gain: 0.7}

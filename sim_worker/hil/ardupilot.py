@@ -174,7 +174,9 @@ class ArduPilotJsonServer:
         self.sensor_config = sensor_config or SensorConfig()
         self.mav = ArduPilotMavlink(self.cfg.mavlink) if self.cfg.mavlink else None
         self.supervisor = (
-            SitlSupervisor(self.cfg.command, log_path=self.cfg.sitl_log) if self.cfg.restart == "supervisor" else None
+            SitlSupervisor(self.cfg.command, log_path=self.cfg.sitl_log, workdir=self.cfg.workdir)
+            if self.cfg.restart == "supervisor"
+            else None
         )
         self.peer: tuple[str, int] | None = None
         self.last_rx = 0.0
@@ -267,7 +269,7 @@ class ArduPilotJsonServer:
         if self.mav is not None:
             self.mav.drop()  # the new process listens afresh
         self.supervisor.start(values)
-        self.peer = None  # frames of the old process are not the run's
+        self.peer = self.pending = self.answered_count = None  # the old process and its last frame are gone
         return True
 
     def close(self) -> None:
@@ -320,14 +322,20 @@ class ArduPilotJsonLink:
             return self._phase
         m = self.spec.mission
         if self._mission_seq is None:
-            self._phase = infer_phase(m, self._phase, tr)
+            ph = infer_phase(m, self._phase, tr)
+            if ph is not self._phase:
+                self._set_phase(ph, tr.t_s, "inferred from the true state (no MISSION_CURRENT from ArduPilot)")
             return self._phase
         ph = PHASE_OF_ITEM.get(self._mission_seq, self._phase)
         if ph is Phase.climb and tr.t_s < m.launch_duration_s:
             ph = Phase.launch
         if PHASE_CODE[ph] > PHASE_CODE[self._phase]:
-            self._phase = ph
+            self._set_phase(ph, tr.t_s, f"ArduPlane flies mission item {self._mission_seq}")
         return self._phase
+
+    def _set_phase(self, ph: Phase, t_s: float, reason: str) -> None:
+        self._phase = ph
+        self.events.append(Event(t_s=round(t_s, 6), kind="phase", name=ph.value, reason=reason))
 
     @property
     def mode(self) -> FlightMode:
@@ -346,10 +354,27 @@ class ArduPilotJsonLink:
             raise ValueError(f"faults acting through {', '.join(self._param_names)} need link.ardupilot.mavlink")
         self._attitude0 = (truth.roll_rad, truth.pitch_rad, truth.yaw_rad)
         fresh = srv.begin_run(self.spec)
+        wall0 = time.monotonic()
         Prelaunch(self, want_new_instance=fresh).run()
+        rest_s = srv.clock_s
         self._stroke()
         self._t0 = srv.clock_s + self._dt
         srv.instance_used = True
+        self.events.append(Event(t_s=0.0, kind="phase", name=Phase.launch.value, reason="left the tube"))
+        self.events.append(
+            Event(
+                t_s=0.0,
+                kind="fc_launch",
+                name="launch",
+                reason=f"ArduPilot armed in AUTO after {rest_s:.1f} s in the tube; stroke {self._t0 - rest_s:.2f} s",
+                data={
+                    "json_t0_s": self._t0,
+                    "tube_s": rest_s,
+                    "instance": srv.instances,
+                    "wall_s": round(time.monotonic() - wall0, 3),
+                },
+            )
+        )
 
     def step(self, sensor: SensorPacket, gps: GpsPacket, cmd: ActuatorCommand) -> bool:
         """Answer the pending frame with this tick's state; the next frame's PWM is the command."""
@@ -613,13 +638,14 @@ class Prelaunch:
                 self.rebooted = True  # still armed from an earlier flight: a fresh one first
                 self._to("restart")
                 return False
-            missing = [n for n in self.link._param_names if n not in mav.params]
+            names = sorted(set(self.link._param_names) | set(srv.nominal_params))  # this run's and earlier runs'
+            missing = [n for n in names if n not in mav.params]
             if missing:
                 if self._due():
                     for n in missing:
                         mav.request_param(n)
                 return False
-            for n in self.link._param_names:
+            for n in names:
                 nominal = srv.nominal_params.setdefault(n, mav.params[n])
                 if mav.params[n] != nominal:
                     mav.set_param(n, nominal)  # a previous run's fault value survived the reboot
@@ -665,8 +691,12 @@ class Prelaunch:
             raise TimeoutError(f"ArduPilot stopped sending frames on UDP {srv.port} ({how})")
         if mav is None:
             return
-        if self.stage == "params" and waited > max(10.0, 3.0 * cfg.param_timeout_s):
-            missing = [n for n in self.link._param_names if n not in mav.params]
+        if mav.target is None:
+            if waited > srv.connect_timeout_s:
+                raise TimeoutError(f"no HEARTBEAT from ArduPilot on {cfg.mavlink} within {srv.connect_timeout_s:g} s")
+            return
+        missing = [n for n in sorted(set(self.link._param_names) | set(srv.nominal_params)) if n not in mav.params]
+        if self.stage == "params" and missing and waited > max(2.0, 3.0 * cfg.param_timeout_s):
             raise FaultNotApplied(
                 f"ArduPilot does not answer for parameter(s) {', '.join(missing)} needed by this run's faults "
                 f"(ArduPilot 4.4 and older name the GPS group SIM_GPS_: set link.ardupilot.gps_prefix)"

@@ -38,6 +38,7 @@ class ArduPilotSpec(BaseModel):
         default_factory=list, max_length=16, description="parameter files for {defaults} (relative to the bench file)"
     )
     sitl_log: str | None = Field(default=None, description="supervisor: file for SITL's output (None: discarded)")
+    workdir: str | None = Field(default=None, description="supervisor: SITL's working directory (eeprom, logs)")
     bench_does: list[BenchStep] = Field(
         default_factory=lambda: list(ALL_STEPS),
         description="what the bench does before launch; the operator does the rest by hand (e.g. in MAVProxy)",

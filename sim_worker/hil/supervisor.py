@@ -14,11 +14,14 @@ from typing import IO
 class SitlSupervisor:
     """A command template (argv with {placeholders}) run once per run."""
 
-    def __init__(self, command: list[str], *, log_path: str | Path | None = None) -> None:
+    def __init__(
+        self, command: list[str], *, log_path: str | Path | None = None, workdir: str | Path | None = None
+    ) -> None:
         if not command:
             raise ValueError("the supervisor needs a command")
         self.command = list(command)
         self.log_path = Path(log_path) if log_path is not None else None
+        self.workdir = Path(workdir) if workdir is not None else None
         self.proc: subprocess.Popen[bytes] | None = None
         self.starts = 0
         self._log: IO[bytes] | None = None
@@ -39,7 +42,11 @@ class SitlSupervisor:
             self.log_path.parent.mkdir(parents=True, exist_ok=True)
             self._log = open(self.log_path, "ab")  # noqa: SIM115 - closed by close()
         out = self._log if self._log is not None else subprocess.DEVNULL
-        self.proc = subprocess.Popen(self.argv(values), stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        if self.workdir is not None:
+            self.workdir.mkdir(parents=True, exist_ok=True)
+        self.proc = subprocess.Popen(
+            self.argv(values), cwd=self.workdir, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+        )
         self.starts += 1
 
     def stop(self, timeout_s: float = 5.0) -> None:
