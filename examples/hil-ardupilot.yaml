@@ -16,6 +16,8 @@ link:
     command: [arduplane, --model, "JSON:{json_host}", --home, "{home}", -w, --defaults, "{defaults}",
               --sim-port-out, "{json_port}", --base-port, "{mavlink_port}"]
     defaults: [ardupilot/coyote.parm]  # relative to this file
+    workdir: data/sitl            # SITL's working directory (eeprom, logs), relative to where the bench runs
+    sitl_log: data/sitl/arduplane.log
     bench_does: [wait_ready, mission, mode, arm]   # drop steps to do them by hand in a ground station
     stroke_accel_mps2: 100        # the tube's push, above coyote.parm's TKOFF_THR_MINACC 15
   channel_map:          # SERVO1..5 of coyote.parm (0-based here), PWM 1000..1500..2000

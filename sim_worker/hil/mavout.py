@@ -3,7 +3,8 @@
 Fed by `run_flight(..., on_frame=pub.on_frame)` (telemetry frames, 25 Hz by default) between
 `start_run` and `end_run`. What a ground station (QGroundControl, Mission Planner, MAVProxy) gets:
 
-- HEARTBEAT at 1 Hz of wall-clock time, also between runs (a service thread): MAV_TYPE_FIXED_WING,
+- HEARTBEAT at 1 Hz of wall-clock time, also between runs (a service thread), and at once on a mode change
+  (a fast-paced run changes mode between two wall-clock heartbeats): MAV_TYPE_FIXED_WING,
   MAV_AUTOPILOT_GENERIC, armed during a run and disarmed (MAV_STATE_STANDBY) once it ended; `custom_mode`
   from the table below, numbered like ArduPlane's modes so that ground stations which name fixed-wing
   custom modes (pymavlink/MAVProxy, Mission Planner) show a name:
@@ -19,7 +20,8 @@ Fed by `run_flight(..., on_frame=pub.on_frame)` (telemetry frames, 25 Hz by defa
 
 - streamed per frame (simulated time): ATTITUDE (yaw -pi..pi), GLOBAL_POSITION_INT, VFR_HUD, GPS_RAW_INT;
   each simulated second SYS_STATUS (battery "unknown") and MISSION_CURRENT (the item of the phase);
-  SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM change these intervals (never faster than the frames);
+  SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM change these intervals (never faster than the frames, and never
+  faster than 50 Hz of wall-clock time per message, so a fast-paced run is a time-lapse, not a flood);
 - STATUSTEXT for run start/end, fault onsets/ends, mode and phase changes;
 - the parameter protocol: the run's mission and execution settings as read-only parameters (a fixed list
   of names, `RUN_PARAMS`; PARAM_SET answers the unchanged value and a "write denied" text); MAVLink FTP
@@ -137,6 +139,7 @@ FTP_NAK, FTP_ACK = 129, 128
 FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
 _FTP_OPENS = {3, 4, 6, 11, 14}  # ListDirectory, OpenFileRO, CreateFile, OpenFileWO, CalcFileCRC32
 PEER_TIMEOUT_S = 30.0
+MAX_STREAM_HZ = 50.0  # per streamed message, in wall-clock time
 RUN_GAP_S = 1.0
 
 
@@ -217,6 +220,7 @@ class MavlinkOut:
         self._run_base_s = 0.0
         self._interval_s = dict(STREAMS)
         self._last_sent_s: dict[int, float] = {}
+        self._last_wall_s: dict[int, float] = {}
         self._prev: dict[str, Any] | None = None
         self._last: dict[str, Any] | None = None
         self._text_id = 0
@@ -228,6 +232,11 @@ class MavlinkOut:
     def port(self) -> int:
         """The local UDP port (a GCS may send to it to be served too)."""
         return int(self.sock.getsockname()[1])
+
+    @property
+    def run_base_s(self) -> float:
+        """The vehicle clock at the current run's t = 0 (time_boot_ms / 1000 - run_base_s = the run's time)."""
+        return self._run_base_s
 
     # ------------------------------------------------------------------ runs
     def start_run(self, run_id: str, *, spec: RunSpec | None = None, tlog_path: str | Path | None = None) -> None:
@@ -245,10 +254,13 @@ class MavlinkOut:
             self._clock_s = self._run_base_s
             self._prev = self._last = None
             self._last_sent_s.clear()
+            self._last_wall_s.clear()
             self._armed = True
             self._phase = Phase.launch
             self._custom_mode = MODE_TAKEOFF
-            self._send([*self._text(f"run {run_id} started", MAV.MAV_SEVERITY_INFO), self._home_position()])
+            self._send(
+                [*self._text(f"run {run_id} started", MAV.MAV_SEVERITY_INFO), self._heartbeat(), self._home_position()]
+            )
 
     def end_run(self, reason: str) -> None:
         """The run is over: a STATUSTEXT, then disarmed and standing by until the next run."""
@@ -290,7 +302,10 @@ class MavlinkOut:
         phase = Phase(f["phase"])
         mode = FlightMode(f["mode"])
         self._phase = phase
-        self._custom_mode = CUSTOM_MODE_OF.get(mode, MODE_TAKEOFF if phase is Phase.launch else MODE_AUTO)
+        custom = CUSTOM_MODE_OF.get(mode, MODE_TAKEOFF if phase is Phase.launch else MODE_AUTO)
+        if custom != self._custom_mode:
+            self._custom_mode = custom
+            msgs.append(self._heartbeat())  # a mode change is announced at once (else on the 1 Hz heartbeat)
         if prev is not None:
             for fid in sorted(set(f["active_faults"]) - set(prev["active_faults"])):
                 msgs.extend(self._text(f"fault onset: {fid}", MAV.MAV_SEVERITY_WARNING))
@@ -300,6 +315,7 @@ class MavlinkOut:
                 msgs.extend(self._text(f"mode: {f['mode']}", MAV.MAV_SEVERITY_WARNING))
             if f["phase"] != prev["phase"]:
                 msgs.extend(self._text(f"phase: {f['phase']}", MAV.MAV_SEVERITY_INFO))
+                msgs.append(self._mission_current())  # the next item, at once (as an autopilot does)
         self._last = {k: f[k] for k in ("active_faults", "mode", "phase")}
         self._prev = f
         for msg_id in self._interval_s:
@@ -308,13 +324,20 @@ class MavlinkOut:
         self._send(msgs)
 
     def _due(self, msg_id: int, t: float) -> bool:
+        """Due by simulated time, and never more often than the interval (at least 1/MAX_STREAM_HZ) of wall time:
+        a run paced `fast` is shown as a time-lapse, not as a flood a ground station would drop."""
         iv = self._interval_s[msg_id]
         if iv < 0.0:
             return False
         last = self._last_sent_s.get(msg_id)
         if last is not None and t - last < iv - 1e-9:
             return False
+        now = time.monotonic()
+        last_wall = self._last_wall_s.get(msg_id)
+        if last_wall is not None and now - last_wall < max(iv, 1.0 / MAX_STREAM_HZ):
+            return False
         self._last_sent_s[msg_id] = t
+        self._last_wall_s[msg_id] = now
         return True
 
     def _stream_message(self, msg_id: int, f: dict[str, Any], ms: int) -> Any:
@@ -443,7 +466,10 @@ class MavlinkOut:
             if log is not None:
                 for b in bufs:
                     log.write(b, wall_time_s=now)
-        for addr in [to] if to is not None else self._destinations():
+        dests = self._destinations()
+        if to is not None and to not in dests:
+            dests.append(to)
+        for addr in dests:  # replies too go to every peer: one sequence of numbers that each peer sees whole
             for b in bufs:  # one message per datagram, as MAVLink over UDP expects
                 with contextlib.suppress(OSError):
                     self.sock.sendto(b, addr)
