@@ -26,6 +26,9 @@ class TelemetryFrame(BaseModel):
     airspeed_mps: float
     groundspeed_mps: float
     climb_rate_mps: float
+    vn_mps: float = 0.0  # velocity NED (MAVLink out's GLOBAL_POSITION_INT)
+    ve_mps: float = 0.0
+    vd_mps: float = 0.0
     throttle_norm: float
     servo_pos_rad: dict[str, float] = Field(default_factory=dict)
     gps_satellites: int = 0
