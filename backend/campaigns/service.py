@@ -49,6 +49,25 @@ def bench_queue(*, session: Session, spec: Any, queue: str, check_served: bool =
     return f"hil.{bench}"
 
 
+def refuse_unreachable_faults(*, session: Session, spec: Any, planned: list[Any]) -> None:
+    """422 naming `faults[i]` when a fault cannot act through the link of the bench the campaign names."""
+    from backend.workers.service import bench_protocol
+    from sim_worker.faults.catalog import link_refusal
+
+    protocol = bench_protocol(session=session, bench=spec.bench)
+    if protocol is None:
+        return
+    for p in planned:
+        for f in p.run.faults:
+            why = link_refusal(f, protocol)
+            if why is None:
+                continue
+            index = next(
+                (i for i, cf in enumerate(spec.faults) if f.id == cf.id or f.id in (cf.random_of or [])), 0
+            )
+            raise BadRequest(f"faults[{index}]", f"bench {spec.bench} ({protocol}): {why}")
+
+
 def create_campaign(
     *, session: Session, data: Any, queue: str = "sitl", user: User | None = None, check_bench: bool = True
 ) -> Campaign:
@@ -62,6 +81,8 @@ def create_campaign(
         planned = expand_campaign(spec)
     except SpecError as exc:
         raise _spec_error(exc) from None
+    if check_bench and getattr(spec, "bench", None) is not None:
+        refuse_unreachable_faults(session=session, spec=spec, planned=planned)
     campaign = Campaign(
         name=spec.name,
         description=spec.description,

@@ -82,6 +82,14 @@ def bench_served(*, session: Session, bench: str) -> bool:
     return any(is_alive(w) for w in session.scalars(select(Worker).where(Worker.queue == f"hil.{bench}")))
 
 
+def bench_protocol(*, session: Session, bench: str) -> str | None:
+    """The link protocol of a live worker serving `bench` (None when none is registered with one)."""
+    for w in session.scalars(select(Worker).where(Worker.queue == f"hil.{bench}")):
+        if is_alive(w) and w.protocol:
+            return str(w.protocol)
+    return None
+
+
 def is_alive(worker: Worker) -> bool:
     """Heartbeat recent enough."""
     return (

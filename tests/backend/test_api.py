@@ -285,3 +285,25 @@ def test_validate_endpoint(client: Any, viewer: dict[str, str]) -> None:
     assert client.post("/api/v1/campaigns/validate", json=SMALL_SPEC, headers=viewer).json()["valid"]
     r = client.post("/api/v1/campaigns/validate", json={**SMALL_SPEC, "seed": -1}, headers=viewer)
     assert r.status_code == 422 and r.json()["field"] == "seed"
+
+
+def test_bench_campaign_with_a_fault_its_link_cannot_carry_is_refused(
+    client: Any, operator: dict[str, str]
+) -> None:
+    """An ArduPilot JSON bench: an attitude-signal IMU fault is refused (422 naming the fault), the gyro one not."""
+    from backend.workers import service
+
+    with session_scope() as s:
+        service.register(
+            session=s, name="ap@test", kind="hil", bench="apbench", hostname="h", pid=1, concurrency=1,
+            link={"protocol": "ardupilot_json", "endpoint": "udp:0.0.0.0:9002"},
+        )
+    spec = {
+        "name": "ap", "mission": "short", "bench": "apbench", "phases": ["level"],
+        "faults": [{"id": "servo.damage"}, {"id": "imu.bias"}],
+    }
+    r = client.post("/api/v1/campaigns", json=spec, headers=operator)
+    assert r.status_code == 422 and r.json()["field"] == "faults[1]", r.text
+    assert "signal 'attitude'" in r.json()["detail"]
+    spec["faults"][1] = {"id": "imu.bias", "params": {"signal": "rate"}}
+    assert client.post("/api/v1/campaigns", json=spec, headers=operator).status_code == 201
