@@ -467,13 +467,13 @@ ARDUPILOT_REACH: dict[str, tuple[str, bool]] = {
     # fault id -> (what it acts on through ArduPilot JSON, needs the MAVLink parameter connection)
     "gps.spoofing": ("SIM_GPS1_GLTCH_X/Y: the lat/lon offset (deg) of ArduPilot's simulated GPS, ramped", True),
     "gps.weak_signal": (
-        "SIM_GPS1_NUMSATS = satellites and SIM_GPS1_ACC = the receiver model's accuracy for that count "
-        "(SIM_GPS1_ENABLE 0 below the model's minimum for a fix)",
+        "SIM_GPS1_NUMSATS = satellites, SIM_GPS1_ACC = the receiver model's accuracy for that count and "
+        "SIM_GPS1_NOISE + its vertical error (SIM_GPS1_ENABLE 0 below the model's minimum for a fix)",
         True,
     ),
     "gps.weaker_signal": (
-        "SIM_GPS1_NUMSATS = satellites and SIM_GPS1_ACC = the receiver model's accuracy for that count "
-        "(SIM_GPS1_ENABLE 0 below the model's minimum for a fix)",
+        "SIM_GPS1_NUMSATS = satellites, SIM_GPS1_ACC = the receiver model's accuracy for that count and "
+        "SIM_GPS1_NOISE + its vertical error (SIM_GPS1_ENABLE 0 below the model's minimum for a fix)",
         True,
     ),
     "gps.interruption": ("SIM_GPS1_ENABLE 0 and SIM_GPS1_NUMSATS 0 while active (no fix)", True),

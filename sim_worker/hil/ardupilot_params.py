@@ -8,7 +8,7 @@ SIM_GPS_: `gps_prefix`):
 | fault | parameter(s) | value while active |
 |---|---|---|
 | gps.spoofing | SIM_GPS1_GLTCH_X / _Y | nominal + lat/lon offset (deg) x ramp fraction |
-| gps.weak/weaker_signal | SIM_GPS1_NUMSATS, _ACC, _ENABLE | satellites; UERE x HDOP(n) (m); 0 below 4 sats |
+| gps.weak/weaker_signal | SIM_GPS1_NUMSATS, _ACC, _NOISE, _ENABLE | n; eph = UERE x HDOP(n); + epv; 0 < 4 sats |
 | gps.interruption | SIM_GPS1_ENABLE, SIM_GPS1_NUMSATS | 0, 0 |
 | baro.bias | SIM_BARO_GLITCH | nominal + bias (m) |
 | mag.bias | SIM_MAG1_OFS_X/Y/Z | nominal - 1000 x bias (mGauss: ArduPilot subtracts this offset from the field) |
@@ -38,7 +38,7 @@ def params_of(fault_id: str, *, gps_prefix: str = GPS_PREFIX) -> tuple[str, ...]
     if fault_id == "gps.spoofing":
         return (f"{g}GLTCH_X", f"{g}GLTCH_Y")
     if fault_id in ("gps.weak_signal", "gps.weaker_signal", "gps.interruption"):
-        return (f"{g}NUMSATS", f"{g}ACC", f"{g}ENABLE")
+        return (f"{g}NUMSATS", f"{g}ACC", f"{g}NOISE", f"{g}ENABLE")
     if fault_id == "baro.bias":
         return (BARO_GLITCH,)
     if fault_id == "mag.bias":
@@ -72,7 +72,9 @@ def desired_params(
             if n < config.gps_min_sats_fix:
                 out[f"{g}ENABLE"] = 0.0
             else:
-                out[f"{g}ACC"] = config.gps_uere_m * hdop(config, n)
+                eph = config.gps_uere_m * hdop(config, n)
+                out[f"{g}ACC"] = eph
+                out[f"{g}NOISE"] = nominal[f"{g}NOISE"] + eph * config.gps_vdop_ratio  # altitude error, m
         elif f.id == "gps.interruption":
             out[f"{g}ENABLE"] = 0.0
             out[f"{g}NUMSATS"] = 0.0

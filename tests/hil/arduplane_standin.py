@@ -58,6 +58,7 @@ DEFAULTS: dict[str, float] = {  # ArduPilot's defaults for the names this stand-
     "SIM_GPS1_GLTCH_Y": 0.0,
     "SIM_GPS1_GLTCH_Z": 0.0,
     "SIM_GPS1_ACC": 0.3,
+    "SIM_GPS1_NOISE": 0.0,
     "SIM_BARO_GLITCH": 0.0,
     "SIM_MAG1_OFS_X": 5.0,
     "SIM_MAG1_OFS_Y": 13.0,

@@ -267,13 +267,17 @@ def test_imu_and_airspeed_faults_act_on_the_json_frames(tmp_path) -> None:
 def test_gps_baro_mag_faults_act_through_arduplanes_sim_parameters(tmp_path) -> None:
     res, faults, _, params, t0 = _fly_group(tmp_path, PARAM_FAULTS)
     assert res.end_reason == "timeout", [e.reason for e in res.events if e.kind == "link"]
-    nominal = {"SIM_GPS1_GLTCH_X": 0.0, "SIM_GPS1_GLTCH_Y": 0.0, "SIM_GPS1_NUMSATS": 15.0, "SIM_GPS1_ENABLE": 1.0,
-               "SIM_GPS1_ACC": 2.25, "SIM_BARO_GLITCH": 0.0, "SIM_MAG1_OFS_X": 5.0, "SIM_MAG1_OFS_Y": 13.0,
-               "SIM_MAG1_OFS_Z": -18.0}
+    nominal = {  # coyote.parm's and ArduPilot's defaults
+        "SIM_GPS1_GLTCH_X": 0.0, "SIM_GPS1_GLTCH_Y": 0.0, "SIM_GPS1_NUMSATS": 15.0, "SIM_GPS1_ENABLE": 1.0,
+        "SIM_GPS1_ACC": 2.25, "SIM_GPS1_NOISE": 0.0, "SIM_BARO_GLITCH": 0.0,
+        "SIM_MAG1_OFS_X": 5.0, "SIM_MAG1_OFS_Y": 13.0, "SIM_MAG1_OFS_Z": -18.0,
+    }
     expect = {
         "gps.spoofing": {"SIM_GPS1_GLTCH_X": 0.05, "SIM_GPS1_GLTCH_Y": 0.05},
-        "gps.weak_signal": {"SIM_GPS1_NUMSATS": 12.0, "SIM_GPS1_ACC": 2.5 * (0.1 + 9.6 / 9)},
-        "gps.weaker_signal": {"SIM_GPS1_NUMSATS": 7.0, "SIM_GPS1_ACC": 2.5 * (0.1 + 9.6 / 4)},
+        "gps.weak_signal": {"SIM_GPS1_NUMSATS": 12.0, "SIM_GPS1_ACC": 2.5 * (0.1 + 9.6 / 9),
+                            "SIM_GPS1_NOISE": 1.5 * 2.5 * (0.1 + 9.6 / 9)},
+        "gps.weaker_signal": {"SIM_GPS1_NUMSATS": 7.0, "SIM_GPS1_ACC": 2.5 * (0.1 + 9.6 / 4),
+                              "SIM_GPS1_NOISE": 1.5 * 2.5 * (0.1 + 9.6 / 4)},
         "gps.interruption": {"SIM_GPS1_ENABLE": 0.0, "SIM_GPS1_NUMSATS": 0.0},
         "baro.bias": {"SIM_BARO_GLITCH": 20.0},
         "mag.bias": {"SIM_MAG1_OFS_X": 5.0 - 100.0, "SIM_MAG1_OFS_Y": 13.0 - 100.0},
