@@ -308,7 +308,7 @@ class ArduPilotJsonLink:
         self._ap_armed: bool | None = None
         self._ekf: int | None = None
         self._mission_seq: int | None = None
-        self._texts_seen = 0
+        self._texts_seen = len(server.mav.texts) if server.mav is not None else 0  # earlier runs' are theirs
         self._tlog = TlogWriter(tlog_path) if tlog_path is not None and server.mav is not None else None
         if server.mav is not None:
             server.mav.tlog = self._tlog
@@ -496,6 +496,8 @@ class ArduPilotJsonLink:
             return
         data = {"before_launch": True} if before_launch else {}
         ts = round(t, 6)
+        if self._texts_seen > len(mav.texts):
+            self._texts_seen = 0  # reconnected: a new ArduPilot's texts
         while self._texts_seen < len(mav.texts):
             text = mav.texts[self._texts_seen]
             self._texts_seen += 1
