@@ -44,9 +44,13 @@ class SitlSupervisor:
         out = self._log if self._log is not None else subprocess.DEVNULL
         if self.workdir is not None:
             self.workdir.mkdir(parents=True, exist_ok=True)
-        self.proc = subprocess.Popen(
-            self.argv(values), cwd=self.workdir, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
-        )
+        argv = self.argv(values)
+        try:
+            self.proc = subprocess.Popen(
+                argv, cwd=self.workdir, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+            )
+        except OSError as exc:
+            raise OSError(f"cannot start SITL ({argv[0]}: {exc}); is it on PATH? (link.ardupilot.command)") from exc
         self.starts += 1
 
     def stop(self, timeout_s: float = 5.0) -> None:

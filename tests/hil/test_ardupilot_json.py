@@ -392,3 +392,15 @@ def test_a_parameter_arduplane_does_not_have_is_an_error(tmp_path) -> None:
             run_flight(spec, link=bench.link(spec))
     finally:
         bench.close()
+
+
+def test_a_missing_sitl_binary_is_a_clear_error(tmp_path) -> None:
+    b = standin_bench(tmp_path, record=False)
+    b.link.ardupilot.command = ["no-such-arduplane", *b.link.ardupilot.command[2:]]
+    bench = Bench(b)
+    spec = _spec(3.0)
+    try:
+        with pytest.raises(OSError, match=r"cannot start SITL .*no-such-arduplane.*PATH"):
+            run_flight(spec, link=bench.link(spec))
+    finally:
+        bench.close()
