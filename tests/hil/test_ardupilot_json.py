@@ -152,7 +152,8 @@ def test_a_run_through_the_launcher_on_the_standin(tmp_path) -> None:
 def test_without_the_push_arduplane_does_not_launch(tmp_path) -> None:
     strict = tmp_path / "strict.parm"
     strict.write_text("TKOFF_THR_MINACC 30\nALT_HOLD_RTL 40000\n")
-    b = standin_bench(tmp_path, record=False, stroke_accel_mps2=20.0)
+    # the bench arms without waiting for the EKF: ArduPlane refuses until it is ready, the bench retries
+    b = standin_bench(tmp_path, record=False, stroke_accel_mps2=20.0, bench_does=["mission", "mode", "arm"])
     b.link.ardupilot.defaults = [*b.link.ardupilot.defaults, str(strict)]
     bench = Bench(b)
     spec = _spec(8.0)
@@ -161,6 +162,7 @@ def test_without_the_push_arduplane_does_not_launch(tmp_path) -> None:
     finally:
         bench.close()
     texts = [e.reason for e in res.events if e.kind == "fc_text"]
+    assert texts.index("PreArm: AHRS: waiting for home") < texts.index("Throttle armed")
     assert not any(t.startswith("Triggered AUTO") for t in texts)
     assert res.columns["cmd_throttle_norm"].max() == 0.0  # throttle suppressed: no launch was detected
     log = (tmp_path / "sitl.log").read_text()
