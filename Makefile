@@ -14,6 +14,8 @@ $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev]'
+	@# a real ground station for the MAVLink-out tests; its map/3D extras (vtk, opencv: ~600 MB) are not needed
+	$(BIN)/python -m pip install -q --no-deps 'MAVProxy>=1.8.70' && $(BIN)/python -m pip install -q defusedxml pynmeagps pyserial
 	@touch $(STAMP)
 
 venv: $(STAMP)
