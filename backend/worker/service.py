@@ -25,6 +25,7 @@ from backend.timeseries import service as ts
 from backend.worker import bench as bench_host
 from backend.workers import service as worker_service
 from backend.workers.service import fail_run
+from sim_worker.analysis.integrity import RunRefused
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.results import Event
 from sim_worker.specs.run import RunSpec
@@ -162,6 +163,9 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
                 baseline = load_result(run_id=baseline_id) if baseline_id else None
                 o, m = assess_run(run=result, baseline=baseline, mission=spec.mission)
                 outcome, metrics = str(o), m.model_dump(mode="json")
+        except RunRefused as exc:  # flown, but not a flight outcome (non-finite state, fault never active)
+            log.warning("run %s refused: %s", run_id, exc.reason)
+            status, outcome, error = RunStatus.failed.value, "error", exc.reason
         except Exception as exc:
             log.exception("run %s failed", run_id)
             status, outcome = RunStatus.failed.value, "error"

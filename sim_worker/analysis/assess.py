@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from sim_worker.analysis.integrity import check_run
 from sim_worker.engine.columns import SERVO_NAMES
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
@@ -58,7 +59,12 @@ def _miss(run: RunResult, mission: MissionSpec) -> float:
 
 
 def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSpec) -> tuple[Outcome, Metrics]:
-    """Outcome class and metrics of `run` (a baseline is assessed against the mission alone)."""
+    """Outcome class and metrics of `run` (a baseline is assessed against the mission alone).
+
+    Raises `RunRefused` (outcome `error`, with the reason) when the run is not a flight outcome at all: a
+    state channel went non-finite or a planned fault never became active (`analysis/integrity.py`).
+    """
+    check_run(run)
     c = run.columns
     t = c["t_s"]
     dt = float(t[1] - t[0]) if t.size > 1 else 0.02

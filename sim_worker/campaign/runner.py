@@ -86,8 +86,16 @@ def read_run_parquet(path: Path) -> Any:
 
 
 def _error_text(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}"
+    from sim_worker.analysis.integrity import RunRefused
+
+    text = exc.reason if isinstance(exc, RunRefused) else f"{type(exc).__name__}: {exc}"
     return text if len(text) <= 2000 else text[:1997] + "..."
+
+
+def _assessment_error(exc: BaseException) -> str:
+    from sim_worker.analysis.integrity import RunRefused
+
+    return _error_text(exc) if isinstance(exc, RunRefused) else "assessment failed: " + _error_text(exc)
 
 
 def _assess(run: Any, baseline: Any, mission: MissionSpec) -> tuple[str, dict[str, Any]]:
@@ -126,7 +134,7 @@ def fly_task(planned_json: str, out_dir: str) -> dict[str, Any]:
                 baseline = read_run_parquet(bpath)
                 res["outcome"], res["metrics"] = _assess(result, baseline, planned.run.mission)
     except Exception as exc:
-        res["error"] = "assessment failed: " + _error_text(exc)
+        res["error"] = _assessment_error(exc)
         res["traceback"] = traceback.format_exc(limit=8)
     res["wall_time_s"] = time.perf_counter() - t0
     return res
@@ -140,7 +148,7 @@ def assess_task(run_path: str, baseline_path: str | None) -> dict[str, Any]:
         baseline = read_run_parquet(Path(baseline_path)) if baseline_path else None
         res["outcome"], res["metrics"] = _assess(run, baseline, run.spec.mission)
     except Exception as exc:
-        res["error"] = "assessment failed: " + _error_text(exc)
+        res["error"] = _assessment_error(exc)
     return res
 
 

@@ -150,6 +150,7 @@ def run_bench_campaign(
 ) -> dict[str, Any]:
     """Fly every run of `campaign` on the bench; write runs/<id>.parquet (+ .tlog) and summary.json."""
     from sim_worker.analysis.assess import assess_run
+    from sim_worker.analysis.integrity import RunRefused
     from sim_worker.campaign.expand import expand_campaign
     from sim_worker.campaign.runner import RUNS_DIR, CampaignReport, write_run_parquet
     from sim_worker.engine.run import run_flight
@@ -197,6 +198,8 @@ def run_bench_campaign(
                         baselines[pr.id] = res
                     base = baselines.get(pr.baseline_id) if pr.baseline_id else None
                     outcome, metrics = assess_run(run=res, baseline=base, mission=spec.mission)
+            except RunRefused as exc:  # flown, but not a flight outcome (analysis/integrity.py)
+                error = exc.reason
             except Exception as exc:
                 error = f"{type(exc).__name__}: {exc}"
             wall = time.perf_counter() - t0

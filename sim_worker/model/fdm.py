@@ -74,6 +74,8 @@ NORM_CMD_PROPS: tuple[str, ...] = (
 BATTERY_POWER_PROP = "systems/battery/power-w"
 BATTERY_ENERGY_PROP = "systems/battery/energy-used-wh"
 BATTERY_SOC_PROP = "systems/battery/soc-norm"
+# Engine outputs JSBSim leaves uninitialised until the engine's first Calculate() (`zero_engine_outputs`).
+ENGINE_OUTPUT_PROPS: tuple[str, ...] = ("power-hp", "current-a")
 
 
 @contextlib.contextmanager
@@ -112,7 +114,21 @@ def open_exec(*, aircraft: str = "coyote", rate_hz: float = 150.0) -> jsbsim.FGF
         if not fdm.load_model(aircraft):
             raise RuntimeError(f"JSBSim could not load aircraft {aircraft!r}")
         fdm.set_dt(1.0 / rate_hz)
+    zero_engine_outputs(fdm)
     return fdm
+
+
+def zero_engine_outputs(fdm: jsbsim.FGFDMExec) -> None:
+    """Zero the engines' output properties, which JSBSim leaves uninitialised until the first frame.
+
+    FGBrushLessDCMotor computes `power-hp` and `current-a` only in its first Calculate(), and within a frame
+    the systems (the battery) run before propulsion: without this the battery integrates whatever the heap
+    held there, which depends on what the process did before (an infinite value made the state of charge
+    NaN from t = 0 and cut the motor; docs/aircraft.md, battery).
+    """
+    for i in range(fdm.get_propulsion().get_num_engines()):
+        for name in ENGINE_OUTPUT_PROPS:
+            fdm[f"propulsion/engine[{i}]/{name}"] = 0.0
 
 
 def initialize(

@@ -22,13 +22,16 @@
       </function>
     </fcs_function>
     <!-- The motor's power output on the very first frame after initialisation is not defined (JSBSim's
-         brushless motor reports a stale value there), so integration starts on the second frame. -->
+         brushless motor computes it only after the systems ran; open_exec zeroes it), so integration
+         starts on the second frame. A selection, not a product with the frame test: 0 x inf is NaN, and a
+         NaN here would stay in the integrator for the whole run. -->
     <fcs_function name="systems/battery/power-integrand-w">
       <function>
-        <product>
-          <property>systems/battery/power-w</property>
+        <ifthen>
           <gt><property>simulation/frame</property><value>0</value></gt>
-        </product>
+          <property>systems/battery/power-w</property>
+          <value>0.0</value>
+        </ifthen>
       </function>
     </fcs_function>
     <integrator name="systems/battery/energy-used-wh">
