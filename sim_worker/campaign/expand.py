@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from sim_worker.campaign.load import count_runs as count_runs  # re-exported: callers count from here
 from sim_worker.campaign.load import sweep_combinations
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.common import Phase
@@ -192,12 +193,3 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
                     )
     return out
 
-
-def count_runs(spec: CampaignSpec) -> int:
-    """How many runs `expand_campaign` would plan, without resolving anything."""
-    n = 0
-    for line in spec.faults:
-        phases = 1 if line.onset_time_s is not None else len(line.phases or spec.phases)
-        sweeps = len(sweep_combinations(line))
-        n += phases * sweeps
-    return spec.repetitions * (n + (1 if spec.baselines else 0))

@@ -6,6 +6,7 @@ catalog; `validate_campaign(spec)` does the catalog checks alone, for specs that
 
 import itertools
 import json
+import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -19,6 +20,10 @@ from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.faults import FaultSpec, Onset, ParamValue
 
 M = TypeVar("M", bound=BaseModel)
+
+# Runs one campaign may expand into (the platform's UAVSIM_MAX_CAMPAIGN_RUNS, the CLI's --max-runs). Counted
+# from the spec before anything is expanded or resolved, so a 10^9-run sweep is refused in milliseconds.
+MAX_RUNS_PER_CAMPAIGN = 10_000
 
 
 class SpecError(ValueError):
@@ -133,6 +138,39 @@ def sweep_combinations(line: CampaignFault) -> list[dict[str, ParamValue]]:
     ]
 
 
+def sweep_count(line: CampaignFault) -> int:
+    """How many parameter sets a line's sweep gives (1 when not sweeping), without building them."""
+    return math.prod(len(v) for v in line.sweep.values()) if line.sweep else 1
+
+
+def line_runs(spec: CampaignSpec, line: CampaignFault) -> int:
+    """Fault runs of one line per repetition: phases (1 for an absolute onset) x sweep combinations."""
+    phases = 1 if line.onset_time_s is not None else len(line.phases or spec.phases)
+    return phases * sweep_count(line)
+
+
+def count_runs(spec: CampaignSpec) -> int:
+    """How many runs `expand_campaign` would plan, without resolving or building anything."""
+    per_rep = sum(line_runs(spec, line) for line in spec.faults) + (1 if spec.baselines else 0)
+    return spec.repetitions * per_rep
+
+
+def check_run_count(spec: CampaignSpec, *, max_runs: int = MAX_RUNS_PER_CAMPAIGN) -> int:
+    """The run count of `spec`; SpecError naming the field that makes it exceed `max_runs`."""
+    n = count_runs(spec)
+    if n <= max_runs:
+        return n
+    message = f"the campaign expands into {n:,} runs, more than the maximum of {max_runs:,} per campaign"
+    sizes = [(line_runs(spec, line) * spec.repetitions, i, line) for i, line in enumerate(spec.faults)]
+    biggest, i, line = max(sizes, key=lambda t: t[0], default=(0, -1, None))
+    if line is not None and biggest > max_runs:
+        part = "sweep" if sweep_count(line) > 1 else "phases"
+        raise SpecError(f"faults[{i}].{part}", f"{message} ({biggest:,} from this line)")
+    if spec.repetitions > 1:
+        raise SpecError("repetitions", f"{message} ({n // spec.repetitions:,} per repetition)")
+    raise SpecError("faults", message)
+
+
 def _catalog_field(prefix: str, err_field: str, line: CampaignFault, combo: dict[str, ParamValue]) -> str:
     """Map a catalog error's field onto the campaign spec (a swept value points at its sweep entry)."""
     rel = err_field.removeprefix(prefix).lstrip(".")
@@ -227,20 +265,22 @@ def read_spec_file(path: str | Path) -> Any:
         raise SpecError(where, f"invalid YAML: {problem}", source=src) from None
 
 
-def campaign_from_data(data: Any) -> CampaignSpec:
-    """Validate plain data (a parsed file or a JSON body) into a CampaignSpec, catalog checks included."""
+def campaign_from_data(data: Any, *, max_runs: int = MAX_RUNS_PER_CAMPAIGN) -> CampaignSpec:
+    """Validate plain data (a parsed file or a JSON body) into a CampaignSpec: contract, run count (before
+    anything is expanded), catalog checks."""
     if not isinstance(data, dict):
         kind = "empty" if data is None else type(data).__name__
         raise SpecError("", f"expected a mapping with name, faults, ... at the top level, got {kind}")
     spec = parse_model(CampaignSpec, data)
+    check_run_count(spec, max_runs=max_runs)
     validate_campaign(spec)
     return spec
 
 
-def load_campaign(path: str | Path) -> CampaignSpec:
+def load_campaign(path: str | Path, *, max_runs: int = MAX_RUNS_PER_CAMPAIGN) -> CampaignSpec:
     """Read a campaign spec from YAML or JSON. Any problem raises ONE SpecError naming the file and field."""
     data = read_spec_file(path)
     try:
-        return campaign_from_data(data)
+        return campaign_from_data(data, max_runs=max_runs)
     except SpecError as exc:
         raise exc.with_source(str(path)) from None

@@ -90,11 +90,23 @@ class FailOn(StrEnum):
     error = "error"
 
 
-def _load(spec_path: str) -> Any:
-    from sim_worker.campaign.load import SpecError, load_campaign
+MaxRuns = Annotated[
+    int | None,
+    typer.Option(
+        "--max-runs",
+        min=1,
+        envvar="UAVSIM_MAX_CAMPAIGN_RUNS",
+        help="refuse a campaign that expands into more runs (default 10000)",
+        show_default=False,
+    ),
+]
+
+
+def _load(spec_path: str, max_runs: int | None = None) -> Any:
+    from sim_worker.campaign.load import MAX_RUNS_PER_CAMPAIGN, SpecError, load_campaign
 
     try:
-        return load_campaign(spec_path)
+        return load_campaign(spec_path, max_runs=max_runs or MAX_RUNS_PER_CAMPAIGN)
     except SpecError as exc:
         _fail(exc.line())
 
@@ -122,11 +134,13 @@ def faults_cmd(
 
 
 @campaign_app.command("validate")
-def campaign_validate(spec: Annotated[str, typer.Argument(help="campaign spec, YAML or JSON")]) -> None:
+def campaign_validate(
+    spec: Annotated[str, typer.Argument(help="campaign spec, YAML or JSON")], max_runs: MaxRuns = None
+) -> None:
     """Check a campaign spec (contract and catalog); prints the number of runs it expands to."""
     from sim_worker.campaign.expand import count_runs
 
-    cs = _load(spec)
+    cs = _load(spec, max_runs)
     print(f"ok: {spec}: {count_runs(cs)} runs")
 
 
@@ -134,12 +148,13 @@ def campaign_validate(spec: Annotated[str, typer.Argument(help="campaign spec, Y
 def campaign_expand(
     spec: Annotated[str, typer.Argument(help="campaign spec, YAML or JSON")],
     as_json: Annotated[bool, typer.Option("--json", help="print the planned runs as JSON")] = False,
+    max_runs: MaxRuns = None,
 ) -> None:
     """Expand a campaign into its runs (faults x phases x magnitudes x repetitions + baselines)."""
     from sim_worker.campaign.expand import expand_campaign
     from sim_worker.campaign.load import SpecError
 
-    cs = _load(spec)
+    cs = _load(spec, max_runs)
     try:
         plan = expand_campaign(cs)
     except (SpecError, ValueError) as exc:
@@ -170,12 +185,13 @@ def campaign_run(
         ),
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar, no matrix")] = False,
+    max_runs: MaxRuns = None,
 ) -> None:
     """Run a campaign locally on all cores; write DIR/summary.json and DIR/runs/<id>.parquet."""
     from sim_worker.campaign.runner import run_campaign
     from sim_worker.specs.common import Outcome
 
-    cs = _load(spec)
+    cs = _load(spec, max_runs)
     if out_dir.exists() and not out_dir.is_dir():
         _fail(f"--out: {out_dir} exists and is not a folder")
     try:

@@ -6,7 +6,7 @@ from pydantic import BaseModel, ConfigDict
 class FlightComputerConfig(BaseModel):
     """Gains are SI (rad per rad, rad per m, ...). Defaults are tuned for the Coyote model."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     # GPS validity (SPEC §7): the reference flight computer needs >= 8 satellites for a valid fix.
     gps_min_satellites: int = 8
     gps_min_fix_type: int = 3

@@ -27,7 +27,7 @@ HIL_EXECUTION = ExecutionSpec(fdm_rate_hz=250.0, fc_rate_hz=250.0, record_rate_h
 class LinkSpec(BaseModel):
     """How the worker reaches the bench's flight computer."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     protocol: Literal["px4", "ardupilot_json"] = "px4"
     endpoint: str = Field(
         default="tcp:0.0.0.0:4560",
@@ -35,7 +35,7 @@ class LinkSpec(BaseModel):
     )
     channel_map: ChannelMap = Field(default_factory=ChannelMap)
     link_timeout_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
-    connect_timeout_s: Annotated[float, Field(gt=0.0)] = 30.0
+    connect_timeout_s: Annotated[float, Field(gt=0.0, le=3600.0)] = 30.0
     ardupilot_mavlink: str | None = Field(
         default=None, description="ArduPilot's MAVLink port (e.g. tcp:127.0.0.1:5760) for SIM_* GPS parameters"
     )
@@ -51,12 +51,12 @@ class LinkSpec(BaseModel):
 class BenchSpec(BaseModel):
     """One bench: a worker, its link and its run settings."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]{0,62}$")]
-    description: str = ""
+    description: Annotated[str, Field(max_length=10_000)] = ""
     link: LinkSpec = Field(default_factory=LinkSpec)
     execution: ExecutionSpec = Field(default_factory=lambda: HIL_EXECUTION.model_copy())
-    mavlink_out: list[str] = Field(default_factory=lambda: ["udp:127.0.0.1:14550"])
+    mavlink_out: list[str] = Field(default_factory=lambda: ["udp:127.0.0.1:14550"], max_length=16)
     mavlink_out_bind: str = "udp:0.0.0.0:14551"
     tlog: bool = True
 

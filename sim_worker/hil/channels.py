@@ -19,7 +19,7 @@ Index = Annotated[int, Field(ge=0, le=31)]
 class SurfaceChannel(BaseModel):
     """One control surface's output."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     index: Index
     full_scale_rad: Annotated[float, Field(gt=0.0, le=1.5)] = 0.436
     reversed: bool = False
@@ -28,7 +28,7 @@ class SurfaceChannel(BaseModel):
 class ThrottleChannel(BaseModel):
     """The motor's output."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     index: Index = 4
     bipolar: bool = False
     reversed: bool = False
@@ -37,7 +37,7 @@ class ThrottleChannel(BaseModel):
 class PwmRange(BaseModel):
     """PWM end points of the ArduPilot servo packet."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     min_us: Annotated[int, Field(ge=500, le=2500)] = 1000
     trim_us: Annotated[int, Field(ge=500, le=2500)] = 1500
     max_us: Annotated[int, Field(ge=500, le=2500)] = 2000
@@ -46,7 +46,7 @@ class PwmRange(BaseModel):
 class ChannelMap(BaseModel):
     """Servo channel -> flight-computer output. The default matches `uavsim fcc` (controls 0..4)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     front_left_aileron: SurfaceChannel = Field(default_factory=lambda: SurfaceChannel(index=0))
     front_right_aileron: SurfaceChannel = Field(default_factory=lambda: SurfaceChannel(index=1))
     left_ruddervator: SurfaceChannel = Field(default_factory=lambda: SurfaceChannel(index=2))

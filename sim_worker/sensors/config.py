@@ -11,7 +11,7 @@ NonNeg = Annotated[float, Field(ge=0.0)]
 class SensorConfig(BaseModel):
     """Rates (Hz, integer divisors of the FC rate) and 1-sigma noise figures of every sensor."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     # rates
     imu_rate_hz: Pos = 50.0

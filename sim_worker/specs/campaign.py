@@ -2,33 +2,39 @@
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
-from sim_worker.specs.common import Phase
-from sim_worker.specs.faults import ParamValue, UniformRange
+from sim_worker.specs.common import SPEC_CONFIG, Phase
+from sim_worker.specs.faults import ParamValue, RunTime, UniformRange, Window
 from sim_worker.specs.mission import BUILTIN_MISSIONS, MissionSpec
-from sim_worker.specs.run import ExecutionSpec
+from sim_worker.specs.run import ExecutionSpec, check_run_size
+
+CatalogName = Annotated[str, Field(max_length=100)]
+MAX_FAULT_LINES = 1000
+MAX_SWEEP_VALUES = 1000  # per swept parameter; the run count is bounded separately (MAX_RUNS_PER_CAMPAIGN)
 
 
 class CampaignFault(BaseModel):
     """One line of a campaign: a fault (or a random choice of faults) and how to vary it."""
 
-    model_config = ConfigDict(extra="forbid")
-    id: str | None = Field(default=None, description="catalog id")
-    random_of: list[str] | None = Field(default=None, description="random mode: one of these ids per run")
-    channels: list[str] | Literal["random"] | None = Field(
-        default=None, description="channels hit; 'random': one allowed channel drawn per run"
+    model_config = SPEC_CONFIG
+    id: CatalogName | None = Field(default=None, description="catalog id")
+    random_of: list[CatalogName] | None = Field(
+        default=None, max_length=64, description="random mode: one of these ids per run"
     )
-    params: dict[str, ParamValue] = Field(default_factory=dict)
-    sweep: dict[str, list[ParamValue]] = Field(
-        default_factory=dict, description="magnitudes: one run per combination of these parameter values"
+    channels: list[CatalogName] | Literal["random"] | None = Field(
+        default=None, max_length=16, description="channels hit; 'random': one allowed channel drawn per run"
     )
-    phases: list[Phase] | None = Field(default=None, description="overrides the campaign's phases")
-    onset_offset_s: Annotated[float, Field(ge=0.0)] | UniformRange | None = None
-    onset_time_s: Annotated[float, Field(ge=0.0)] | UniformRange | None = Field(
-        default=None, description="absolute onset instead of a phase"
+    params: dict[CatalogName, ParamValue] = Field(default_factory=dict, max_length=32)
+    sweep: dict[CatalogName, Annotated[list[ParamValue], Field(max_length=MAX_SWEEP_VALUES)]] = Field(
+        default_factory=dict,
+        max_length=32,
+        description="magnitudes: one run per combination of these parameter values",
     )
-    duration_s: Annotated[float, Field(gt=0.0)] | None = None
+    phases: list[Phase] | None = Field(default=None, max_length=5, description="overrides the campaign's phases")
+    onset_offset_s: RunTime | UniformRange | None = None
+    onset_time_s: RunTime | UniformRange | None = Field(default=None, description="absolute onset instead of a phase")
+    duration_s: Window | None = None
 
     @model_validator(mode="after")
     def _one_kind(self) -> "CampaignFault":
@@ -45,17 +51,17 @@ class CampaignFault(BaseModel):
 class CampaignSpec(BaseModel):
     """A whole campaign as written in YAML/JSON by an operator or a CI pipeline."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = SPEC_CONFIG
     name: Annotated[str, Field(min_length=1, max_length=200)]
-    description: str = ""
-    aircraft: str = "coyote"
+    description: Annotated[str, Field(max_length=10_000)] = ""
+    aircraft: CatalogName = "coyote"
     mission: str | MissionSpec = "reference"
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     repetitions: Annotated[int, Field(ge=1, le=1000)] = 1
-    phases: list[Phase] = Field(default_factory=lambda: [Phase.level, Phase.glide], min_length=1)
-    onset_offset_s: Annotated[float, Field(ge=0.0)] | UniformRange = 10.0
+    phases: list[Phase] = Field(default_factory=lambda: [Phase.level, Phase.glide], min_length=1, max_length=5)
+    onset_offset_s: RunTime | UniformRange = 10.0
     baselines: bool = True
-    faults: list[CampaignFault] = Field(default_factory=list)
+    faults: list[CampaignFault] = Field(default_factory=list, max_length=MAX_FAULT_LINES)
     execution: ExecutionSpec = Field(default_factory=ExecutionSpec)
     bench: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]{0,62}$")] | None = Field(
         default=None, description="hardware-in-the-loop bench to fly on (queue hil.<bench>); None: software workers"
@@ -66,6 +72,7 @@ class CampaignSpec(BaseModel):
         if isinstance(self.mission, str) and self.mission not in BUILTIN_MISSIONS:
             known = ", ".join(sorted(BUILTIN_MISSIONS))
             raise ValueError(f"mission: unknown mission {self.mission!r} (known: {known})")
+        check_run_size(mission=self.mission_spec(), execution=self.execution)
         return self
 
     def mission_spec(self) -> MissionSpec:

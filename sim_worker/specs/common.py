@@ -1,6 +1,16 @@
-"""Names shared by every contract: phases, servo channels, flight-computer modes, outcome classes."""
+"""Names shared by every contract: phases, servo channels, flight-computer modes, outcome classes, bounds."""
 
 from enum import StrEnum
+
+from pydantic import ConfigDict
+
+# Every spec model: unknown fields and non-finite numbers (NaN, +-Infinity, overflowing literals) are errors
+# naming the field. Every number also has a physical range (docs/cli.md, "bounds").
+SPEC_CONFIG = ConfigDict(extra="forbid", allow_inf_nan=False)
+MAX_DURATION_S = 3600.0  # a run (and any time inside one): the battery lasts about 25 min
+MAX_DISTANCE_M = 100_000.0  # a target from the launch point: missions span a few kilometres
+# Recorded rows and flight-computer ticks of one run (duration x rate): bounds a worker's buffers to ~100 MB.
+MAX_RUN_TICKS = 200_000
 
 
 class Phase(StrEnum):

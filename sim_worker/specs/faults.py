@@ -8,15 +8,19 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from sim_worker.specs.common import Phase
+from sim_worker.specs.common import MAX_DURATION_S, SPEC_CONFIG, Phase
+
+# a time within a run (onset, offset, window): finite, 0..MAX_DURATION_S
+RunTime = Annotated[float, Field(ge=0.0, le=MAX_DURATION_S)]
+Window = Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)]
 
 
 class UniformRange(BaseModel):
-    """A value drawn uniformly in [min, max] from the run's seed."""
+    """A value drawn uniformly in [min, max] from the run's seed (times: within 0..MAX_DURATION_S)."""
 
-    model_config = ConfigDict(extra="forbid")
-    min: float
-    max: float
+    model_config = SPEC_CONFIG
+    min: RunTime
+    max: RunTime
 
     @model_validator(mode="after")
     def _ordered(self) -> "UniformRange":
@@ -28,10 +32,10 @@ class UniformRange(BaseModel):
 class Onset(BaseModel):
     """When a fault starts: an absolute time, or a phase plus an offset into it (fixed or random)."""
 
-    model_config = ConfigDict(extra="forbid")
-    time_s: Annotated[float, Field(ge=0.0)] | None = None
+    model_config = SPEC_CONFIG
+    time_s: RunTime | None = None
     phase: Phase | None = None
-    offset_s: Annotated[float, Field(ge=0.0)] | UniformRange = 10.0
+    offset_s: RunTime | UniformRange = 10.0
 
     @model_validator(mode="after")
     def _one_reference(self) -> "Onset":
@@ -42,18 +46,22 @@ class Onset(BaseModel):
         return self
 
 
-ParamValue = float | int | str
+ParamValue = float | int | Annotated[str, Field(max_length=100)]
 
 
 class FaultSpec(BaseModel):
     """One fault of a run. `channels` None means the catalog entry's default channels."""
 
-    model_config = ConfigDict(extra="forbid")
-    id: str = Field(description="catalog id, e.g. gps.spoofing")
-    channels: list[str] | None = Field(default=None, description="channels/axes hit; None: catalog default")
-    params: dict[str, ParamValue] = Field(default_factory=dict, description="overrides of catalog defaults")
+    model_config = SPEC_CONFIG
+    id: str = Field(max_length=100, description="catalog id, e.g. gps.spoofing")
+    channels: list[Annotated[str, Field(max_length=100)]] | None = Field(
+        default=None, max_length=16, description="channels/axes hit; None: catalog default"
+    )
+    params: dict[Annotated[str, Field(max_length=100)], ParamValue] = Field(
+        default_factory=dict, max_length=32, description="overrides of catalog defaults"
+    )
     onset: Onset
-    duration_s: Annotated[float, Field(gt=0.0)] | None = Field(
+    duration_s: Window | None = Field(
         default=None, description="None: permanent; else the fault window length (catalog default if any)"
     )
 
@@ -61,13 +69,13 @@ class FaultSpec(BaseModel):
 class ResolvedFault(BaseModel):
     """A fault with every default filled in and every random choice drawn: what a run actually flies."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     id: str
     location: Literal["sensor", "servo"]
     sensor: str | None = None  # gps, imu, airspeed, baro, mag; None for servo faults
     channels: tuple[str, ...]
     params: dict[str, ParamValue]
-    onset_time_s: float | None = None  # absolute onset, or None when tied to a phase
+    onset_time_s: RunTime | None = None  # absolute onset, or None when tied to a phase
     onset_phase: Phase | None = None
-    onset_offset_s: float = 0.0
-    duration_s: float | None = None
+    onset_offset_s: RunTime = 0.0
+    duration_s: Window | None = None

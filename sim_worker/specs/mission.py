@@ -2,16 +2,18 @@
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
-PositiveFloat = Annotated[float, Field(gt=0.0)]
+from sim_worker.specs.common import MAX_DISTANCE_M, MAX_DURATION_S, SPEC_CONFIG
+
+Distance = Annotated[float, Field(ge=-MAX_DISTANCE_M, le=MAX_DISTANCE_M)]
 
 
 class MissionSpec(BaseModel):
     """A mission is data. Positions are geodetic; the target may also be given in metres from launch."""
 
-    model_config = ConfigDict(extra="forbid")
-    name: str = "reference"
+    model_config = SPEC_CONFIG
+    name: Annotated[str, Field(max_length=100)] = "reference"
     launch_lat_deg: Annotated[float, Field(ge=-80.0, le=80.0)] = 47.0
     launch_lon_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 8.0
     ground_elev_m: Annotated[float, Field(ge=-400.0, le=5000.0)] = 0.0
@@ -20,8 +22,8 @@ class MissionSpec(BaseModel):
     launch_pitch_deg: Annotated[float, Field(ge=0.0, le=45.0)] = 15.0
     launch_alt_agl_m: Annotated[float, Field(ge=1.0, le=100.0)] = 3.0
     launch_duration_s: Annotated[float, Field(ge=0.5, le=20.0)] = 3.0
-    target_north_m: float = 12000.0
-    target_east_m: float = 0.0
+    target_north_m: Distance = 12000.0
+    target_east_m: Distance = 0.0
     cruise_alt_agl_m: Annotated[float, Field(ge=30.0, le=3000.0)] = 400.0
     climb_speed_mps: Annotated[float, Field(ge=18.0, le=60.0)] = 32.0
     cruise_speed_mps: Annotated[float, Field(ge=18.0, le=60.0)] = 40.0
@@ -30,8 +32,10 @@ class MissionSpec(BaseModel):
     terminal_alt_agl_m: Annotated[float, Field(ge=0.0, le=500.0)] = 40.0
     wind_north_mps: Annotated[float, Field(ge=-20.0, le=20.0)] = 0.0
     wind_east_mps: Annotated[float, Field(ge=-20.0, le=20.0)] = 0.0
-    max_duration_s: PositiveFloat = 600.0
-    strike_radius_m: PositiveFloat = Field(default=30.0, description="impact within this of the target: hit")
+    max_duration_s: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)] = 600.0
+    strike_radius_m: Annotated[float, Field(gt=0.0, le=10_000.0)] = Field(
+        default=30.0, description="impact within this of the target: hit"
+    )
 
 
 REFERENCE_MISSION = MissionSpec()
