@@ -32,8 +32,7 @@ services:
     env_file: .env
     command: ["sh", "-c", "alembic upgrade head && uavsim serve --host 0.0.0.0 --port 8000 --workers 0 --no-migrate"]
     ports:
-      - "8000:8000"
-      - "8081:8081"   # the viser 3D view the UI embeds (UAVSIM_VISER_PORT)
+      - "8000:8000"   # the viser 3D view listens on the container's loopback; the API relays it (signed in)
     volumes:
       - data:/app/data
     depends_on:

@@ -7,7 +7,6 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI
-from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -16,6 +15,8 @@ from backend.auth import service as auth_service
 from backend.core.config import get_settings
 from backend.core.db import session_scope
 from backend.core.errors import install_error_handlers
+from backend.core.headers import SecurityHeaders, install_cors
+from backend.core.limits import LimitBody
 from backend.live.hub import reset_hub
 
 log = logging.getLogger("uavsim.app")
@@ -87,14 +88,9 @@ def create_app() -> FastAPI:
         description="UAV fault-injection campaigns: define, queue, watch live, report, export.",
     )
     install_error_handlers(app)
-    if settings.CORS_ORIGINS:
-        app.add_middleware(
-            CORSMiddleware,
-            allow_origins=[o.strip() for o in settings.CORS_ORIGINS.split(",")],
-            allow_credentials=True,
-            allow_methods=["*"],
-            allow_headers=["*"],
-        )
+    app.add_middleware(LimitBody)
+    install_cors(app, settings)
+    app.add_middleware(SecurityHeaders, hsts_max_age_s=settings.HSTS_MAX_AGE_S)
     app.include_router(api_router)
 
     @app.get("/healthz", tags=["health"])

@@ -1,9 +1,22 @@
 """Every table, imported in one place for Alembic and `create_all`."""
 
-from backend.auth.models import ApiToken, User
+from backend.audit.models import AuditEvent
+from backend.auth.models import ApiToken, LoginFailure, User
 from backend.campaigns.models import Campaign
 from backend.core.db import Base
 from backend.runs.models import Run, RunEvent, RunSeries, RunTlog
 from backend.workers.models import Worker
 
-__all__ = ["ApiToken", "Base", "Campaign", "Run", "RunEvent", "RunSeries", "RunTlog", "User", "Worker"]
+__all__ = [
+    "ApiToken",
+    "AuditEvent",
+    "Base",
+    "Campaign",
+    "LoginFailure",
+    "Run",
+    "RunEvent",
+    "RunSeries",
+    "RunTlog",
+    "User",
+    "Worker",
+]

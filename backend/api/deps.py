@@ -1,9 +1,9 @@
 """Dependencies shared by the routers: DB session, current user, role checks, worker auth."""
 
 from collections.abc import Iterator
-from typing import Annotated
+from typing import Annotated, Any
 
-from fastapi import Depends, HTTPException, Path, Query, status
+from fastapi import Depends, HTTPException, Path, Query, Request, status
 from fastapi.security import OAuth2PasswordBearer
 from sqlalchemy.orm import Session
 
@@ -45,11 +45,7 @@ def user_from_token(*, session: Session, token: str | None) -> User | None:
         return None
     if token.startswith(security.API_TOKEN_PREFIX):
         return auth_service.user_for_api_token(session=session, token=token)
-    claims = security.decode_access_token(token)
-    if claims is None or not isinstance(claims.get("sub"), str):
-        return None
-    user = auth_service.get_by_username(session=session, username=claims["sub"])
-    return user if user is not None and user.is_active else None
+    return auth_service.user_for_jwt(session=session, token=token)
 
 
 def get_current_user(session: SessionDep, token: TokenDep) -> User:
@@ -87,3 +83,38 @@ def require_worker(token: TokenDep) -> None:
 
 
 WorkerAuth = Depends(require_worker)
+
+
+def client_address(request: Request) -> str:
+    """The client's address as the server sees it (behind a proxy: what uvicorn's forwarded-allow-ips
+    trusts from X-Forwarded-For)."""
+    return request.client.host if request.client is not None else ""
+
+
+class Audit:
+    """Records audit events of the current request's user (committed with the request's changes)."""
+
+    def __init__(self, *, session: Session, user: User, client: str) -> None:
+        self.session, self.user, self.client = session, user, client
+
+    def __call__(self, action: str, *, target_type: str = "", target_id: int | None = None, **detail: Any) -> None:
+        """Record `action` on (target_type, target_id) with `detail`."""
+        from backend.audit import service as audit_service
+
+        audit_service.record(
+            session=self.session,
+            action=action,
+            actor=self.user,
+            target_type=target_type,
+            target_id=target_id,
+            client=self.client,
+            detail=detail,
+        )
+
+
+def get_audit(request: Request, session: SessionDep, user: CurrentUser) -> Audit:
+    """The audit recorder of this request."""
+    return Audit(session=session, user=user, client=client_address(request))
+
+
+AuditDep = Annotated[Audit, Depends(get_audit)]

@@ -2,6 +2,7 @@
 
 from fastapi import APIRouter
 
+from backend.audit.views import router as audit_router
 from backend.auth.views import router as auth_router
 from backend.auth.views import users_router
 from backend.campaigns.views import router as campaigns_router
@@ -21,5 +22,6 @@ for r in (
     workers_router,
     live_router,
     viewer_router,
+    audit_router,
 ):
     api_router.include_router(r)

@@ -22,7 +22,7 @@ class UserCreate(BaseModel):
     username: Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.@-]+$")]
     password: Annotated[str, Field(min_length=8, max_length=200)]
     role: Role = Role.viewer
-    full_name: str = ""
+    full_name: Annotated[str, Field(max_length=200)] = ""
 
 
 class UserUpdate(BaseModel):
@@ -31,7 +31,7 @@ class UserUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     password: Annotated[str, Field(min_length=8, max_length=200)] | None = None
     role: Role | None = None
-    full_name: str | None = None
+    full_name: Annotated[str, Field(max_length=200)] | None = None
     is_active: bool | None = None
 
 

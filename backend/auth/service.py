@@ -1,5 +1,6 @@
 """Users, passwords and API tokens."""
 
+import secrets
 from datetime import timedelta
 
 from sqlalchemy import select
@@ -9,6 +10,8 @@ from backend.auth.models import ApiToken, Role, User
 from backend.core import security
 from backend.core.db import utcnow
 from backend.core.errors import Conflict, NotFound
+
+MAX_TOKEN_VERSION = 2**31 - 1  # a 32-bit column on every database
 
 
 def get_by_username(*, session: Session, username: str) -> User | None:
@@ -27,6 +30,9 @@ def create_user(
         hashed_password=security.hash_password(password),
         role=role.value,
         full_name=full_name,
+        # a random first version: a JWT of a deleted user whose id the database hands out again (SQLite reuses
+        # the highest rowid) does not match the new user
+        token_version=secrets.randbelow(MAX_TOKEN_VERSION),
     )
     session.add(user)
     session.flush()
@@ -34,16 +40,55 @@ def create_user(
 
 
 def set_password(*, session: Session, user: User, password: str) -> None:
-    """Replace a user's password."""
+    """Replace a user's password; every JWT issued before is revoked."""
     user.hashed_password = security.hash_password(password)
+    revoke_sessions(user=user)
+
+
+def set_active(*, user: User, active: bool) -> None:
+    """Activate or deactivate a user; deactivation revokes every JWT (API tokens stop with the user)."""
+    if user.is_active and not active:
+        revoke_sessions(user=user)
+    user.is_active = active
+
+
+def revoke_sessions(*, user: User) -> None:
+    """Invalidate every JWT of `user` (they carry the token version this bumps)."""
+    user.token_version = ((user.token_version or 0) + 1) % MAX_TOKEN_VERSION
 
 
 def authenticate(*, session: Session, username: str, password: str) -> User | None:
-    """The active user with these credentials, else None."""
+    """The active user with these credentials, else None; the same work whether the user exists or not."""
     user = get_by_username(session=session, username=username)
-    if user is None or not user.is_active or not security.verify_password(password, user.hashed_password):
+    if user is None or not user.is_active:
+        security.burn_verify(password)
+        return None
+    if not security.verify_password(password, user.hashed_password):
         return None
     return user
+
+
+def access_token(*, user: User, kind: str = "access", expires_minutes: int | None = None) -> str:
+    """A JWT for `user` at its current token version."""
+    return security.create_access_token(
+        user_id=user.id, version=user.token_version or 0, kind=kind, expires_minutes=expires_minutes
+    )
+
+
+def user_for_jwt(*, session: Session, token: str, kind: str = "access") -> User | None:
+    """The active user a JWT of `kind` belongs to, if it is valid and not revoked."""
+    decoded = security.decode_access_token(token, kind=kind)
+    if decoded is None:
+        return None
+    user = session.get(User, decoded[0])
+    if user is None or not user.is_active or (user.token_version or 0) != decoded[1]:
+        return None
+    return user
+
+
+def delete_user(*, session: Session, user: User) -> None:
+    """Delete a user and their API tokens (campaigns they created stay, without a creator)."""
+    session.delete(user)
 
 
 def ensure_admin(*, session: Session, password: str) -> User | None:

@@ -1,9 +1,9 @@
 """Campaign bodies."""
 
 from datetime import datetime
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class Progress(BaseModel):
@@ -21,12 +21,11 @@ class Progress(BaseModel):
 
 
 class CampaignOut(BaseModel):
-    """A campaign with its progress."""
+    """A campaign with its progress, as in lists (no description, no spec: GET /campaigns/{id} has them)."""
 
     model_config = ConfigDict(from_attributes=True)
     id: int
     name: str
-    description: str
     queue: str
     status: str
     n_runs: int
@@ -39,8 +38,9 @@ class CampaignOut(BaseModel):
 
 
 class CampaignDetail(CampaignOut):
-    """A campaign with its spec."""
+    """A campaign with its description and spec."""
 
+    description: str
     spec: dict[str, Any]
 
 
@@ -57,4 +57,4 @@ class CancelBody(BaseModel):
     """Why a campaign is cancelled."""
 
     model_config = ConfigDict(extra="forbid")
-    reason: str = "cancelled by user"
+    reason: Annotated[str, Field(max_length=500)] = "cancelled by user"

@@ -8,6 +8,7 @@ from sqlalchemy.orm import Session
 
 from backend.auth.models import User
 from backend.campaigns.models import FINAL_CAMPAIGN, Campaign, CampaignStatus
+from backend.core.config import get_settings
 from backend.core.db import utcnow
 from backend.core.errors import BadRequest, Conflict, NotFound
 from backend.runs import service as run_service
@@ -22,11 +23,12 @@ def _spec_error(exc: Exception) -> BadRequest:
 
 
 def validate_spec(*, data: Any) -> Any:
-    """Validate a campaign spec (plain JSON data) against the contract and the fault catalog."""
+    """Validate a campaign spec (plain JSON data) against the contract, the run-count limit
+    (UAVSIM_MAX_CAMPAIGN_RUNS, counted before anything is expanded) and the fault catalog."""
     from sim_worker.campaign.load import SpecError, campaign_from_data
 
     try:
-        return campaign_from_data(data)
+        return campaign_from_data(data, max_runs=get_settings().MAX_CAMPAIGN_RUNS)
     except SpecError as exc:
         raise _spec_error(exc) from None
 

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Body, Query
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
-from backend.api.deps import CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
+from backend.api.deps import AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
 from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CancelBody, Progress
@@ -25,7 +25,7 @@ def _out(session: Any, c: Campaign, detail: bool = False) -> CampaignOut:
     base = CampaignOut.model_validate(c)
     base.progress = Progress(**service.progress(session=session, campaign_id=c.id))
     if detail:
-        return CampaignDetail(**base.model_dump(), spec=c.spec)
+        return CampaignDetail(**base.model_dump(), description=c.description, spec=c.spec)
     return base
 
 
@@ -34,13 +34,16 @@ def create_campaign(
     session: SessionDep,
     user: OperatorUser,
     spec: Annotated[dict[str, Any], Body(description="a campaign spec, as for `uavsim campaign run`")],
+    audit: AuditDep,
     queue: Annotated[str, Query(pattern=QUEUE_PATTERN, description="sitl or hil.<bench>")] = "sitl",
     start: bool = False,
 ) -> CampaignOut:
     """Create a campaign from a spec (validated against the catalog); `start=true` queues it at once."""
     campaign = service.create_campaign(session=session, data=spec, queue=queue, user=user)
+    audit("campaign.create", target_type="campaign", target_id=campaign.id, name=campaign.name, runs=campaign.n_runs)
     session.commit()
     if start:
+        audit("campaign.start", target_type="campaign", target_id=campaign.id)
         service.start_campaign(session=session, campaign=campaign)
     return _out(session, campaign, detail=True)
 
@@ -75,36 +78,43 @@ def get_campaign(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> Ca
 
 
 @router.post("/{campaign_id}/start", response_model=CampaignOut)
-def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath) -> CampaignOut:
+def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath, audit: AuditDep) -> CampaignOut:
     """Queue a draft campaign's runs."""
-    c = service.start_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    audit("campaign.start", target_type="campaign", target_id=c.id)
+    c = service.start_campaign(session=session, campaign=c)
     return _out(session, c)
 
 
 @router.post("/{campaign_id}/cancel", response_model=CampaignOut)
 def cancel_campaign(
-    session: SessionDep, _: OperatorUser, campaign_id: IdPath, body: CancelBody | None = None
+    session: SessionDep, _: OperatorUser, campaign_id: IdPath, audit: AuditDep, body: CancelBody | None = None
 ) -> CampaignOut:
     """Cancel a campaign: queued and running runs are revoked and recorded as cancelled."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
-    c = service.cancel_campaign(session=session, campaign=c, reason=(body or CancelBody()).reason)
+    reason = (body or CancelBody()).reason
+    audit("campaign.cancel", target_type="campaign", target_id=c.id, reason=reason)
+    c = service.cancel_campaign(session=session, campaign=c, reason=reason)
     return _out(session, c)
 
 
 @router.post("/{campaign_id}/clone", response_model=CampaignDetail, status_code=201)
-def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: IdPath) -> CampaignOut:
+def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: IdPath, audit: AuditDep) -> CampaignOut:
     """A new draft from the same spec."""
     c = service.clone_campaign(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id), user=user
     )
+    audit("campaign.clone", target_type="campaign", target_id=c.id, cloned_from=campaign_id)
     session.commit()
     return _out(session, c, detail=True)
 
 
 @router.delete("/{campaign_id}", status_code=204)
-def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath) -> None:
+def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath, audit: AuditDep) -> None:
     """Delete a campaign that is not queued or running."""
-    service.delete_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    service.delete_campaign(session=session, campaign=c)
+    audit("campaign.delete", target_type="campaign", target_id=c.id, name=c.name)
 
 
 @router.get("/{campaign_id}/report")

@@ -6,7 +6,7 @@ from typing import Literal
 from pydantic import model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-DEFAULT_SECRET = "change-me"
+from backend.core.secrets import GENERATED, MIN_SECRET_BYTES, is_placeholder, kept_secret
 
 
 class Settings(BaseSettings):
@@ -19,9 +19,12 @@ class Settings(BaseSettings):
     # Empty: embedded mode, Celery on a kombu SQLAlchemy broker next to the database, no Redis.
     REDIS_URL: str = ""
     BROKER_URL: str = ""
-    SECRET_KEY: str = DEFAULT_SECRET
+    # Empty (or a placeholder) outside production: a random secret generated on first start and kept in
+    # DATA_DIR/secrets.json (mode 0600), shared by the API and the local workers. Production: required,
+    # at least 32 bytes, never a placeholder.
+    SECRET_KEY: str = ""
     ADMIN_PASSWORD: str = ""
-    WORKER_TOKEN: str = DEFAULT_SECRET
+    WORKER_TOKEN: str = ""
     ACCESS_TOKEN_EXPIRE_MINUTES: int = 60 * 24
     # Where workers send live frames when there is no Redis (embedded mode): the backend's own address.
     API_URL: str = "http://127.0.0.1:8000"
@@ -40,15 +43,40 @@ class Settings(BaseSettings):
     # itself starts (and restarts before each run) the virtual flight computer `uavsim fcc` against it.
     WORKER_BENCH_FILE: str = ""
     WORKER_SPAWN_FCC: bool = False
-    # The viser 3D view, started by the API process; 0 turns it off (tests, API-only replicas).
+    # The viser 3D view, started by the API process on the loopback interface only; the browser reaches
+    # it through the API (`/api/v1/viewer/3d/`, signed in). 0 turns it off (tests, API-only replicas).
     VISER_PORT: int = 8081
+    # Inputs: runs per campaign (counted before expansion), request bodies (bytes) per kind of route.
+    MAX_CAMPAIGN_RUNS: int = 10_000
+    MAX_SPEC_BODY_BYTES: int = 1_048_576  # POST /campaigns, /campaigns/validate
+    MAX_INGEST_BODY_BYTES: int = 1_048_576  # a worker's batch of live messages
+    MAX_BODY_BYTES: int = 65_536  # every other route
+    # Sign-in throttling: after this many failures in LOGIN_WINDOW_S, each further attempt of that user (or
+    # from that address) waits 2^(n - limit) s, up to LOGIN_MAX_DELAY_S, answered 429 with Retry-After.
+    LOGIN_MAX_FAILURES_PER_USER: int = 5
+    LOGIN_MAX_FAILURES_PER_ADDRESS: int = 20
+    LOGIN_WINDOW_S: float = 900.0
+    LOGIN_MAX_DELAY_S: float = 900.0
+    # Strict-Transport-Security max-age (s) when the platform is served over TLS (by it or a proxy); 0: none.
+    HSTS_MAX_AGE_S: int = 0
 
     @model_validator(mode="after")
-    def _no_default_secrets_in_production(self) -> "Settings":
+    def _real_secrets(self) -> "Settings":
         if self.ENVIRONMENT == "production":
             for name in ("SECRET_KEY", "WORKER_TOKEN"):
-                if getattr(self, name) in (DEFAULT_SECRET, ""):
-                    raise ValueError(f"UAVSIM_{name} must be set to a non-default value in production")
+                value = getattr(self, name)
+                if is_placeholder(value):
+                    raise ValueError(f"UAVSIM_{name} must be set to a real secret in production, not {value!r}")
+                if len(value.encode()) < MIN_SECRET_BYTES:
+                    raise ValueError(f"UAVSIM_{name} must be at least {MIN_SECRET_BYTES} bytes in production")
+            if self.ADMIN_PASSWORD and is_placeholder(self.ADMIN_PASSWORD):
+                raise ValueError("UAVSIM_ADMIN_PASSWORD must not be a placeholder in production")
+            if is_placeholder(_url_password(self.DATABASE_URL)):
+                raise ValueError("UAVSIM_DATABASE_URL carries a placeholder password")
+            return self
+        for name in GENERATED:
+            if is_placeholder(getattr(self, name)):
+                setattr(self, name, kept_secret(data_dir=self.DATA_DIR, name=name))
         return self
 
     @property
@@ -64,6 +92,15 @@ class Settings(BaseSettings):
     def embedded(self) -> bool:
         """True when there is no Redis: live frames go to the backend over HTTP."""
         return not self.REDIS_URL
+
+
+def _url_password(url: str) -> str:
+    from sqlalchemy.engine import make_url
+
+    try:
+        return make_url(url).password or "-"
+    except Exception:
+        return "-"
 
 
 @lru_cache

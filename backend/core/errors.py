@@ -121,7 +121,7 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
-        field = "authorization" if exc.status_code in (401, 403) else ""
+        field = {401: "authorization", 403: "authorization", 413: "body"}.get(exc.status_code, "")
         return JSONResponse(
             _body(field, str(exc.detail)), status_code=exc.status_code, headers=getattr(exc, "headers", None)
         )

@@ -3,6 +3,7 @@
 import hashlib
 import secrets
 from datetime import timedelta
+from functools import lru_cache
 from typing import Any
 
 import jwt
@@ -29,21 +30,40 @@ def verify_password(password: str, hashed: str) -> bool:
         return False
 
 
-def create_access_token(*, subject: str, expires_minutes: int | None = None) -> str:
-    """A signed JWT naming the user."""
+@lru_cache(maxsize=1)
+def _dummy_hash() -> str:
+    return hash_password(secrets.token_urlsafe(16))
+
+
+def burn_verify(password: str) -> None:
+    """Verify `password` against a throw-away hash: a missing or inactive user costs the same time as a
+    real one, so response times do not tell which user names exist."""
+    verify_password(password, _dummy_hash())
+
+
+def create_access_token(
+    *, user_id: int, version: int, kind: str = "access", expires_minutes: int | None = None
+) -> str:
+    """A signed JWT of user `user_id` at token version `version` (`kind`: access, or viewer for the 3D view)."""
     settings = get_settings()
     minutes = expires_minutes if expires_minutes is not None else settings.ACCESS_TOKEN_EXPIRE_MINUTES
-    payload = {"sub": subject, "exp": utcnow() + timedelta(minutes=minutes), "typ": "access"}
+    now = utcnow()
+    payload = {"sub": str(user_id), "ver": version, "typ": kind, "iat": now, "exp": now + timedelta(minutes=minutes)}
     return jwt.encode(payload, settings.SECRET_KEY, algorithm=ALGORITHM)
 
 
-def decode_access_token(token: str) -> dict[str, Any] | None:
-    """The claims of a valid JWT, else None."""
+def decode_access_token(token: str, *, kind: str = "access") -> tuple[int, int] | None:
+    """(user id, token version) of a valid, unexpired JWT of `kind`, else None."""
     try:
-        claims: dict[str, Any] = jwt.decode(token, get_settings().SECRET_KEY, algorithms=[ALGORITHM])
+        claims: dict[str, Any] = jwt.decode(
+            token, get_settings().SECRET_KEY, algorithms=[ALGORITHM], options={"require": ["exp", "sub"]}
+        )
     except jwt.PyJWTError:
         return None
-    return claims
+    sub, ver = claims.get("sub"), claims.get("ver")
+    if claims.get("typ") != kind or not isinstance(sub, str) or not sub.isdigit() or not isinstance(ver, int):
+        return None
+    return int(sub), ver
 
 
 def new_api_token() -> str:

@@ -21,9 +21,10 @@ log = logging.getLogger("uavsim.live")
 class LivePublisher:
     """Publishes one run's live messages; call `frame()` from `on_frame`, `close()` at the end."""
 
-    def __init__(self, *, settings: Settings, run_id: int, max_rate_hz: float = 50.0) -> None:
+    def __init__(self, *, settings: Settings, run_id: int, task_id: str = "", max_rate_hz: float = 50.0) -> None:
         self.settings = settings
         self.run_id = run_id
+        self.task_id = task_id  # proves the claim to the ingest endpoint (embedded mode)
         self.min_interval = 1.0 / max_rate_hz if max_rate_hz > 0 else 0.0
         self._last_sent = 0.0
         self._last_phase: str | None = None
@@ -65,7 +66,7 @@ class LivePublisher:
         sender = (
             _RedisSender(self.settings, self.run_id)
             if self.settings.REDIS_URL
-            else _HttpSender(self.settings, self.run_id)
+            else _HttpSender(self.settings, self.run_id, self.task_id)
         )
         try:
             done = False
@@ -95,11 +96,12 @@ class LivePublisher:
 
 
 class _HttpSender:
-    def __init__(self, settings: Settings, run_id: int) -> None:
+    def __init__(self, settings: Settings, run_id: int, task_id: str) -> None:
         import httpx
 
         self.url = f"{settings.API_URL.rstrip('/')}/api/v1/ingest/runs/{run_id}/live"
-        self.client = httpx.Client(timeout=2.0, headers={"Authorization": f"Bearer {settings.WORKER_TOKEN}"})
+        headers = {"Authorization": f"Bearer {settings.WORKER_TOKEN}", "X-Uavsim-Task": task_id}
+        self.client = httpx.Client(timeout=2.0, headers=headers)
 
     def send(self, batch: list[dict[str, Any]]) -> None:
         self.client.post(self.url, content=json.dumps(batch), headers={"Content-Type": "application/json"})

@@ -2,30 +2,59 @@
 
 import asyncio
 import json
-from typing import Any
+from datetime import timedelta
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect, status
+from fastapi import APIRouter, Header, Request, WebSocket, WebSocketDisconnect, status
 
 from backend.api.deps import IdPath, WorkerAuth, user_from_token
-from backend.core.db import new_session
-from backend.core.errors import BadRequest
+from backend.core.db import new_session, utcnow
+from backend.core.errors import APIError, BadRequest
 from backend.live.hub import get_hub
-from backend.runs.models import FINAL_RUN, Run
+from backend.runs.models import FINAL_RUN, Run, RunStatus
 
 FINAL_STATUSES = {s.value for s in FINAL_RUN}
+# The worker's closing messages (events, `end`) arrive just after it stored the run's final state.
+INGEST_GRACE_S = 30.0
+MAX_BATCH = 1000
+# How often an open WebSocket re-checks its token (a deactivated user or a revoked token is closed).
+AUTH_RECHECK_S = 2.0
 
 router = APIRouter(tags=["live"])
 
 
+def _claim_error(run_id: int, task_id: str | None) -> str | None:
+    """Why a worker may not publish into `run_id` now (None: it may)."""
+    with new_session() as s:
+        run = s.get(Run, run_id)
+        if run is None:
+            return f"run {run_id} not found"
+        if not task_id or run.task_id != task_id:
+            return f"run {run_id} is not claimed by this task"
+        if run.status == RunStatus.running.value:
+            return None
+        recent = run.finished_at is not None and utcnow() - run.finished_at < timedelta(seconds=INGEST_GRACE_S)
+        return None if recent else f"run {run_id} is {run.status}, not running"
+
+
 @router.post("/ingest/runs/{run_id}/live", dependencies=[WorkerAuth], status_code=204)
-async def ingest(run_id: IdPath, request: Request) -> None:
-    """Workers push a batch of live messages (JSON list) of a running run."""
+async def ingest(
+    run_id: IdPath,
+    request: Request,
+    x_uavsim_task: Annotated[str | None, Header(max_length=100, description="the task id that claimed the run")] = None,
+) -> None:
+    """Workers push a batch of live messages (JSON list) of the run their task claimed, while it runs."""
+    refused = await asyncio.to_thread(_claim_error, run_id, x_uavsim_task)
+    if refused is not None:
+        raise APIError(409, refused, field="run_id")
     try:
         batch = json.loads(await request.body())
     except ValueError:
         raise BadRequest("body", "expected a JSON list of messages") from None
     if not isinstance(batch, list) or not all(isinstance(m, dict) for m in batch):
         raise BadRequest("body", "expected a JSON list of objects")
+    if len(batch) > MAX_BATCH:
+        raise BadRequest("body", f"at most {MAX_BATCH} messages per batch")
     await get_hub().publish(run_id, batch)
 
 
@@ -75,16 +104,30 @@ async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
         while True:
             await websocket.receive_text()
 
+    async def watch() -> None:
+        # the user deactivated, the password changed (JWT revoked) or the API token revoked: close
+        while True:
+            await asyncio.sleep(AUTH_RECHECK_S)
+            still, _ = await asyncio.to_thread(_authorised, token, run_id)
+            if not still:
+                return
+
     pump_task = asyncio.create_task(pump())
     drain_task = asyncio.create_task(drain())
+    watch_task = asyncio.create_task(watch())
+    tasks = {pump_task, drain_task, watch_task}
     try:
-        done, pending = await asyncio.wait({pump_task, drain_task}, return_when=asyncio.FIRST_COMPLETED)
+        done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
         for t in pending:
             t.cancel()
-        if pump_task in done and pump_task.exception() is None:
+        if watch_task in done:
+            await websocket.close(
+                code=status.WS_1008_POLICY_VIOLATION, reason="authorization: token revoked or user deactivated"
+            )
+        elif pump_task in done and pump_task.exception() is None:
             await websocket.close()
     except (WebSocketDisconnect, RuntimeError):
         pass
     finally:
-        pump_task.cancel()
-        drain_task.cancel()
+        for t in tasks:
+            t.cancel()

@@ -1,6 +1,7 @@
 """Runs: list/filter, detail, time series, report, export."""
 
 import json
+from collections.abc import Iterator
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -8,6 +9,7 @@ from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
 from backend.api.deps import MAX_ID, CurrentUser, IdPath, OffsetQuery, SessionDep
+from backend.core.db import new_session
 from backend.core.errors import APIError, BadRequest
 from backend.runs import service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
@@ -85,46 +87,78 @@ def _floats(a: np.ndarray) -> list[Any]:
     return [None if not np.isfinite(v) else v for v in f.tolist()]
 
 
+def _json_array(a: np.ndarray, chunk: int = 20_000) -> Iterator[bytes]:
+    """A JSON array of floats (non-finite as null), in pieces of `chunk` values."""
+    yield b"["
+    for i in range(0, a.shape[0], chunk):
+        part = json.dumps(_floats(a[i : i + chunk]), separators=(",", ":"))[1:-1]
+        yield (("," if i else "") + part).encode()
+    yield b"]"
+
+
+def _series_body(
+    *, run_id: int, names: list[str], t0: float | None, t1: float | None, max_points: int | None, method: str
+) -> Iterator[bytes]:
+    """The TimeseriesOut document, one channel at a time: a request holds one decoded channel (plus the
+    time base), never the whole run or the whole JSON text."""
+    with new_session() as s:
+        t = ts.load_channel(session=s, run_id=run_id, name=ts.TIME)
+        sl = ts.window(t, t0, t1) if t is not None else slice(0, 0)
+        tw = t[sl] if t is not None else np.empty(0)
+        head = {
+            "run_id": run_id,
+            "method": method if max_points else "full",
+            "max_points": max_points,
+            "n_total": int(tw.shape[0]),
+            "t0": t0,
+            "t1": t1,
+        }
+        yield json.dumps(head, separators=(",", ":"))[:-1].encode() + b',"channels":{'
+        if t is not None:
+            for k, name in enumerate(names):
+                y = ts.load_channel(session=s, run_id=run_id, name=name)
+                if y is None:
+                    continue
+                yw = y[sl]
+                yield (("," if k else "") + json.dumps(name) + ':{"t_s":').encode()
+                if max_points:
+                    idx = ts.downsample(tw, yw, n_out=max_points, method=method)
+                    yield from _json_array(tw[idx])
+                    yield b',"values":'
+                    yield from _json_array(yw[idx])
+                else:
+                    yield from _json_array(tw)
+                    yield b',"values":'
+                    yield from _json_array(yw)
+                yield b"}"
+        yield b"}}"
+
+
+FiniteTime = Annotated[float | None, Query(allow_inf_nan=False, ge=-1e9, le=1e9)]
+
+
 @router.get("/{run_id}/timeseries", response_model=TimeseriesOut)
 def get_timeseries(
     session: SessionDep,
     _: CurrentUser,
     run_id: IdPath,
-    channels: Annotated[str | None, Query(description="comma-separated channel names; all when absent")] = None,
-    t0: float | None = None,
-    t1: float | None = None,
+    channels: Annotated[
+        str | None, Query(max_length=10_000, description="comma-separated channel names; all when absent")
+    ] = None,
+    t0: FiniteTime = None,
+    t1: FiniteTime = None,
     max_points: Annotated[int | None, Query(ge=3, le=1_000_000)] = None,
     method: Literal["lttb", "minmax"] = "lttb",
 ) -> Response:
-    """Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel."""
+    """Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed."""
     run = service.get_run(session=session, run_id=run_id)
     if t0 is not None and t1 is not None and t1 < t0:
         raise BadRequest("t1", f"t1 ({t1}) is before t0 ({t0})")
-    names = ts.parse_channels(channels, service.channel_names(session=session, run_id=run.id))
-    cols = ts.load_columns(session=session, run_id=run.id, channels=names)
-    out: dict[str, Any] = {
-        "run_id": run.id,
-        "method": method if max_points else "full",
-        "max_points": max_points,
-        "n_total": 0,
-        "t0": t0,
-        "t1": t1,
-        "channels": {},
-    }
-    if ts.TIME in cols:
-        t = cols.pop(ts.TIME)
-        sl = ts.window(t, t0, t1)
-        tw = t[sl]
-        out["n_total"] = int(tw.shape[0])
-        t_list = _floats(tw) if not max_points else None
-        for name, values in cols.items():
-            yw = values[sl]
-            if max_points:
-                idx = ts.downsample(tw, yw, n_out=max_points, method=method)
-                out["channels"][name] = {"t_s": _floats(tw[idx]), "values": _floats(yw[idx])}
-            else:
-                out["channels"][name] = {"t_s": t_list, "values": _floats(yw)}
-    return Response(json.dumps(out, separators=(",", ":")), media_type="application/json")
+    stored = service.channel_names(session=session, run_id=run.id)
+    names = ts.parse_channels(channels, stored)
+    wanted = [c for c in (names if names is not None else stored) if c != ts.TIME]
+    body = _series_body(run_id=run.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method)
+    return StreamingResponse(body, media_type="application/json")
 
 
 @router.get("/{run_id}/report")

@@ -60,6 +60,16 @@ def load_columns(*, session: Session, run_id: int, channels: Sequence[str] | Non
     return out
 
 
+def load_channel(*, session: Session, run_id: int, name: str) -> np.ndarray | None:
+    """One decoded channel of a run, None when the run has no such channel."""
+    row = session.execute(
+        select(RunSeries.dtype, RunSeries.data, RunSeries.n).where(
+            RunSeries.run_id == run_id, RunSeries.channel == name
+        )
+    ).first()
+    return None if row is None else codec.decode(row[0], row[1], row[2])
+
+
 def parse_channels(raw: str | None, available: Iterable[str]) -> list[str] | None:
     """Split a comma-separated channel list and check every name exists (422 naming the unknown one)."""
     if raw is None or raw.strip() == "":

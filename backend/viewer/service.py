@@ -5,7 +5,8 @@ Start it from the process that serves the API (so it can read the in-process liv
     from backend.viewer.service import start_viewer
     start_viewer(port=8081)          # idempotent; the port defaults to UAVSIM_VISER_PORT or 8081
 
-The UI selects the run (`POST /api/v1/viewer/runs/{id}`) and embeds `http://<host>:<port>/` in an iframe.
+It listens on 127.0.0.1 only: the UI selects the run (`POST /api/v1/viewer/runs/{id}`) and embeds
+`/api/v1/viewer/3d/`, which the API relays to this server for signed-in users (`backend/viewer/proxy.py`).
 One selected run per server: every viewer of the 3D page sees the last selected run.
 
 World frame: x east, y north, z up (metres from the launch point); the aircraft model is drawn in body FRD
@@ -53,7 +54,7 @@ class _Track:
 class ViewerService:
     """The viser server and the thread that keeps its scene on the selected run."""
 
-    def __init__(self, *, port: int, host: str = "0.0.0.0", poll_s: float = 0.1) -> None:
+    def __init__(self, *, port: int, host: str = "127.0.0.1", poll_s: float = 0.1) -> None:
         import viser
 
         self.port = port
@@ -96,8 +97,8 @@ class ViewerService:
         self._draw(track, frames[-1] if frames else None, force=True)
 
     def status(self) -> dict[str, Any]:
-        """What the UI needs to embed the viewer."""
-        return {"running": not self._stop.is_set(), "port": self.port, "url": None, "run_id": self._wanted}
+        """Whether it runs, its (loopback) port, the run shown."""
+        return {"running": not self._stop.is_set(), "port": self.port, "run_id": self._wanted}
 
     def stop(self) -> None:
         """Stop the thread and the server."""
@@ -303,8 +304,9 @@ def viewer_port() -> int:
     return get_settings().VISER_PORT or DEFAULT_PORT
 
 
-def start_viewer(*, port: int | None = None, host: str = "0.0.0.0") -> ViewerService:
-    """Start the viewer once per process (later calls return the running one)."""
+def start_viewer(*, port: int | None = None, host: str = "127.0.0.1") -> ViewerService:
+    """Start the viewer once per process (later calls return the running one); loopback only by default:
+    browsers reach it through the API's signed-in relay."""
     global _viewer
     with _viewer_lock:
         if _viewer is None:

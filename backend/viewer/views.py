@@ -1,23 +1,26 @@
-"""The UI's handle on the 3D viewer: is it running, on which port; select the run it shows.
+"""The UI's handle on the 3D viewer: is it running, select the run it shows, and the view itself.
 
-Include with `api_router.include_router(backend.viewer.views.router)`; start the server with
-`backend.viewer.service.start_viewer(port=...)` in the API process.
+The viser server listens on the loopback interface only; the page and its WebSocket are reached through
+`/api/v1/viewer/3d/` with the platform's sign-in (`backend/viewer/proxy.py`).
 """
 
-from fastapi import APIRouter
+import asyncio
+
+from fastapi import APIRouter, HTTPException, Request, Response, WebSocket, status
 from pydantic import BaseModel
 
 from backend.api.deps import CurrentUser, IdPath
+from backend.viewer import proxy
 from backend.viewer.service import get_viewer
 
 router = APIRouter(prefix="/viewer", tags=["viewer"])
+VIEW_URL = proxy.COOKIE_PATH + "/"
 
 
 class ViewerStatus(BaseModel):
-    """Where the 3D viewer is and what it shows."""
+    """Whether the 3D viewer runs, what it shows, and the address the UI embeds."""
 
     running: bool
-    port: int | None = None
     url: str | None = None
     run_id: int | None = None
 
@@ -26,19 +29,68 @@ def _status() -> ViewerStatus:
     v = get_viewer()
     if v is None:
         return ViewerStatus(running=False)
-    return ViewerStatus(**v.status())
+    return ViewerStatus(running=True, url=VIEW_URL, run_id=v.run_id)
+
+
+def _set_cookie(response: Response, request: Request, user: object) -> None:
+    secure = request.url.scheme == "https" or request.headers.get("x-forwarded-proto", "") == "https"
+    response.set_cookie(
+        proxy.COOKIE,
+        proxy.viewer_cookie(user=user),  # type: ignore[arg-type]
+        max_age=proxy.COOKIE_MINUTES * 60,
+        path=proxy.COOKIE_PATH,
+        httponly=True,
+        samesite="strict",
+        secure=secure,
+    )
 
 
 @router.get("", response_model=ViewerStatus)
 def viewer_status(_: CurrentUser) -> ViewerStatus:
-    """Whether the viser 3D viewer runs, and its port (the UI embeds http://<host>:<port>/)."""
+    """Whether the viser 3D viewer runs, and where the UI embeds it (`url`, signed in)."""
     return _status()
 
 
 @router.post("/runs/{run_id}", response_model=ViewerStatus)
-def viewer_show_run(_: CurrentUser, run_id: IdPath) -> ViewerStatus:
-    """Show this run in the 3D viewer (live while it flies, else its stored path)."""
+def viewer_show_run(user: CurrentUser, run_id: IdPath, request: Request, response: Response) -> ViewerStatus:
+    """Show this run in the 3D viewer (live while it flies, else its stored path); sets the short-lived,
+    HttpOnly cookie that lets the embedded view (`url`) in."""
     v = get_viewer()
     if v is not None:
         v.show_run(run_id)
+        _set_cookie(response, request, user)
     return _status()
+
+
+@router.get(
+    "/3d/{path:path}",
+    response_class=Response,
+    responses={200: {"content": {"text/html": {}}, "description": "the viser client"}},
+)
+async def viewer_page(path: str, request: Request) -> Response:
+    """The 3D view's page, relayed from the viser server (a bearer token or the viewer cookie)."""
+    bearer, cookie = proxy.credentials(request.headers, request.cookies, request.query_params)
+    if not await asyncio.to_thread(proxy.allowed, bearer, cookie):
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED, "sign in to see the 3D view", headers={"WWW-Authenticate": "Bearer"}
+        )
+    v = get_viewer()
+    if v is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "the 3D viewer is not running on this server")
+    try:
+        upstream = await proxy.fetch_page(
+            port=v.port, path=path, accept_encoding=request.headers.get("accept-encoding", "")
+        )
+    except OSError:
+        raise HTTPException(status.HTTP_502_BAD_GATEWAY, "the 3D viewer does not answer") from None
+    return Response(upstream.content, status_code=upstream.status_code, headers=proxy.passed_headers(upstream))
+
+
+@router.websocket("/3d")
+async def viewer_socket(websocket: WebSocket) -> None:
+    """The viser client's WebSocket, relayed to the viser server while the credentials stay valid."""
+    v = get_viewer()
+    if v is None:
+        await websocket.close(code=1011, reason="the 3D viewer is not running")
+        return
+    await proxy.relay(websocket, port=v.port)

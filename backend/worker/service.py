@@ -127,7 +127,7 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
 
     spec = RunSpec.model_validate(raw_spec)
     bench = bench_host.current()  # a HIL worker: the run flies through its bench's link
-    publisher = LivePublisher(settings=settings, run_id=run_id)
+    publisher = LivePublisher(settings=settings, run_id=run_id, task_id=task_id)
     wall0 = time.perf_counter()
     status = RunStatus.completed.value
     error: str | None = None

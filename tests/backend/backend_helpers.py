@@ -11,8 +11,9 @@ import psycopg
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+for _p in (ROOT, ROOT / "tests"):  # the repository, and the core tests' helpers (spec_bounds)
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
 
 PG_ADMIN = os.environ.get("UAVSIM_TEST_PG", "postgresql://postgres@127.0.0.1:5432/postgres")
 REDIS_URL = os.environ.get("UAVSIM_TEST_REDIS", "redis://127.0.0.1:6379")
@@ -87,6 +88,17 @@ def configure(monkeypatch: pytest.MonkeyPatch, db_url: str, **extra: str) -> Non
         monkeypatch.setenv(f"UAVSIM_{k}", v)
     reset_caches()
     reset_hub()
+
+
+def forget_login_failures() -> None:
+    """Clear the sign-in throttling counts (the test database lives for the whole session)."""
+    from sqlalchemy import delete
+
+    from backend.auth.models import LoginFailure
+    from backend.core.db import session_scope
+
+    with session_scope() as s:
+        s.execute(delete(LoginFailure))
 
 
 def login(client: Any, username: str, password: str) -> dict[str, str]:

@@ -10,6 +10,7 @@ from backend_helpers import (
     configure,
     create_pg_database,
     drop_pg_database,
+    forget_login_failures,
     login,
     pg_available,
 )
@@ -66,10 +67,12 @@ def client(db_url: str, monkeypatch: pytest.MonkeyPatch, dispatched: Dispatched)
     from backend.main import create_app
 
     with TestClient(create_app()) as c:
+        forget_login_failures()  # the database lives for the session; sign-in throttling per test
         yield c
     from backend.core.db import reset_caches
 
     reset_caches()
+
 
 
 @pytest.fixture

@@ -77,14 +77,10 @@ def test_user_admin(client: Any, admin: dict[str, str]) -> None:
 
 def test_worker_token_only_for_ingest(client: Any, admin: dict[str, str]) -> None:
     w = {"Authorization": "Bearer test-worker-token"}
-    assert (
-        client.post("/api/v1/ingest/runs/1/live", json=[{"type": "frame", "t_s": 0}], headers=w).status_code
-        == 204
-    )
+    # the worker token is not a user credential, and a user token cannot ingest
     assert client.post("/api/v1/ingest/runs/1/live", json=[], headers=admin).status_code == 401
-    r = client.post("/api/v1/ingest/runs/1/live", json={"x": 1}, headers=w)
-    assert r.status_code == 422 and r.json()["field"] == "body"
     assert client.get("/api/v1/campaigns", headers=w).status_code == 401
+    # (ingest into a run the worker claimed: test_security.py)
 
 
 def test_production_refuses_default_secrets(monkeypatch: Any) -> None:
@@ -96,6 +92,6 @@ def test_production_refuses_default_secrets(monkeypatch: Any) -> None:
     monkeypatch.delenv("UAVSIM_SECRET_KEY", raising=False)
     with pytest.raises(ValueError, match="UAVSIM_SECRET_KEY"):
         Settings(_env_file=None)  # type: ignore[call-arg]
-    monkeypatch.setenv("UAVSIM_SECRET_KEY", "s3cret-real")
-    monkeypatch.setenv("UAVSIM_WORKER_TOKEN", "w-real")
+    monkeypatch.setenv("UAVSIM_SECRET_KEY", "s3cret-real-and-long-enough-0123456789")
+    monkeypatch.setenv("UAVSIM_WORKER_TOKEN", "w-real-and-long-enough-0123456789-abcdef")
     assert Settings(_env_file=None).ENVIRONMENT == "production"  # type: ignore[call-arg]

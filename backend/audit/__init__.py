@@ -1,0 +1,1 @@
+"""The audit log: who did what to which campaign, run, user or token, and when."""
