@@ -55,15 +55,16 @@ def allowed(bearer: str | None, cookie: str | None) -> bool:
         return viewer_user(session=s, bearer=bearer, cookie=cookie) is not None
 
 
-async def fetch_page(*, port: int, path: str, accept_encoding: str) -> httpx.Response:
-    """GET `path` from the viser server on the loopback port."""
-    async with httpx.AsyncClient(base_url=f"http://{UPSTREAM_HOST}:{port}", timeout=10.0) as client:
-        return await client.get("/" + path.lstrip("/"), headers={"Accept-Encoding": accept_encoding})
-
-
-def passed_headers(resp: httpx.Response) -> dict[str, str]:
-    """The upstream headers worth passing to the browser."""
-    return {k: v for k, v in resp.headers.items() if k.lower() in _PASS_HEADERS}
+async def fetch_page(*, port: int, path: str, accept_encoding: str) -> tuple[int, dict[str, str], bytes]:
+    """GET `path` from the viser server on the loopback port: status, headers worth passing on, and the body
+    as sent (still gzip-encoded when the browser accepts it; the page is about 1 MB)."""
+    async with (
+        httpx.AsyncClient(base_url=f"http://{UPSTREAM_HOST}:{port}", timeout=10.0) as client,
+        client.stream("GET", "/" + path.lstrip("/"), headers={"Accept-Encoding": accept_encoding}) as resp,
+    ):
+        body = b"".join([chunk async for chunk in resp.aiter_raw()])
+        headers = {k: v for k, v in resp.headers.items() if k.lower() in _PASS_HEADERS}
+        return resp.status_code, headers, body
 
 
 async def relay(websocket: WebSocket, *, port: int) -> None:

@@ -6,6 +6,7 @@ The viser server listens on the loopback interface only; the page and its WebSoc
 
 import asyncio
 
+import httpx
 from fastapi import APIRouter, HTTPException, Request, Response, WebSocket, status
 from pydantic import BaseModel
 
@@ -78,12 +79,12 @@ async def viewer_page(path: str, request: Request) -> Response:
     if v is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, "the 3D viewer is not running on this server")
     try:
-        upstream = await proxy.fetch_page(
+        code, headers, body = await proxy.fetch_page(
             port=v.port, path=path, accept_encoding=request.headers.get("accept-encoding", "")
         )
-    except OSError:
+    except (OSError, httpx.HTTPError):
         raise HTTPException(status.HTTP_502_BAD_GATEWAY, "the 3D viewer does not answer") from None
-    return Response(upstream.content, status_code=upstream.status_code, headers=proxy.passed_headers(upstream))
+    return Response(body, status_code=code, headers=headers)
 
 
 @router.websocket("/3d")
