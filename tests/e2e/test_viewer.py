@@ -62,7 +62,7 @@ def test_viewer_serves_its_client_and_follows_frames() -> None:
             for i in range(20)
         ]
         v.show_frames(7, frames)
-        assert v.status() == {"running": True, "port": port, "url": None, "run_id": 7}
+        assert v.status() == {"running": True, "port": port, "run_id": 7}
         assert np.allclose(v.aircraft.position, [0.0, 76.0, 29.0])
         assert v.path_handle is not None
     finally:

@@ -24,6 +24,47 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/audit": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Audit
+         * @description Audited actions, newest first (admin): who created, started, cancelled, deleted what; user, role and
+         *     token changes; sign-ins and failed sign-ins.
+         */
+        get: operations["list_audit_api_v1_audit_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/audit/export": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Export Audit
+         * @description The audit log, oldest first, as CSV or JSON lines (admin), streamed in batches.
+         */
+        get: operations["export_audit_api_v1_audit_export_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/auth/me": {
         parameters: {
             query?: never;
@@ -55,7 +96,8 @@ export interface paths {
         put?: never;
         /**
          * Login
-         * @description OAuth2 password flow: exchange username/password for a JWT.
+         * @description OAuth2 password flow: exchange username/password for a JWT. Repeated failures of a user name or from
+         *     an address are throttled (429 with Retry-After).
          */
         post: operations["login_api_v1_auth_token_post"];
         delete?: never;
@@ -327,7 +369,7 @@ export interface paths {
         put?: never;
         /**
          * Ingest
-         * @description Workers push a batch of live messages (JSON list) of a running run.
+         * @description Workers push a batch of live messages (JSON list) of the run their task claimed, while it runs.
          */
         post: operations["ingest_api_v1_ingest_runs__run_id__live_post"];
         delete?: never;
@@ -465,7 +507,7 @@ export interface paths {
         };
         /**
          * Get Timeseries
-         * @description Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel.
+         * @description Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed.
          */
         get: operations["get_timeseries_api_v1_runs__run_id__timeseries_get"];
         put?: never;
@@ -530,12 +572,17 @@ export interface paths {
         get?: never;
         put?: never;
         post?: never;
-        delete?: never;
+        /**
+         * Delete User
+         * @description Delete a user and their API tokens (admin; not oneself). Their campaigns stay, without a creator.
+         */
+        delete: operations["delete_user_api_v1_users__user_id__delete"];
         options?: never;
         head?: never;
         /**
          * Update User
-         * @description Change a user's role, name, password or active flag (admin).
+         * @description Change a user's role, name, password or active flag (admin). A new password or a deactivation signs
+         *     the user out everywhere (their JWTs are revoked, open live views closed).
          */
         patch: operations["update_user_api_v1_users__user_id__patch"];
         trace?: never;
@@ -549,9 +596,29 @@ export interface paths {
         };
         /**
          * Viewer Status
-         * @description Whether the viser 3D viewer runs, and its port (the UI embeds http://<host>:<port>/).
+         * @description Whether the viser 3D viewer runs, and where the UI embeds it (`url`, signed in).
          */
         get: operations["viewer_status_api_v1_viewer_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/viewer/3d/{path}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Viewer Page
+         * @description The 3D view's page, relayed from the viser server (a bearer token or the viewer cookie).
+         */
+        get: operations["viewer_page_api_v1_viewer_3d__path__get"];
         put?: never;
         post?: never;
         delete?: never;
@@ -571,7 +638,8 @@ export interface paths {
         put?: never;
         /**
          * Viewer Show Run
-         * @description Show this run in the 3D viewer (live while it flies, else its stored path).
+         * @description Show this run in the 3D viewer (live while it flies, else its stored path); sets the short-lived,
+         *     HttpOnly cookie that lets the embedded view (`url`) in.
          */
         post: operations["viewer_show_run_api_v1_viewer_runs__run_id__post"];
         delete?: never;
@@ -659,6 +727,57 @@ export interface components {
             /** Token */
             token?: string | null;
         };
+        /**
+         * AuditEventOut
+         * @description An audited action.
+         */
+        AuditEventOut: {
+            /** Action */
+            action: string;
+            /** Actor */
+            actor: string;
+            /** Actor Id */
+            actor_id: number | null;
+            /** Actor Role */
+            actor_role: string;
+            /**
+             * At
+             * Format: date-time
+             */
+            at: string;
+            /** Client */
+            client: string;
+            /** Detail */
+            detail: {
+                [key: string]: unknown;
+            };
+            /** Id */
+            id: number;
+            /** Target Id */
+            target_id: number | null;
+            /** Target Type */
+            target_type: string;
+        };
+        /**
+         * AuditFormat
+         * @description Export formats of the audit log.
+         * @enum {string}
+         */
+        AuditFormat: "csv" | "jsonl";
+        /**
+         * AuditPage
+         * @description A page of audit events, newest first.
+         */
+        AuditPage: {
+            /** Items */
+            items: components["schemas"]["AuditEventOut"][];
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+            /** Total */
+            total: number;
+        };
         /** Body_login_api_v1_auth_token_post */
         Body_login_api_v1_auth_token_post: {
             /** Client Id */
@@ -685,7 +804,7 @@ export interface components {
         };
         /**
          * CampaignDetail
-         * @description A campaign with its spec.
+         * @description A campaign with its description and spec.
          */
         CampaignDetail: {
             /** Cancel Reason */
@@ -734,7 +853,7 @@ export interface components {
         };
         /**
          * CampaignOut
-         * @description A campaign with its progress.
+         * @description A campaign with its progress, as in lists (no description, no spec: GET /campaigns/{id} has them).
          */
         CampaignOut: {
             /** Cancel Reason */
@@ -746,8 +865,6 @@ export interface components {
              * Format: date-time
              */
             created_at: string;
-            /** Description */
-            description: string;
             /** Finished At */
             finished_at: string | null;
             /** Id */
@@ -1160,11 +1277,9 @@ export interface components {
         };
         /**
          * ViewerStatus
-         * @description Where the 3D viewer is and what it shows.
+         * @description Whether the 3D viewer runs, what it shows, and the address the UI embeds.
          */
         ViewerStatus: {
-            /** Port */
-            port?: number | null;
             /** Run Id */
             run_id?: number | null;
             /** Running */
@@ -1248,6 +1363,88 @@ export interface operations {
                     "application/json": {
                         [key: string]: unknown;
                     }[];
+                };
+            };
+        };
+    };
+    list_audit_api_v1_audit_get: {
+        parameters: {
+            query?: {
+                /** @description an action (campaign.start) or a prefix */
+                action?: string | null;
+                /** @description user name */
+                actor?: string | null;
+                /** @description campaign, user, ... */
+                target_type?: string | null;
+                target_id?: number | null;
+                since?: string | null;
+                until?: string | null;
+                offset?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AuditPage"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    export_audit_api_v1_audit_export_get: {
+        parameters: {
+            query?: {
+                format?: components["schemas"]["AuditFormat"];
+                /** @description an action (campaign.start) or a prefix */
+                action?: string | null;
+                /** @description user name */
+                actor?: string | null;
+                /** @description campaign, user, ... */
+                target_type?: string | null;
+                target_id?: number | null;
+                since?: string | null;
+                until?: string | null;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the audit log */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/x-ndjson": unknown;
+                    "text/csv": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1779,7 +1976,10 @@ export interface operations {
     ingest_api_v1_ingest_runs__run_id__live_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the task id that claimed the run */
+                "x-uavsim-task"?: string | null;
+            };
             path: {
                 run_id: number;
             };
@@ -2117,6 +2317,35 @@ export interface operations {
             };
         };
     };
+    delete_user_api_v1_users__user_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                user_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     update_user_api_v1_users__user_id__patch: {
         parameters: {
             query?: never;
@@ -2168,6 +2397,37 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ViewerStatus"];
+                };
+            };
+        };
+    };
+    viewer_page_api_v1_viewer_3d__path__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                path: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the viser client */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
