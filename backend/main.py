@@ -32,12 +32,14 @@ see the <a href="/docs">interactive API documentation</a> or <a href="/openapi.j
 
 
 def _reaper_loop(stop: threading.Event, interval: float) -> None:
+    from backend.auth.throttle import forget_stale
     from backend.workers.service import reap
 
     while not stop.wait(interval):
         try:
             with session_scope() as s:
                 reap(session=s)
+                forget_stale(session=s)  # sign-in failure counts older than the window
         except Exception:
             log.exception("reaper failed")
 

@@ -60,4 +60,4 @@ class LoginFailure(Base):
     key: Mapped[str] = mapped_column(String(300), unique=True)
     count: Mapped[int] = mapped_column(Integer, default=0)
     first_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
-    last_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    last_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow, index=True)

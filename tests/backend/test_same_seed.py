@@ -5,12 +5,14 @@ finite state, equal to the core flying the same run spec in this process (issue 
 SQLite runs the embedded default (SQLite broker, live frames over HTTP); PostgreSQL runs against Redis.
 """
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from backend_helpers import LIVE_SPEC
-from test_worker_e2e import Stack, stack  # noqa: F401  (the fixture)
+from test_worker_e2e import Stack
 
 from sim_worker.analysis.integrity import STATE_COLUMNS
 
@@ -26,6 +28,19 @@ SPEC: dict[str, Any] = {
     ],
     "execution": {"record_rate_hz": 25},
 }
+
+
+@pytest.fixture
+def pool(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
+    """API + one worker pool sharing the database and broker (test_worker_e2e.Stack)."""
+    s = Stack(db_url, tmp_path, monkeypatch)
+    try:
+        yield s
+    finally:
+        s.close()
+        from backend.core.db import reset_caches
+
+        reset_caches()
 
 
 def _runs(stack: Stack, cid: int) -> dict[str, dict[str, Any]]:
@@ -46,7 +61,8 @@ def _events(stack: Stack, run_id: int) -> list[tuple[float, str, str]]:
     return [(e["t_s"], e["kind"], e["name"]) for e in run["events"] if e["kind"] not in ("retry", "cancel")]
 
 
-def test_same_spec_and_seed_give_the_same_runs_beside_a_paced_campaign(stack: Stack, tmp_path: Path) -> None:
+def test_same_spec_and_seed_give_the_same_runs_beside_a_paced_campaign(pool: Stack) -> None:
+    stack = pool
     stack.start_worker("pool", concurrency=2)  # one pool, two processes: as `uavsim serve -j 2`
     first = stack.http.post("/api/v1/campaigns", json=SPEC, params={"start": "true"}).json()
     paced = stack.http.post(

@@ -221,6 +221,17 @@ def test_login_backs_off_per_address_across_user_names(throttled_client: Any) ->
     assert r.status_code == 429 and int(r.headers["retry-after"]) >= 1  # from this address, for now
     _age_failures(3)
     assert c.post("/api/v1/auth/token", data={"username": "admin", "password": ADMIN_PASSWORD}).status_code == 200
+    # counts older than the window are dropped (the API's periodic sweep), so the table stays small
+    from sqlalchemy import func, select
+
+    from backend.auth.models import LoginFailure
+    from backend.auth.throttle import forget_stale
+    from backend.core.db import session_scope
+
+    _age_failures(901)
+    with session_scope() as s:
+        assert forget_stale(session=s) == 7  # six names and the address
+        assert s.scalar(select(func.count()).select_from(LoginFailure)) == 0
 
 
 def test_unknown_and_inactive_users_cost_one_hash_like_real_ones(client: Any, monkeypatch: pytest.MonkeyPatch) -> None:
