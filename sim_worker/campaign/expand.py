@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from sim_worker.campaign.load import sweep_combinations
+from sim_worker.campaign.load import count_runs as count_runs  # re-exported: callers count from here
+from sim_worker.campaign.load import sweep_count
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.common import Phase
 from sim_worker.specs.faults import FaultSpec, Onset, UniformRange
@@ -195,49 +196,66 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
                 id=bid, aircraft=spec.aircraft, mission=missions[r], seed=seeds[r], execution=spec.execution
             )
             out.append(PlannedRun(id=bid, run=run, repetition=r))
+    slots = _slots(spec)
+    total = sum(n for _, _, _, n in slots)
     for r in range(spec.repetitions):
-        rep: list[PlannedRun] = []
-        for li, line in enumerate(spec.faults):
-            phases: list[Phase | None]
-            phases = [None] if line.onset_time_s is not None else list(line.phases or spec.phases)
-            for pi, phase in enumerate(phases):
-                for si, combo in enumerate(sweep_combinations(line)):
-                    rep.append(
-                        _fault_run(
-                            spec=spec,
-                            line=line,
-                            line_index=li,
-                            phase=phase,
-                            phase_index=pi,
-                            combo=combo,
-                            sweep_index=si,
-                            repetition=r,
-                            seed=seeds[r],
-                            mission=missions[r],
-                            baseline_id=baseline_ids[r],
-                            catalog=catalog,
-                        )
-                    )
-        out.extend(_sampled(spec, r, rep))
+        for li, pi, phase, si, combo in _pick(spec, r, slots, total):
+            out.append(
+                _fault_run(
+                    spec=spec,
+                    line=spec.faults[li],
+                    line_index=li,
+                    phase=phase,
+                    phase_index=pi,
+                    combo=combo,
+                    sweep_index=si,
+                    repetition=r,
+                    seed=seeds[r],
+                    mission=missions[r],
+                    baseline_id=baseline_ids[r],
+                    catalog=catalog,
+                )
+            )
     return out
 
 
-def _sampled(spec: CampaignSpec, repetition: int, runs: list[PlannedRun]) -> list[PlannedRun]:
-    """The `sample` runs of a repetition, drawn without replacement and kept in plan order."""
-    if spec.sample is None or spec.sample >= len(runs):
-        return runs
-    rng = np.random.default_rng(np.random.SeedSequence([spec.seed, SAMPLE_TAG, repetition]))
-    keep = np.sort(rng.choice(len(runs), size=spec.sample, replace=False))
-    return [runs[int(i)] for i in keep]
+Slot = tuple[int, int, Phase | None, int]  # line, phase index, phase, sweep combinations of the line
 
 
-def count_runs(spec: CampaignSpec) -> int:
-    """How many runs `expand_campaign` would plan, without resolving anything."""
-    n = 0
-    for line in spec.faults:
-        phases = 1 if line.onset_time_s is not None else len(line.phases or spec.phases)
-        sweeps = len(sweep_combinations(line))
-        n += phases * sweeps
-    if spec.sample is not None:
-        n = min(n, spec.sample)
-    return spec.repetitions * (n + (1 if spec.baselines else 0))
+def _slots(spec: CampaignSpec) -> list[Slot]:
+    """(line, phase) pairs of a repetition in plan order, each with its number of sweep combinations."""
+    out: list[Slot] = []
+    for li, line in enumerate(spec.faults):
+        phases: list[Phase | None] = [None] if line.onset_time_s is not None else list(line.phases or spec.phases)
+        n = sweep_count(line)
+        out.extend((li, pi, phase, n) for pi, phase in enumerate(phases))
+    return out
+
+
+def _combo(line: CampaignFault, index: int) -> dict[str, Any]:
+    """The index-th combination of a line's sweep, in `sweep_combinations` order (last parameter fastest)."""
+    combo: dict[str, Any] = {}
+    for name in reversed(list(line.sweep)):
+        values = line.sweep[name]
+        index, k = divmod(index, len(values))
+        combo[name] = values[k]
+    return dict(reversed(list(combo.items())))
+
+
+def _pick(spec: CampaignSpec, repetition: int, slots: list[Slot], total: int):  # type: ignore[no-untyped-def]
+    """The fault runs a repetition flies, in plan order: all of them, or `sample` drawn from the campaign seed
+    (only the drawn ones are ever built: a sampled design may be far larger than what is flown)."""
+    if spec.sample is None or spec.sample >= total:
+        chosen: Any = range(total)
+    else:
+        rng = np.random.default_rng(np.random.SeedSequence([spec.seed, SAMPLE_TAG, repetition]))
+        chosen = np.sort(rng.choice(total, size=spec.sample, replace=False))
+    it = iter(chosen)
+    nxt = next(it, None)
+    base = 0
+    for li, pi, phase, n in slots:
+        while nxt is not None and nxt < base + n:
+            si = int(nxt) - base
+            yield li, pi, phase, si, _combo(spec.faults[li], si)
+            nxt = next(it, None)
+        base += n

@@ -34,7 +34,7 @@ PX4_LINK_TIMEOUT_MAX_S = 1.0
 class LinkSpec(BaseModel):
     """How the worker reaches the bench's flight computer."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     protocol: Literal["px4", "ardupilot_json"] = "px4"
     endpoint: str = Field(
         default="tcp:0.0.0.0:4560",
@@ -78,12 +78,12 @@ class LinkSpec(BaseModel):
 class BenchSpec(BaseModel):
     """One bench: a worker, its link and its run settings."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]{0,62}$")]
-    description: str = ""
+    description: Annotated[str, Field(max_length=10_000)] = ""
     link: LinkSpec = Field(default_factory=LinkSpec)
     execution: ExecutionSpec = Field(default_factory=lambda: HIL_EXECUTION.model_copy())
-    mavlink_out: list[str] = Field(default_factory=lambda: ["udp:127.0.0.1:14550"])
+    mavlink_out: list[str] = Field(default_factory=lambda: ["udp:127.0.0.1:14550"], max_length=16)
     mavlink_out_bind: str = "udp:0.0.0.0:14551"
     tlog: bool = True
 
@@ -195,6 +195,7 @@ def run_bench_campaign(
 ) -> dict[str, Any]:
     """Fly every run of `campaign` on the bench; write runs/<id>.parquet (+ .tlog) and summary.json."""
     from sim_worker.analysis.assess import assess_run
+    from sim_worker.analysis.integrity import RunRefused
     from sim_worker.campaign.expand import expand_campaign
     from sim_worker.campaign.runner import RUNS_DIR, CampaignReport, write_run_parquet
     from sim_worker.engine.run import run_flight
@@ -245,6 +246,8 @@ def run_bench_campaign(
                         baselines[pr.id] = res
                     base = baselines.get(pr.baseline_id) if pr.baseline_id else None
                     outcome, metrics = assess_run(run=res, baseline=base, mission=spec.mission)
+            except RunRefused as exc:  # flown, but not a flight outcome (analysis/integrity.py)
+                error = exc.reason
             except Exception as exc:
                 error = f"{type(exc).__name__}: {exc}"
             finally:
