@@ -102,3 +102,26 @@ def test_files_that_are_not_diagnosers_are_refused(rules_only: Diagnoser, tmp_pa
         Diagnoser.load(bad)
     with pytest.raises(DiagnoserFileError, match="No such file"):
         Diagnoser.load(tmp_path / "missing.skops")
+
+
+def test_the_online_detector_finds_what_the_offline_analysis_finds(
+    spoofed_run: RunResult, rules_only: Diagnoser
+) -> None:
+    from sim_worker.diagnosis.online import OnlineMonitor
+
+    offline = diagnose(from_run(spoofed_run), rules_only)
+    monitor = OnlineMonitor(spec=spoofed_run.spec, diagnoser=rules_only)
+    n = spoofed_run.n_samples
+    events = []
+    for start in range(0, n, 137):  # uneven chunks, as the engine pushes them
+        chunk = {k: v[start : start + 137] for k, v in spoofed_run.columns.items()}
+        ev = monitor.push(chunk)
+        if ev is not None:
+            events.append((start, ev))
+    assert len(events) == 1  # reported once
+    start, ev = events[0]
+    assert ev.kind == "diagnosis" and ev.t_s == offline.detection_time_s
+    # ... as soon as the rows holding it (and its trigger window) arrived
+    assert spoofed_run.columns["t_s"][start] <= ev.t_s + 0.5 + 137 * 0.02
+    # the same first evidence: the statistics that decided are the offline judgement's
+    assert list(ev.data["triggers"])[:2] == [e.feature for e in offline.evidence[:2]]

@@ -17,7 +17,7 @@ from sim_worker.diagnosis.detect import Analysed, analyse
 from sim_worker.diagnosis.features import Segment, segment_features
 from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.diagnosis.observables import Observables
-from sim_worker.diagnosis.predict import predict_impact, trend_of
+from sim_worker.diagnosis.predict import PREDICT_AFTER_S, predict_impact, trend_of
 from sim_worker.diagnosis.rules import MODES, RuleResult, component_of, rule_probabilities, score_modes
 from sim_worker.specs.diagnosis import Candidate, Diagnosis, EvidenceItem, Layers
 
@@ -70,7 +70,11 @@ def diagnose(obs: Observables, diagnoser: Diagnoser) -> Diagnosis:
     evidence = _evidence(an, diagnoser)
     candidates = _candidates(probabilities, rules, seg, an)
     trend = trend_of(mode=mode, channel=channel, an=an, seg=seg)
-    prediction = predict_impact(obs, an, made_at_s=detection_t)
+    # the prediction sees the log up to its own time only: the flight computer's reaction has begun, the
+    # trend of a growing fault is measurable
+    made_at = min(detection_t + PREDICT_AFTER_S, float(an.t_s[-1]))
+    early_trend = trend_of(mode=mode, channel=channel, an=an, seg=seg, until_s=made_at)
+    prediction = predict_impact(obs, an, made_at_s=made_at, detected_s=detection_t, mode=mode, trend=early_trend)
     by_mode = {r.mode: r for r in rules}
     return Diagnosis(
         detected=True,

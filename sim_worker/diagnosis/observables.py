@@ -140,6 +140,7 @@ class Site:
     strike_radius_m: float
     cruise_speed_mps: float
     glide_slope_deg: float
+    cruise_alt_agl_m: float = 400.0
     # local earth field in NED (gauss), as a ground station gets it from a world magnetic model
     mag_field_ned_gauss: tuple[float, float, float] | None = None
 
@@ -158,6 +159,7 @@ class Site:
             strike_radius_m=mission.strike_radius_m,
             cruise_speed_mps=mission.cruise_speed_mps,
             glide_slope_deg=mission.glide_slope_deg,
+            cruise_alt_agl_m=mission.cruise_alt_agl_m,
             mag_field_ned_gauss=earth_field_ned(sensors or SensorConfig()),
         )
 
@@ -241,6 +243,22 @@ def _quantise(values: np.ndarray, step: float) -> np.ndarray:
     return np.round(values / step) * step
 
 
+def observable_columns(columns: Mapping[str, np.ndarray], *, servo_positions_measured: bool) -> dict[str, np.ndarray]:
+    """The observable channels among a recorder's columns (positions quantised to the bench's feedback)."""
+    picked: dict[str, np.ndarray] = {}
+    for o in OBSERVABLES:
+        if o.name not in columns:
+            continue
+        if o.group is Group.position:
+            if not servo_positions_measured:
+                continue
+            step = THROTTLE_RESOLUTION if o.name == "pos_throttle_norm" else POSITION_RESOLUTION_RAD
+            picked[o.name] = _quantise(np.asarray(columns[o.name], dtype=np.float64), step)
+        else:
+            picked[o.name] = columns[o.name]
+    return picked
+
+
 def from_run(
     run: RunResult,
     *,
@@ -248,22 +266,10 @@ def from_run(
     sensors: SensorConfig | None = None,
 ) -> Observables:
     """The observables of a flown run: the sensed, reported and commanded channels; never its truth."""
-    cols = run.columns
-    picked: dict[str, np.ndarray] = {}
-    for o in OBSERVABLES:
-        if o.name not in cols:
-            continue
-        if o.group is Group.position:
-            if not servo_positions_measured:
-                continue
-            step = THROTTLE_RESOLUTION if o.name == "pos_throttle_norm" else POSITION_RESOLUTION_RAD
-            picked[o.name] = _quantise(np.asarray(cols[o.name], dtype=np.float64), step)
-        else:
-            picked[o.name] = cols[o.name]
     # the end of the log is observed (the flight ended), its cause is not an event the computer reports
     events = tuple(e for e in run.events if e.kind in OBSERVED_EVENT_KINDS)
     return Observables(
-        columns=picked,
+        columns=observable_columns(run.columns, servo_positions_measured=servo_positions_measured),
         site=Site.from_mission(run.spec.mission, sensors),
         events=events,
         servo_positions_measured=servo_positions_measured,

@@ -25,23 +25,31 @@ from sim_worker.diagnosis.observables import Observables
 from sim_worker.specs.diagnosis import Prediction, Trend
 
 DR_LIMIT_S = 30.0  # the reference flight computer's dead-reckoning limit before it gives up and glides
+FC_JUMP_GATE_M = 60.0  # ... and the position jump past which it rejects a fix (docs/domain.md, flight computer)
 # The glide of the level-flight strategy (pitch ~3 deg, throttle 0), measured in the training campaign
 # (docs/diagnosis.md §4.2): airspeed and sink rate; its ratio is the glide ratio for the range figure.
 GLIDE_AIRSPEED_MPS = 25.2
 GLIDE_SINK_MPS = 1.85
 TRUST_MARGIN_S = 1.0  # the last fix trusted is this long before the detection
+TREND_WINDOW_S = 20.0
+EXTRAPOLATE = False
+PREDICT_AFTER_S = 10.0  # the impact is predicted this long after the detection, from the log up to then
 # Limits the trend is measured against.
 ATTITUDE_LIMIT_RAD = math.radians(10.0)  # an attitude error the flight computer can no longer fly through
 POSITION_LIMIT_M = 100.0  # a navigation error that misses any strike
 EPH_LIMIT_M = 15.0  # an accuracy the flight computer's jump gate (6 x eph) no longer protects
 
 
-def trend_of(*, mode: str, channel: str | None, an: Analysed, seg: Segment) -> Trend | None:
-    """Growth of a developing fault, or None when the mode does not develop."""
+def trend_of(
+    *, mode: str, channel: str | None, an: Analysed, seg: Segment, until_s: float | None = None
+) -> Trend | None:
+    """Growth of a developing fault (fitted over up to 20 s after the detection, not past `until_s`), or None
+    when the mode does not develop."""
     k = seg.detection_index
     t = an.t_s
     td = float(t[k])
-    stop = int(np.searchsorted(t, td + 20.0, side="right"))
+    end = td + TREND_WINDOW_S if until_s is None else min(td + TREND_WINDOW_S, until_s)
+    stop = int(np.searchsorted(t, end, side="right"))
     if stop - k < 25:
         return None
     sl = slice(k, stop)
@@ -78,65 +86,100 @@ def _fit(t: np.ndarray, y: np.ndarray, quantity: str, unit: str, limit: float) -
     )
 
 
-def _dead_reckoned(obs: Observables, an: Analysed, k: int) -> tuple[float, float, float, float]:
-    """(north, east, vn, ve) at sample k: the last trusted fix carried on by the velocity."""
+def _dead_reckoned(
+    obs: Observables, an: Analysed, k: int, *, trust_until_s: float, gps_velocity: bool
+) -> tuple[float, float, float, float]:
+    """(north, east, vn, ve) at sample k: the last fix trusted (before `trust_until_s`) carried on to now by
+    the GPS velocity (a spoofer moves the position, not the velocity) or, without a usable GPS velocity, by
+    air-data dead reckoning (true airspeed along the AHRS heading plus the wind learnt before)."""
     t = an.t_s
-    trust_t = t[k] - TRUST_MARGIN_S
-    fix = (an.residuals["fix_new"] > 0.5) & (obs["gps_fix_type"] >= 3) & (t <= trust_t)
+    fix = (an.residuals["fix_new"] > 0.5) & (obs["gps_fix_type"] >= 3) & (t <= trust_until_s)
     idx = np.flatnonzero(fix)
     north, east = an.residuals["gps_north_m"], an.residuals["gps_east_m"]
-    vn, ve = obs["gps_vn_mps"], obs["gps_ve_mps"]
     if idx.size == 0:
-        return float(north[k]), float(east[k]), float(vn[k]), float(ve[k])
+        return float(north[k]), float(east[k]), float(obs["gps_vn_mps"][k]), float(obs["gps_ve_mps"][k])
     j = int(idx[-1])
-    # carry on with the fix's velocity; a spoofer moves the position, not the velocity
-    dt = float(t[k] - t[j])
-    return float(north[j] + vn[j] * dt), float(east[j] + ve[j] * dt), float(vn[j]), float(ve[j])
+    sl = slice(j, k + 1)
+    if gps_velocity:
+        vn, ve = obs["gps_vn_mps"][sl], obs["gps_ve_mps"][sl]
+    else:
+        tas, yaw, pitch = an.residuals["tas_mps"][sl], obs["imu_yaw_rad"][sl], obs["imu_pitch_rad"][sl]
+        wind_n = float(np.nan_to_num(an.residuals["wind_n_mps"][j]))
+        wind_e = float(np.nan_to_num(an.residuals["wind_e_mps"][j]))
+        vn = tas * np.cos(pitch) * np.cos(yaw) + wind_n
+        ve = tas * np.cos(pitch) * np.sin(yaw) + wind_e
+    dt = np.diff(t[sl], prepend=t[j])
+    return (
+        float(north[j] + np.sum(vn * dt)),
+        float(east[j] + np.sum(ve * dt)),
+        float(vn[-1]),
+        float(ve[-1]),
+    )
 
 
-def predict_impact(obs: Observables, an: Analysed, *, made_at_s: float) -> Prediction | None:
-    """Where and when the aircraft will come down, as seen at `made_at_s`."""
+def predict_impact(
+    obs: Observables,
+    an: Analysed,
+    *,
+    made_at_s: float,
+    detected_s: float,
+    mode: str | None,
+    trend: Trend | None = None,
+) -> Prediction | None:
+    """Where and when the aircraft will come down, as seen at `made_at_s` (nothing later is used)."""
     t = an.t_s
     k = min(int(np.searchsorted(t, made_at_s)), t.size - 1)
     site = obs.site
     height = float(obs["baro_alt_m"][k] - site.ground_elev_m)
     if height <= 1.0:
         return None
-    north, east, vn, ve = _dead_reckoned(obs, an, k)
+    gps_fault = mode is not None and mode.startswith("gps.")
+    north, east, vn, ve = _dead_reckoned(
+        obs,
+        an,
+        k,
+        trust_until_s=detected_s - TRUST_MARGIN_S if gps_fault else made_at_s,
+        gps_velocity=mode not in ("gps.interruption", "gps.weaker_signal"),
+    )
     wind_n = float(np.nan_to_num(an.residuals["wind_n_mps"][k]))
     wind_e = float(np.nan_to_num(an.residuals["wind_e_mps"][k]))
-    glide_ratio = GLIDE_AIRSPEED_MPS / GLIDE_SINK_MPS
-    glide_range = height * glide_ratio
-    gps_lost = bool(np.any(an.scores.get("gps_fix_loss", np.zeros(1))[k : k + 50] > 1.0)) or any(
-        e.kind == "detection" and e.name == "gps_invalid" and e.t_s <= made_at_s + 5.0 and e.t_s >= made_at_s - 5.0
-        for e in obs.events
-    )
-    basis: str
+    glide_range = height * GLIDE_AIRSPEED_MPS / GLIDE_SINK_MPS
+    gs = max(math.hypot(vn, ve), 5.0)
+    k0 = max(0, k - round(2.0 / obs.dt_s))
+    climb = float(obs["baro_alt_m"][k] - obs["baro_alt_m"][k0]) / max(float(t[k] - t[k0]), 1e-3)
     to_target = math.hypot(site.target_north_m - north, site.target_east_m - east)
-    if gps_lost:
-        # dead reckoning towards the target for the flight computer's limit, then the glide on its heading
-        gs = max(math.hypot(vn, ve), 5.0)
+    if _gps_rejected(obs, an, k, mode):
+        # dead reckoning on towards the target for the flight computer's limit (climbing to cruise or sinking
+        # as it was), then the level-flight glide along that course with the throttle cut, drifting with the
+        # wind (the slow-down to the glide speed costs about the height it could have gained: drag)
         course = math.atan2(site.target_east_m - east, site.target_north_m - north)
         leg = min(DR_LIMIT_S * gs, to_target)
+        t1 = leg / gs
         n1 = north + leg * math.cos(course)
         e1 = east + leg * math.sin(course)
-        t1 = leg / gs
-        # the sink rate of the flight so far (baro over the last second): level 0, on the glide slope > 0
-        k0 = max(0, k - round(1.0 / obs.dt_s))
-        sink_before = max(0.0, float(obs["baro_alt_m"][k0] - obs["baro_alt_m"][k]) / max(t[k] - t[k0], 1e-3))
-        h1 = max(1.0, height - sink_before * t1)
+        ceiling = max(height, site.cruise_alt_agl_m)
+        h1 = min(ceiling, max(1.0, height + climb * t1))
         t_glide = h1 / GLIDE_SINK_MPS
         n2 = n1 + (GLIDE_AIRSPEED_MPS * math.cos(course) + wind_n) * t_glide
         e2 = e1 + (GLIDE_AIRSPEED_MPS * math.sin(course) + wind_e) * t_glide
         impact_t = float(t[k]) + t1 + t_glide
         basis = (
-            f"GPS lost: dead reckoning to the target for {t1:.0f} s, then the level-flight glide "
+            f"GPS rejected: dead reckoning towards the target for {t1:.0f} s, then the level-flight glide "
             f"({GLIDE_AIRSPEED_MPS:.0f} m/s, sink {GLIDE_SINK_MPS:.2f} m/s) from {h1:.0f} m"
         )
+    elif mode == "gps.spoofing":
+        # the flight computer still trusts the spoofed fix: it steers the spoofed position onto the target,
+        # so the aircraft lands the spoofing offset away from it (the offset growing at its trend)
+        off_n, off_e = _spoof_offset(an, k)
+        impact_t = float(t[k]) + to_target / gs
+        if EXTRAPOLATE and trend is not None and trend.rate_per_s > 0:
+            scale = 1.0 + trend.rate_per_s * (impact_t - float(t[k])) / max(math.hypot(off_n, off_e), 1.0)
+            off_n, off_e = off_n * scale, off_e * scale
+        n2, e2 = site.target_north_m - off_n, site.target_east_m - off_e
+        basis = "spoofed fix still trusted: the flight computer steers the spoofed position onto the target"
     else:
         n2, e2 = site.target_north_m, site.target_east_m
-        speed = max(site.cruise_speed_mps, 5.0)
-        impact_t = float(t[k]) + to_target / speed
+        impact_t = float(t[k]) + to_target / max(site.cruise_speed_mps, 5.0)
         basis = "navigation intact: the flight computer flies on to the target"
     miss = math.hypot(n2 - site.target_north_m, e2 - site.target_east_m)
     # reachable in a glide from here, with the wind along the way to the target
@@ -151,4 +194,26 @@ def predict_impact(obs: Observables, an: Analysed, *, made_at_s: float) -> Predi
         target_reachable=bool(reach >= to_target - site.strike_radius_m),
         glide_range_m=round(glide_range, 1),
         basis=basis,
+    )
+
+
+def _gps_rejected(obs: Observables, an: Analysed, k: int, mode: str | None) -> bool:
+    """Will the flight computer navigate without GPS? What it reported up to now, or what its documented
+    checks make of the judged fault (no fix, too few satellites, a jump past its gate)."""
+    t_now = float(an.t_s[k])
+    if any(e.kind == "detection" and e.name == "gps_invalid" and e.t_s <= t_now for e in obs.events):
+        return True
+    if mode in ("gps.interruption", "gps.weaker_signal"):
+        return True
+    if mode == "gps.spoofing":
+        jump = float(np.max(np.hypot(an.residuals["gps_jump_n"][: k + 1], an.residuals["gps_jump_e"][: k + 1])))
+        return jump > FC_JUMP_GATE_M
+    return False
+
+
+def _spoof_offset(an: Analysed, k: int) -> tuple[float, float]:
+    """Spoofed minus dead-reckoned position now: the position inconsistency accumulated since it began."""
+    start = max(0, k - round(60.0 / max(float(an.t_s[1] - an.t_s[0]), 1e-3))) if an.t_s.size > 1 else 0
+    return float(np.sum(an.residuals["gps_jump_n"][start : k + 1])), float(
+        np.sum(an.residuals["gps_jump_e"][start : k + 1])
     )
