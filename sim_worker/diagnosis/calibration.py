@@ -36,6 +36,14 @@ FLOORS: dict[str, float] = {
     "imu_dead": 2.5,  # three consecutive exact zeros
 }
 FLOOR_DEFAULT = 1e-6
+ACTIVITY_PERCENTILE = 75.0  # the roughness of a typical calibration flight in its roughest (light) air
+# Checks the air itself disturbs (gusts move the airspeed, the gravity reference and the GPS-air comparison):
+# their thresholds scale with the air activity above the calibration's.
+AIR_SENSITIVE: frozenset[str] = frozenset({"grav", "gps_air", "air_step", "ahrs_rate"})
+# Checks that describe a fault once it is seen but do not raise the alarm: the gravity reference and the
+# GPS-against-air-data comparison move with the wind and the air's roughness far more than the catalog's
+# faults move them, and every fault they would see another check sees first (docs/diagnosis.md §3.1).
+EVIDENCE_ONLY: frozenset[str] = frozenset({"grav", "gps_air"})
 
 
 def stat_family(name: str) -> str:
@@ -62,6 +70,16 @@ def stat_channel(name: str) -> str:
 _SERVO_FLOOR_STEPS = {"servo": 2.0, "servo_rms": 1.0, "servo_mean": 6.0}
 
 
+# Limit checks: a count whose healthy range the calibration saw exactly (no margin but half a count).
+LIMIT_CHECKS: frozenset[str] = frozenset({"gps_sats_short"})
+
+
+def _threshold(name: str, peak: float, margin: float) -> float:
+    if stat_family(name) in LIMIT_CHECKS:
+        return peak + 0.5
+    return max(margin * peak, floor_of(name))
+
+
 def floor_of(name: str) -> float:
     """The floor of a statistic's threshold."""
     fam = stat_family(name)
@@ -78,6 +96,9 @@ class Calibration:
     thresholds: dict[str, dict[int, float]]
     actuator_lags_s: dict[str, float]
     margin: float = DEFAULT_MARGIN
+    # the air activity (signals: spread of the airspeed's change) the calibration flights stayed under; in
+    # rougher air the thresholds of the air-disturbed checks grow in proportion
+    activity_ref: float = 0.0
     runs: int = 0
     flight_hours: float = 0.0
     sources: list[str] = field(default_factory=list)
@@ -115,6 +136,7 @@ class Calibration:
             "thresholds": {k: {str(p): v for p, v in per.items()} for k, per in self.thresholds.items()},
             "actuator_lags_s": dict(self.actuator_lags_s),
             "margin": self.margin,
+            "activity_ref": self.activity_ref,
             "runs": self.runs,
             "flight_hours": self.flight_hours,
             "sources": self.sources,
@@ -127,10 +149,19 @@ class Calibration:
             thresholds={k: {int(p): float(v) for p, v in per.items()} for k, per in d["thresholds"].items()},
             actuator_lags_s={k: float(v) for k, v in d["actuator_lags_s"].items()},
             margin=float(d.get("margin", DEFAULT_MARGIN)),
+            activity_ref=float(d.get("activity_ref", 0.0)),
             runs=int(d.get("runs", 0)),
             flight_hours=float(d.get("flight_hours", 0.0)),
             sources=list(d.get("sources", [])),
         )
+
+
+def activity_factor(activity: np.ndarray, ref: float) -> np.ndarray:
+    """How much rougher than the calibration's the air is (1 at or below it; inf while it is not known yet:
+    an air-disturbed check is not evidence before the roughness of the air is)."""
+    if ref <= 0:
+        return np.ones_like(activity)
+    return np.where(np.isnan(activity), np.inf, np.maximum(1.0, activity / ref))
 
 
 def phase_index(phase: np.ndarray) -> np.ndarray:
@@ -179,8 +210,11 @@ def calibrate(flights: list[Observables], *, margin: float = DEFAULT_MARGIN) -> 
     cal = Calibration(thresholds={}, actuator_lags_s=dict(ACTUATOR_LAGS_S), margin=margin)
     peaks: dict[str, dict[int, float]] = {}
     seconds = 0.0
+    activity: list[np.ndarray] = []
     for obs in flights:
-        _, stats = cal.stream(obs).push(obs.columns)
+        res, stats = cal.stream(obs).push(obs.columns)
+        act = res["air_activity"][res["valid"] > 0]
+        activity.append(act[~np.isnan(act)])
         phase = np.nan_to_num(obs["phase"], nan=2.0).astype(np.int64)
         seconds += float(obs.t_s[-1] - obs.t_s[0]) if obs.n > 1 else 0.0
         for name, values in stats.items():
@@ -190,7 +224,7 @@ def calibrate(flights: list[Observables], *, margin: float = DEFAULT_MARGIN) -> 
                 if sel.size:
                     per[code] = max(per.get(code, 0.0), float(np.max(sel)))
     thresholds = {
-        name: {code: max(margin * peak, floor_of(name)) for code, peak in per.items()} for name, per in peaks.items()
+        name: {code: _threshold(name, peak, margin) for code, peak in per.items()} for name, per in peaks.items()
     }
     # a phase no calibration flight reached takes the strictest known threshold's neighbour: the largest
     for per in thresholds.values():
@@ -198,6 +232,8 @@ def calibrate(flights: list[Observables], *, margin: float = DEFAULT_MARGIN) -> 
         for code in PHASES:
             per.setdefault(code, top)
     cal.thresholds = thresholds
+    acts = np.concatenate(activity) if activity else np.zeros(0)
+    cal.activity_ref = float(np.percentile(acts, ACTIVITY_PERCENTILE)) if acts.size else 0.0
     cal.runs = len(flights)
     cal.flight_hours = seconds / 3600.0
     cal.sources = [o.source for o in flights]

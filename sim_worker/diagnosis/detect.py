@@ -15,7 +15,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_worker.diagnosis.calibration import Calibration, phase_index
+from sim_worker.diagnosis.calibration import (
+    AIR_SENSITIVE,
+    EVIDENCE_ONLY,
+    Calibration,
+    activity_factor,
+    phase_index,
+    stat_family,
+)
 from sim_worker.diagnosis.observables import Observables, Site
 from sim_worker.diagnosis.signals import ActuatorModel, SignalStream
 
@@ -57,16 +64,25 @@ class Analysed:
         return None if self.detection_index is None else float(self.t_s[self.detection_index])
 
 
-def scores_of(stats: Mapping[str, np.ndarray], phase: np.ndarray, calibration: Calibration) -> dict[str, np.ndarray]:
-    """statistic / threshold, per sample."""
+def scores_of(
+    stats: Mapping[str, np.ndarray], phase: np.ndarray, calibration: Calibration, activity: np.ndarray
+) -> dict[str, np.ndarray]:
+    """statistic / threshold, per sample (the air-disturbed checks' thresholds grown with rough air)."""
     idx = phase_index(phase)
-    return {name: v / calibration.table(name)[idx] for name, v in stats.items()}
+    rough = activity_factor(activity, calibration.activity_ref)
+    out: dict[str, np.ndarray] = {}
+    for name, v in stats.items():
+        thr = calibration.table(name)[idx]
+        out[name] = v / (thr * rough) if stat_family(name) in AIR_SENSITIVE else v / thr
+    return out
 
 
 def first_detection(scores: Mapping[str, np.ndarray]) -> int | None:
-    """Index of the first sample where any score exceeds 1."""
+    """Index of the first sample where any detecting score exceeds 1."""
     best: int | None = None
-    for s in scores.values():
+    for name, s in scores.items():
+        if stat_family(name) in EVIDENCE_ONLY:
+            continue
         idx = np.flatnonzero(s > 1.0)
         if idx.size and (best is None or idx[0] < best):
             best = int(idx[0])
@@ -89,7 +105,7 @@ def analyse(obs: Observables, calibration: Calibration) -> Analysed:
     stream = calibration.stream(obs)
     residuals, stats = stream.push(obs.columns)
     phase = obs["phase"]
-    scores = scores_of(stats, phase, calibration)
+    scores = scores_of(stats, phase, calibration, residuals["air_activity"])
     idx = first_detection(scores)
     trig = triggers_at(scores, obs.t_s, idx) if idx is not None else {}
     return Analysed(
@@ -134,9 +150,9 @@ class Detector:
         """Process a chunk; returns the detection when it is found (once), else None."""
         if self.detection is not None:
             return None
-        _, stats = self._stream.push(chunk)
+        res, stats = self._stream.push(chunk)
         t = np.asarray(chunk["t_s"], dtype=np.float64)
-        scores = scores_of(stats, chunk["phase"], self.calibration)
+        scores = scores_of(stats, chunk["phase"], self.calibration, res["air_activity"])
         if self._pending is not None:
             # the trigger window of a detection found at the end of the previous chunk
             t_det, prev_scores, _ = self._pending

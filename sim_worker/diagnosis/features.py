@@ -33,6 +33,7 @@ FAMILIES: tuple[str, ...] = (
     "air_step",
     "gps_sats_drop",
     "gps_sats_deficit",
+    "gps_sats_short",
     "gps_fix_loss",
     "gps_eph_rise",
     "servo",

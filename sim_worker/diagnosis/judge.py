@@ -44,6 +44,8 @@ _STAT_TEXT: dict[str, tuple[str, str]] = {
 }
 _GPS_CHANNEL = {"n": "lat", "e": "lon"}
 MAX_EVIDENCE = 6
+RULE_VETO = 0.05  # the rules refute a mode whose score is below this share of the best rule's ...
+DEFINITIONAL = frozenset({"gps"})  # ... among the modes of a component told apart by stated facts
 
 
 def diagnose(obs: Observables, diagnoser: Diagnoser) -> Diagnosis:
@@ -64,6 +66,15 @@ def diagnose(obs: Observables, diagnoser: Diagnoser) -> Diagnosis:
     model_mode = max(p_model, key=lambda m: p_model[m]) if p_model else None
     probabilities = p_model or p_rules
     mode = model_mode or rules_mode
+    by_score = {r.mode: r.score for r in rules}
+    if (
+        model_mode is not None
+        and component_of(model_mode) == component_of(rules_mode) in DEFINITIONAL
+        and by_score[model_mode] < RULE_VETO * by_score[rules_mode]
+    ):
+        # where the modes are defined by facts the log states (satellites tracked, a fix or none), a broken
+        # necessary condition refutes the classifier's choice: it may not have seen such a case in training
+        mode = rules_mode
     channel, signal = locate(mode, seg, an)
     detection_t = an.detection_time_s
     assert detection_t is not None
@@ -113,9 +124,10 @@ def locate(mode: str, seg: Segment, an: Analysed) -> tuple[str | None, str | Non
         families = ("imu_dead",) if mode == "imu.disconnection" else ("ahrs_jump", "ahrs_rate", "ahrs_drift")
         for fam in families:
             axes.update(c for c in loc.channels(fam, rel=0.1) if c in ("x", "y", "z"))
-        if mode == "imu.drift":  # a slow axis crosses its threshold later: look over the whole segment
+        if mode == "imu.drift":  # a slow axis crosses its threshold later: look over the whole segment (a
+            # strong drift leaks into the other axes' kinematics later on, far below its own size)
             for fam in families:
-                axes.update(c for c in seg.late_localisation.channels(fam, rel=0.1) if c in ("x", "y", "z"))
+                axes.update(c for c in seg.late_localisation.channels(fam, rel=0.3) if c in ("x", "y", "z"))
         signal = _imu_signal(mode, seg)
         return ",".join(a for a in ("x", "y", "z") if a in axes) or seg.imu_axis, signal
     if comp == "mag":

@@ -91,7 +91,15 @@ def _first(v: dict[str, float], family: str) -> float:
 
 
 def _gps_any(v: dict[str, float]) -> float:
-    families = ("gps_jump", "gps_drift", "gps_sats_drop", "gps_sats_deficit", "gps_fix_loss", "gps_eph_rise")
+    families = (
+        "gps_jump",
+        "gps_drift",
+        "gps_sats_drop",
+        "gps_sats_deficit",
+        "gps_sats_short",
+        "gps_fix_loss",
+        "gps_eph_rise",
+    )
     return max(_first(v, f) for f in families)
 
 
@@ -114,7 +122,8 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
     drift_m = 10 ** v["gps_drift_log_m"] - 1.0
 
     r = _Rule("gps.interruption").need(gps, "the GPS gave the first evidence")
-    r.need(max(_ramp(v["gps_zero_frac"], 0.05, 0.3), 1.0 if sats_min == 0 else 0.0), "no GPS solution (0 satellites)")
+    r.need(1.0 if sats_min == 0 else 0.0, f"{sats_min:.0f} satellites reported (a cut signal reports none)")
+    r.need(max(_ramp(v["gps_zero_frac"], 0.05, 0.3), v["fc_gps_fix"]), "no GPS solution")
     out.append(r)
 
     r = _Rule("gps.weaker_signal").need(gps, "the GPS gave the first evidence")
@@ -123,7 +132,10 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
     out.append(r)
 
     r = _Rule("gps.weak_signal").need(gps, "the GPS gave the first evidence")
-    r.need(max(_ramp(drop, 1.5, 3.0), _hit(v, "gps_sats_deficit")), f"satellites fell by {drop:.0f}")
+    r.need(
+        max(_ramp(drop, 1.5, 3.0), _hit(v, "gps_sats_deficit"), _hit(v, "gps_sats_short")),
+        f"satellites fell by {drop:.0f}",
+    )
     r.need(1.0 if sats_min >= USABLE_SATELLITES else 0.0, f"{sats_min:.0f} satellites left: still usable")
     r.avoid(_ramp(jump_m, 30.0, 100.0), f"a position jump of {jump_m:.0f} m")
     out.append(r)

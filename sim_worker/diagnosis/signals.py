@@ -63,6 +63,10 @@ SLOPE_WINDOW_S = 1.5  # AHRS-gyro disagreement rate: least-squares slope over th
 DRIFT_WINDOW_S = 8.0  # ... and the disagreement accumulated over this one
 GPS_DRIFT_WINDOW_S = 5.0
 SERVO_RMS_WINDOW_S = 0.5
+ACTIVITY_WINDOW_S = 30.0
+SATELLITES_MAX = 32  # GPS constellation size: the satellite shortfall is counted from it
+ACTIVITY_LAG_S = 2.0
+ACTIVITY_MIN_S = 10.0
 SERVO_RATE_BIND_RAD = 0.2  # a command this far from the position can saturate the servo's rate limit
 SERVO_TRAVEL_RAD = 0.43  # ... and one beyond this its travel
 
@@ -172,6 +176,11 @@ class SignalStream:
         self._baro_res_lp = LowPass(tau_s=0.5, dt_s=dt_s, x0=0.0)
         self._sats = Learnt(tau_s=STATUS_TAU_S, dt_s=dt_s)
         self._deficit = WindowMean(n(20.0))
+        self._act_lp = LowPass(tau_s=2.0, dt_s=dt_s)
+        self._act_std = WindowStd(n(ACTIVITY_WINDOW_S))
+        self._act_seen = WindowSum(n(ACTIVITY_WINDOW_S))
+        self._act_min = n(ACTIVITY_MIN_S)
+        self._act_delay = Delay(n(ACTIVITY_LAG_S), fill=np.nan)
         self._eph = Learnt(tau_s=STATUS_TAU_S, dt_s=dt_s)
         # servos
         self._servo_prev_pos = {ch: Previous() for ch in SERVO_CHANNELS}
@@ -204,6 +213,13 @@ class SignalStream:
         res["valid"] = valid.astype(np.float64)
         res["ias_mps"] = ias
         res["tas_mps"] = tas
+        # how rough the air is: the spread of the airspeed about its 2 s mean over the last half minute, 2 s
+        # old (a fault's own step is not roughness yet); it scales the thresholds of the checks the air
+        # itself disturbs (docs/diagnosis.md §3.1). Until it has seen 10 s of flight it is not known (NaN).
+        gust = tas - self._act_lp(tas)
+        rough = self._act_std(np.where(valid, gust, 0.0))
+        seen = self._act_seen(valid.astype(np.float64))
+        res["air_activity"] = self._act_delay(np.where(seen >= self._act_min, rough, np.nan))
         self._ahrs_gyro(c, dt, valid, res, stat)
         self._gravity(c, tas, flying, res, stat)
         self._magnetometer(c, valid, res, stat)
@@ -352,6 +368,9 @@ class SignalStream:
         stat["gps_sats_drop"] = np.where(valid, np.maximum(usual - sats, 0.0), 0.0)
         # a count that stays low: the wander of a healthy receiver averages out over 20 s, a lost share does not
         stat["gps_sats_deficit"] = np.where(valid, self._deficit(usual - sats), 0.0)
+        # the count against the most a receiver can track (a limit check: the calibration learns how low the
+        # healthy count at this site goes)
+        stat["gps_sats_short"] = np.where(valid & (sats > 0), float(SATELLITES_MAX) - sats, 0.0)
         stat["gps_fix_loss"] = np.where(valid, np.maximum(3.0 - fix_type, 0.0), 0.0)
         eph_ratio = np.minimum(c["gps_eph_m"], 99.99) / np.maximum(np.nan_to_num(usual_eph, nan=1.0), 0.1)
         stat["gps_eph_rise"] = np.where(valid, np.maximum(eph_ratio - 1.0, 0.0), 0.0)
