@@ -209,3 +209,20 @@ def test_observables_refuse_the_truth() -> None:
     obs = Observables(columns=c, site=SITE)
     with pytest.raises(ValueError):
         obs["imu_roll_rad"][0] = 1.0  # read-only: the analysis cannot write into its input
+
+
+def test_every_feature_and_statistic_is_documented() -> None:
+    from pathlib import Path
+
+    from sim_worker.diagnosis.calibration import stat_family
+    from sim_worker.diagnosis.features import FAMILIES, FEATURE_DOC
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "diagnosis.md").read_text()
+    families = {stat_family(n) for n in _stream(_steady_log(300))[1]}
+    assert families <= set(FAMILIES)  # every detection statistic feeds the features
+    missing = [f for f in FAMILIES if f"`{f}" not in doc]
+    assert not missing, missing
+    # the per-family features follow one pattern; every other feature has its own row in the list
+    singles = [n for n in FEATURE_DOC if not any(n.startswith(f + "_") for f in FAMILIES)]
+    undocumented = [n for n in singles if f"| `{n}` |" not in doc]
+    assert not undocumented, undocumented

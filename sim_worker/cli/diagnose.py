@@ -126,3 +126,18 @@ def evaluate_cmd(
         f"channel {figures['channel_accuracy']:.1%}; delay p50 {d['p50']:.2f} s p90 {d['p90']:.2f} s; "
         f"{figures['false_alarms']} false alarms in {figures['fault_free_hours']:.2f} fault-free hours"
     )
+
+
+@diagnose_app.command("features")
+def features_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="print name -> meaning as JSON")] = False,
+) -> None:
+    """The segment features the judgement is made from, with their meaning and unit."""
+    from sim_worker.diagnosis.features import FEATURE_DOC
+
+    if as_json:
+        print(json.dumps(FEATURE_DOC, indent=2))
+        return
+    width = max(len(n) for n in FEATURE_DOC)
+    for name, text in FEATURE_DOC.items():
+        print(f"{name:<{width}}  {text}")
