@@ -125,3 +125,13 @@ def test_the_online_detector_finds_what_the_offline_analysis_finds(
     assert spoofed_run.columns["t_s"][start] <= ev.t_s + 0.5 + 137 * 0.02
     # the same first evidence: the statistics that decided are the offline judgement's
     assert list(ev.data["triggers"])[:2] == [e.feature for e in offline.evidence[:2]]
+
+
+def test_the_direct_forest_probabilities_equal_scikit_learns() -> None:
+    from sim_worker.diagnosis.shipped import default_diagnoser
+
+    dg = default_diagnoser()
+    x = np.random.default_rng(3).normal(size=(20, dg.classifier.n_features_in_))
+    for row in x:
+        mine = np.array(list(dg.predict_proba(row).values()))
+        assert np.allclose(mine, dg.classifier.predict_proba(row.reshape(1, -1))[0], rtol=0.0, atol=1e-12)

@@ -54,11 +54,23 @@ class Diagnoser:
         return [str(c) for c in self.classifier.classes_] if self.classifier is not None else []
 
     def predict_proba(self, vector: np.ndarray) -> dict[str, float]:
-        """Mode probabilities of one feature vector (empty without a classifier)."""
-        if self.classifier is None:
+        """Mode probabilities of one feature vector (empty without a classifier).
+
+        The forest's answer is the mean of its trees' class frequencies at the vector's leaves; it is computed
+        here tree by tree rather than through scikit-learn's parallel machinery, which costs 0.2 ms a tree for
+        one sample (equal to `predict_proba` within 1e-12: tests/test_diagnosis.py)."""
+        clf = self.classifier
+        if clf is None:
             return {}
-        p = self.classifier.predict_proba(vector.reshape(1, -1))[0]
-        return {c: float(x) for c, x in zip(self.classes, p, strict=True)}
+        x = np.asarray(vector, dtype=np.float32).reshape(1, -1)
+        k = int(clf.n_classes_)
+        acc = np.zeros(k)
+        for tree in clf.estimators_:
+            leaf = tree.tree_.predict(x)[0, :k]
+            total = float(leaf.sum())
+            acc += leaf / (total if total > 0 else 1.0)
+        acc /= len(clf.estimators_)
+        return {c: float(v) for c, v in zip(self.classes, acc, strict=True)}
 
     # ------------------------------------------------------------------------------------------- files
     def to_bytes(self) -> bytes:
