@@ -56,7 +56,7 @@ services:
       backend:
         condition: service_healthy
     healthcheck:
-      test: ["CMD-SHELL", "celery -A backend.worker.celery_app:celery_app inspect ping -d $$(hostname) >/dev/null 2>&1 || celery -A backend.worker.celery_app:celery_app inspect ping >/dev/null"]
+      test: ["CMD-SHELL", "celery -A backend.taskqueue.celery_app:celery_app inspect ping -d $$(hostname) >/dev/null 2>&1 || celery -A backend.taskqueue.celery_app:celery_app inspect ping >/dev/null"]
       interval: 30s
       timeout: 15s
       retries: 5

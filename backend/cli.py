@@ -14,6 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
+from backend.campaigns.models import FinalCampaignStatus
 from sim_worker.cli.main import (
     EXIT_BAD_INPUT,
     EXIT_FAIL_ON,
@@ -23,13 +24,13 @@ from sim_worker.cli.main import (
     app,
     campaign_app,
 )
+from sim_worker.specs.common import OUTCOME_SEVERITY, Outcome
 
 users_app = typer.Typer(help="Manage platform users.", no_args_is_help=True)
 app.add_typer(users_app, name="users")
 
 EXIT_SERVER = 4  # the server refused the request or could not be reached
-FINAL = {"completed", "failed", "cancelled"}
-SEVERITY = ["nominal", "degraded", "mission_failed", "lost_control", "error"]
+FINAL = {s.value for s in FinalCampaignStatus}
 
 
 def _err(message: str, code: int) -> typer.Exit:
@@ -92,7 +93,7 @@ def serve(
     if n > 0:
         argv = _celery_argv(queue="sitl", concurrency=n, name=f"local-{os.getpid()}@%h")
         child = subprocess.Popen(
-            [sys.executable, "-m", "celery", "-A", "backend.worker.celery_app:celery_app", *argv],
+            [sys.executable, "-m", "celery", "-A", "backend.taskqueue.celery_app:celery_app", *argv],
             env={**os.environ},
         )
     mode = "embedded (SQLite broker, no Redis)" if settings.embedded else f"Redis {settings.REDIS_URL}"
@@ -154,10 +155,10 @@ def worker(
         os.environ["UAVSIM_WORKER_KIND"] = "hil"
         os.environ["UAVSIM_WORKER_BENCH"] = queue[4:]
     _reset()
-    from backend.worker.celery_app import celery_app
+    from backend.taskqueue.celery_app import celery_app
 
     if bench is not None:
-        from backend.worker.bench import current
+        from backend.taskqueue.bench import current
 
         try:
             current()  # open the listener now: a busy port is an error at start, not at the first run
@@ -259,8 +260,9 @@ def campaign_submit(
     if c["status"] != "completed" or outcomes.get("error"):
         raise _err(f"campaign {cid} {c['status']}", EXIT_RUN_ERROR)
     if fail_on is not None:
-        limit = SEVERITY.index(fail_on.value)
-        bad = {o: n for o, n in outcomes.items() if o in SEVERITY and SEVERITY.index(o) >= limit}
+        limit = OUTCOME_SEVERITY[Outcome(fail_on.value)]
+        severity = {o.value: n for o, n in OUTCOME_SEVERITY.items()}
+        bad = {o: n for o, n in outcomes.items() if severity.get(o, -1) >= limit}
         if bad:
             raise _err(f"--fail-on {fail_on.value}: {bad}", EXIT_FAIL_ON)
     raise typer.Exit(EXIT_OK)

@@ -5,20 +5,31 @@ import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Literal
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel
 
+from backend import flows
 from backend.api.main import api_router
 from backend.auth import service as auth_service
 from backend.core.config import get_settings
 from backend.core.db import session_scope
 from backend.core.errors import install_error_handlers
 from backend.live.hub import reset_hub
+from backend.viewer.service import start_viewer, stop_viewer
 
 log = logging.getLogger("uavsim.app")
+
+
+class Health(BaseModel):
+    """The liveness probe's answer."""
+
+    status: Literal["ok"]
+
 ROOT = Path(__file__).resolve().parents[1]
 UI_DIST = ROOT / "frontend" / "dist"
 
@@ -31,12 +42,10 @@ see the <a href="/docs">interactive API documentation</a> or <a href="/openapi.j
 
 
 def _reaper_loop(stop: threading.Event, interval: float) -> None:
-    from backend.workers.service import reap
-
     while not stop.wait(interval):
         try:
             with session_scope() as s:
-                reap(session=s)
+                flows.reap(session=s)
         except Exception:
             log.exception("reaper failed")
 
@@ -59,8 +68,6 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         thread.start()
     viewer = False
     if settings.VISER_PORT > 0:
-        from backend.viewer.service import start_viewer
-
         try:
             start_viewer(port=settings.VISER_PORT)
             viewer = True
@@ -71,8 +78,6 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     if thread is not None:
         thread.join(timeout=5)
     if viewer:
-        from backend.viewer.service import stop_viewer
-
         stop_viewer()
 
 
@@ -97,10 +102,10 @@ def create_app() -> FastAPI:
         )
     app.include_router(api_router)
 
-    @app.get("/healthz", tags=["health"])
-    def healthz() -> dict[str, str]:
+    @app.get("/healthz", tags=["health"], response_model=Health)
+    def healthz() -> Health:
         """Liveness probe."""
-        return {"status": "ok"}
+        return Health(status="ok")
 
     if (UI_DIST / "index.html").exists():
         app.mount("/", StaticFiles(directory=UI_DIST, html=True), name="ui")

@@ -13,7 +13,7 @@ import yaml
 
 from sim_worker.campaign.expand import count_runs, expand_campaign, repetition_seed
 from sim_worker.campaign.load import SpecError, campaign_from_data, load_campaign, validate_campaign
-from sim_worker.campaign.runner import CampaignReport, build_matrix
+from sim_worker.campaign.report import CampaignReport, build_matrix
 from sim_worker.faults.catalog import CATALOG, allowed_channels
 from sim_worker.specs.campaign import CampaignSpec
 from sim_worker.specs.common import Outcome
@@ -359,11 +359,10 @@ def fake_core(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str | None, in
 
     import numpy as np
 
-    import sim_worker.analysis.assess as assess_mod
-    import sim_worker.engine.run as run_mod
+    from sim_worker import pipeline
     from sim_worker.campaign import runner
     from sim_worker.engine.result import RunResult
-    from sim_worker.specs.results import Event
+    from sim_worker.specs.results import EndReason, Event
 
     calls: list[tuple[str, str | None, int | None]] = []
     lock = threading.Lock()
@@ -382,7 +381,7 @@ def fake_core(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str | None, in
             "mode": np.zeros(t.size, np.int8),
         }
         return RunResult(
-            spec=spec, columns=cols, events=[Event(t_s=1.0, kind="phase", name="level")], end_reason="impact"
+            spec=spec, columns=cols, events=[Event(t_s=1.0, kind="phase", name="level")], end_reason=EndReason.impact
         )
 
     def fake_assess(*, run: Any, baseline: Any, mission: Any) -> tuple[Outcome, Metrics]:
@@ -400,8 +399,8 @@ def fake_core(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str | None, in
         out = Outcome.degraded if run.spec.faults[0].id == "imu.bias" else Outcome.mission_failed
         return out, Metrics(miss_distance_m=12.5)
 
-    monkeypatch.setattr(run_mod, "run_flight", fake_flight)
-    monkeypatch.setattr(assess_mod, "assess_run", fake_assess)
+    monkeypatch.setattr(pipeline, "run_flight", fake_flight)
+    monkeypatch.setattr(pipeline, "assess_run", fake_assess)
     monkeypatch.setattr(runner, "_make_pool", lambda n: ThreadPoolExecutor(max_workers=n))
     return calls
 
@@ -409,7 +408,8 @@ def fake_core(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str | None, in
 def test_runner_orchestration(fake_core: list[Any], tmp_path: Path) -> None:
     import pyarrow.parquet as pq
 
-    from sim_worker.campaign.runner import read_run_parquet, run_campaign
+    from sim_worker.campaign.runner import run_campaign
+    from sim_worker.engine.parquet import read_run_parquet
 
     spec = spec_of(
         repetitions=2,

@@ -1,15 +1,20 @@
 """The run engine: determinism, recording, rates, ends of a run."""
 
+import time
+
 import numpy as np
 import pytest
 from flights import fly
 from pydantic import ValidationError
 
 from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES
+from sim_worker.engine.flight_computer_link import BuiltinLink, builtin_link
+from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import IMPACT_AGL_M, run_flight
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import ExecutionSpec, RunSpec
+from sim_worker.specs.telemetry import TelemetryFrame
 
 
 def _same(a: RunResult, b: RunResult) -> bool:
@@ -87,19 +92,50 @@ def test_should_stop_cancels_a_run() -> None:
         calls["n"] += 1
         return calls["n"] > 4
 
-    r = run_flight(RunSpec(), should_stop=stop)
-    assert r.end_reason == "cancelled"
-    assert 0 < r.end_time_s < 5.0
+    r = run_flight(RunSpec(), should_stop=stop, stop_poll_s=0.0)  # asked at every tick
+    assert r.end_reason == "cancelled" and r.events[-1].name == "cancelled"
+    assert r.end_time_s == pytest.approx(4 * 0.02)  # the fifth tick is not flown
+
+
+def test_should_stop_is_polled_by_wall_time_not_by_ticks() -> None:
+    asked: list[float] = []
+
+    def stop() -> bool:
+        asked.append(time.monotonic())
+        return False
+
+    r = run_flight(RunSpec(mission=MissionSpec(max_duration_s=120.0)), should_stop=stop, stop_poll_s=0.2)
+    assert r.end_reason == "timeout"
+    gaps = np.diff(asked)
+    assert asked and np.all(gaps >= 0.2)  # never more often than asked, whatever the pacing
+    assert len(asked) <= 1 + r.wall_time_s / 0.2  # ... and 6000 ticks did not mean 240 polls
+
+
+def test_a_raising_run_closes_its_link() -> None:
+    class Link(BuiltinLink):
+        closed = 0
+
+        def step(self, sensor: SensorPacket, gps: GpsPacket, cmd: ActuatorCommand) -> bool:
+            if sensor.time_s >= 1.0:
+                raise ConnectionResetError("the flight computer went away")
+            return super().step(sensor, gps, cmd)
+
+        def close(self) -> None:
+            Link.closed += 1
+
+    spec = RunSpec(mission=MissionSpec(max_duration_s=5.0))
+    link = Link(computer=builtin_link(spec=spec, fc_rate_hz=50.0).fc)
+    with pytest.raises(ConnectionResetError):
+        run_flight(spec, link=link)
+    assert Link.closed == 1
 
 
 def test_frames_are_streamed_at_the_asked_rate() -> None:
-    frames: list[dict[str, object]] = []
+    frames: list[TelemetryFrame] = []
     run_flight(RunSpec(mission=MissionSpec(max_duration_s=10.0)), on_frame=frames.append, frame_rate_hz=25.0)
     assert 245 <= len(frames) <= 252
-    from sim_worker.specs.telemetry import TelemetryFrame
-
-    f = TelemetryFrame.model_validate(frames[-1])  # every frame is a valid contract object
-    assert f.phase == "climb" and f.alt_agl_m > 20.0
+    f = TelemetryFrame.model_validate(frames[-1].model_dump(mode="json"))  # the contract object survives JSON
+    assert f.phase == "climb" and f.alt_agl_m > 20.0 and f.run_id == "run"
 
 
 def test_realtime_pacing_follows_the_wall_clock() -> None:

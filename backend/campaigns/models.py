@@ -22,7 +22,15 @@ class CampaignStatus(StrEnum):
     cancelled = "cancelled"
 
 
-FINAL_CAMPAIGN = frozenset({CampaignStatus.completed, CampaignStatus.failed, CampaignStatus.cancelled})
+class FinalCampaignStatus(StrEnum):
+    """The statuses a campaign ends in (published in the API, so the UI's copy comes from here)."""
+
+    completed = "completed"
+    failed = "failed"
+    cancelled = "cancelled"
+
+
+FINAL_CAMPAIGN: frozenset[CampaignStatus] = frozenset(CampaignStatus(s.value) for s in FinalCampaignStatus)
 
 
 class Campaign(Base):

@@ -3,7 +3,13 @@
 from datetime import datetime
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
+
+from backend.campaigns.models import CampaignStatus
+from backend.runs.models import RunStatus
+from backend.runs.schemas import StoredMetrics
+from sim_worker.specs.campaign import CampaignSpec
+from sim_worker.specs.common import Outcome
 
 
 class Progress(BaseModel):
@@ -28,7 +34,7 @@ class CampaignOut(BaseModel):
     name: str
     description: str
     queue: str
-    status: str
+    status: CampaignStatus
     n_runs: int
     created_at: datetime
     started_at: datetime | None
@@ -58,3 +64,60 @@ class CancelBody(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     reason: str = "cancelled by user"
+
+
+class SpecCheck(BaseModel):
+    """A campaign spec that passed validation, as the platform reads it (defaults filled)."""
+
+    valid: bool
+    spec: CampaignSpec
+
+
+class FigureRange(BaseModel):
+    """A metric over the runs of a matrix cell."""
+
+    min: float
+    max: float
+    mean: float
+
+
+class CellRun(BaseModel):
+    """A run of a matrix cell."""
+
+    run_id: int
+    status: RunStatus
+    outcome: Outcome | None
+    params: dict[str, Any] | None
+
+
+class MatrixCell(BaseModel):
+    """One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures."""
+
+    outcome: Outcome | None
+    outcomes: dict[str, int]
+    runs: list[CellRun]
+    figures: dict[str, FigureRange]
+
+
+class BaselineRun(BaseModel):
+    """A baseline run of the campaign."""
+
+    run_id: int
+    key: str
+    status: RunStatus
+    outcome: Outcome | None
+    metrics: StoredMetrics
+
+
+class CampaignReport(BaseModel):
+    """The fault x phase -> outcome matrix of a campaign, with the figures behind every cell."""
+
+    campaign_id: int
+    name: str
+    status: CampaignStatus
+    progress: Progress
+    faults: list[str] = Field(description="matrix rows, by fault id")
+    phases: list[str] = Field(description="matrix columns, in flight order")
+    matrix: dict[str, dict[str, Outcome | None]]
+    cells: dict[str, dict[str, MatrixCell]]
+    baselines: list[BaselineRun]

@@ -1,63 +1,50 @@
-"""Campaigns: create from a spec, expand into runs, start/cancel/clone/delete, progress, report."""
+"""Campaigns: validate a spec, store it expanded into runs, query, progress, report. Database work only.
 
-import uuid
+Starting, cancelling and advancing campaigns span the runs and the task queue: `backend.flows`.
+"""
+
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.auth.models import User
 from backend.campaigns.models import FINAL_CAMPAIGN, Campaign, CampaignStatus
+from backend.campaigns.schemas import (
+    BaselineRun,
+    CampaignReport,
+    CellRun,
+    FigureRange,
+    MatrixCell,
+    Progress,
+)
 from backend.core.db import utcnow
 from backend.core.errors import BadRequest, Conflict, NotFound
 from backend.runs import service as run_service
 from backend.runs.models import FINAL_RUN, Run, RunStatus
-from backend.worker import dispatch
+from sim_worker.campaign.expand import expand_campaign
+from sim_worker.campaign.load import SpecError, campaign_from_data
+from sim_worker.campaign.report import fault_phase_matrix
+from sim_worker.specs.campaign import CampaignSpec
+from sim_worker.specs.common import Outcome
+
+NO_PHASE = "-"  # the matrix column of runs whose onset is not tied to a phase
 
 
-def _spec_error(exc: Exception) -> BadRequest:
-    field = str(getattr(exc, "field", "") or "")
-    message = str(getattr(exc, "message", "") or exc)
-    return BadRequest(field or "body", message)
+def _spec_error(exc: SpecError) -> BadRequest:
+    return BadRequest(exc.field or "body", exc.message)
 
 
-def validate_spec(*, data: Any) -> Any:
+def validate_spec(*, data: Any) -> CampaignSpec:
     """Validate a campaign spec (plain JSON data) against the contract and the fault catalog."""
-    from sim_worker.campaign.load import SpecError, campaign_from_data
-
     try:
         return campaign_from_data(data)
     except SpecError as exc:
         raise _spec_error(exc) from None
 
 
-def bench_queue(*, session: Session, spec: Any, queue: str, check_served: bool = True) -> str:
-    """The queue of a campaign: `hil.<bench>` when its spec names a bench (refused when no live worker
-    serves that bench, or when `queue` names another one), else `queue`."""
-    bench = getattr(spec, "bench", None)
-    if bench is None:
-        return queue
-    if queue not in ("sitl", f"hil.{bench}"):
-        raise BadRequest("bench", f"the spec names bench {bench!r} (queue hil.{bench}) but queue {queue} was asked")
-    if check_served:
-        from backend.workers.service import bench_served
-
-        if not bench_served(session=session, bench=bench):
-            raise BadRequest(
-                "bench", f"no live worker serves bench {bench!r} (start one: uavsim worker --bench BENCH.yaml)"
-            )
-    return f"hil.{bench}"
-
-
-def create_campaign(
-    *, session: Session, data: Any, queue: str = "sitl", user: User | None = None, check_bench: bool = True
-) -> Campaign:
-    """Validate `data`, expand it into runs and store both (status draft)."""
-    from sim_worker.campaign.expand import expand_campaign
-    from sim_worker.campaign.load import SpecError
-
-    spec = validate_spec(data=data)
-    queue = bench_queue(session=session, spec=spec, queue=queue, check_served=check_bench)
+def create_campaign(*, session: Session, spec: CampaignSpec, queue: str, user: User | None = None) -> Campaign:
+    """Store a validated spec expanded into its runs (status draft)."""
     try:
         planned = expand_campaign(spec)
     except SpecError as exc:
@@ -97,24 +84,30 @@ def create_campaign(
     return campaign
 
 
+def find_campaign(*, session: Session, campaign_id: int, for_update: bool = False) -> Campaign | None:
+    """The campaign `campaign_id` (its row locked on PostgreSQL with `for_update`), if it exists."""
+    stmt = select(Campaign).where(Campaign.id == campaign_id)
+    if for_update and session.get_bind().dialect.name == "postgresql":
+        stmt = stmt.with_for_update()
+    return session.scalar(stmt)
+
+
 def get_campaign(*, session: Session, campaign_id: int) -> Campaign:
     """The campaign `campaign_id`, else 404."""
-    campaign = session.get(Campaign, campaign_id)
+    campaign = find_campaign(session=session, campaign_id=campaign_id)
     if campaign is None:
         raise NotFound("campaign", campaign_id)
     return campaign
 
 
-def progress(*, session: Session, campaign_id: int) -> dict[str, Any]:
+def progress(*, session: Session, campaign_id: int) -> Progress:
     """Run counts by status and by outcome."""
-    out: dict[str, Any] = {s.value: 0 for s in RunStatus}
+    by_status = {s.value: 0 for s in RunStatus}
     for status, n in session.execute(
         select(Run.status, func.count()).where(Run.campaign_id == campaign_id).group_by(Run.status)
     ):
-        out[status] = int(n)
-    out["total"] = sum(out[s.value] for s in RunStatus)
-    out["done"] = sum(out[s.value] for s in FINAL_RUN)
-    out["outcomes"] = {
+        by_status[status] = int(n)
+    outcomes = {
         str(o): int(n)
         for o, n in session.execute(
             select(Run.outcome, func.count())
@@ -122,7 +115,12 @@ def progress(*, session: Session, campaign_id: int) -> dict[str, Any]:
             .group_by(Run.outcome)
         )
     }
-    return out
+    return Progress(
+        **by_status,
+        total=sum(by_status.values()),
+        done=sum(by_status[s.value] for s in FINAL_RUN),
+        outcomes=outcomes,
+    )
 
 
 def list_campaigns(
@@ -139,107 +137,33 @@ def list_campaigns(
     return list(rows), int(total)
 
 
-def enqueue_runs(*, session: Session, runs: list[Run], queue: str) -> int:
-    """Mark runs queued with a fresh task id, commit, then send them; returns how many were sent."""
-    messages = []
-    for run in runs:
-        task_id = uuid.uuid4().hex
-        res = session.execute(
-            update(Run)
-            .where(Run.id == run.id, Run.status.in_([RunStatus.pending.value, RunStatus.running.value]))
-            .values(status=RunStatus.queued.value, task_id=task_id, queued_at=utcnow(), attempt=Run.attempt + 1)
-        )
-        if getattr(res, "rowcount", 1):
-            messages.append(dispatch.RunMessage(run_id=run.id, task_id=task_id, queue=queue))
-    session.commit()
-    for msg in messages:
-        dispatch.dispatch(msg)
-    return len(messages)
-
-
-def start_campaign(*, session: Session, campaign: Campaign) -> Campaign:
-    """Queue a draft campaign: baselines (and runs without one) now, fault runs once their baseline ends."""
+def mark_queued(*, campaign: Campaign) -> None:
+    """A draft campaign is started (409 for any other state)."""
     if campaign.status != CampaignStatus.draft.value:
         raise Conflict(f"campaign {campaign.id} is {campaign.status}; only a draft can be started")
     campaign.status = CampaignStatus.queued.value
     campaign.started_at = utcnow()
-    first = list(
-        session.scalars(
-            select(Run).where(
-                Run.campaign_id == campaign.id,
-                Run.status == RunStatus.pending.value,
-                Run.baseline_run_id.is_(None),
-            )
-        )
-    )
-    enqueue_runs(session=session, runs=first, queue=campaign.queue)
-    if not first:
-        refresh_status(session=session, campaign_id=campaign.id)
-        session.commit()
-    return campaign
 
 
-def enqueue_dependents(*, session: Session, baseline: Run) -> int:
-    """Queue the fault runs waiting on `baseline` (unless their campaign is cancelled)."""
-    campaign = session.get(Campaign, baseline.campaign_id)
-    if campaign is None or campaign.status in FINAL_CAMPAIGN:
-        return 0
-    waiting = list(
-        session.scalars(select(Run).where(Run.baseline_run_id == baseline.id, Run.status == RunStatus.pending.value))
-    )
-    return enqueue_runs(session=session, runs=waiting, queue=campaign.queue)
-
-
-def refresh_status(*, session: Session, campaign_id: int) -> Campaign | None:
-    """Derive the campaign status from its runs (running, completed, failed) unless cancelled."""
-    stmt = select(Campaign).where(Campaign.id == campaign_id)
-    if session.get_bind().dialect.name == "postgresql":
-        stmt = stmt.with_for_update()
-    campaign = session.scalar(stmt)
-    if campaign is None or campaign.status in (CampaignStatus.draft.value, CampaignStatus.cancelled.value):
-        return campaign
-    p = progress(session=session, campaign_id=campaign_id)
-    if p["total"] and p["done"] == p["total"]:
-        campaign.status = (CampaignStatus.failed if p["failed"] else CampaignStatus.completed).value
-        campaign.finished_at = campaign.finished_at or utcnow()
-    elif p["running"] or p["done"]:
-        campaign.status = CampaignStatus.running.value
-    return campaign
-
-
-def cancel_campaign(*, session: Session, campaign: Campaign, reason: str) -> Campaign:
-    """Cancel a campaign: its pending, queued and running runs are cancelled and their tasks revoked."""
+def mark_cancelled(*, campaign: Campaign, reason: str) -> None:
+    """Cancel a campaign that has not finished (409 when it has)."""
     if campaign.status in FINAL_CAMPAIGN:
         raise Conflict(f"campaign {campaign.id} is already {campaign.status}")
-    now = utcnow()
     campaign.status = CampaignStatus.cancelled.value
     campaign.cancel_reason = reason
-    campaign.finished_at = now
-    live = list(
-        session.scalars(
-            select(Run).where(
-                Run.campaign_id == campaign.id,
-                Run.status.in_([RunStatus.pending.value, RunStatus.queued.value, RunStatus.running.value]),
-            )
-        )
-    )
-    task_ids = [r.task_id for r in live if r.task_id]
-    for run in live:
-        was = run.status
-        run.status = RunStatus.cancelled.value
-        run.finished_at = now
-        run.error = f"cancelled: {reason}"
-        run_service.add_event(session=session, run_id=run.id, t_s=0.0, kind="cancel", name=was, reason=reason)
-    session.commit()
-    dispatch.revoke(task_ids)
-    return campaign
+    campaign.finished_at = utcnow()
 
 
-def clone_campaign(*, session: Session, campaign: Campaign, user: User | None) -> Campaign:
-    """A new draft campaign from the same spec."""
-    clone = create_campaign(session=session, data=campaign.spec, queue=campaign.queue, user=user, check_bench=False)
-    clone.cloned_from_id = campaign.id
-    return clone
+def derive_status(*, session: Session, campaign: Campaign) -> None:
+    """The campaign's status from its runs (running, completed, failed), unless it is a draft or cancelled."""
+    if campaign.status in (CampaignStatus.draft.value, CampaignStatus.cancelled.value):
+        return
+    p = progress(session=session, campaign_id=campaign.id)
+    if p.total and p.done == p.total:
+        campaign.status = (CampaignStatus.failed if p.failed else CampaignStatus.completed).value
+        campaign.finished_at = campaign.finished_at or utcnow()
+    elif p.running or p.done:
+        campaign.status = CampaignStatus.running.value
 
 
 def delete_campaign(*, session: Session, campaign: Campaign) -> None:
@@ -259,54 +183,58 @@ _REPORT_METRICS = (
     "detection_time_s",
     "mode_changes",
 )
-_SEVERITY = ["nominal", "degraded", "mission_failed", "lost_control", "error"]
 
 
-def campaign_report(*, session: Session, campaign: Campaign) -> dict[str, Any]:
+def _outcome(value: str | None) -> Outcome | None:
+    return Outcome(value) if value else None
+
+
+def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
     """The matrix fault x phase -> outcome (worst over repetitions/magnitudes) with the figures per cell."""
-    runs = list(session.scalars(select(Run).where(Run.campaign_id == campaign.id).order_by(Run.id)))
-    cells: dict[str, dict[str, dict[str, Any]]] = {}
-    baselines = []
-    for r in runs:
-        if r.is_baseline:
-            baselines.append(
+    runs = run_service.runs_of(session=session, campaign_id=campaign.id)
+    faulted = [r for r in runs if not r.is_baseline]
+    matrix = fault_phase_matrix((r.fault_id or "?", r.phase or NO_PHASE, _outcome(r.outcome)) for r in faulted)
+    members: dict[tuple[str, str], list[Run]] = {}
+    for r in faulted:
+        members.setdefault((r.fault_id or "?", r.phase or NO_PHASE), []).append(r)
+    cells: dict[str, dict[str, MatrixCell]] = {}
+    for fid, row in matrix.worst.items():
+        cells[fid] = {}
+        for phase, worst in row.items():
+            cell_runs = members[(fid, phase)]
+            figures: dict[str, FigureRange] = {}
+            for m in _REPORT_METRICS:
+                vs = [float(v) for r in cell_runs if (v := getattr(r, m)) is not None]
+                if vs:
+                    figures[m] = FigureRange(min=min(vs), max=max(vs), mean=sum(vs) / len(vs))
+            cells[fid][phase] = MatrixCell(
+                outcome=worst,
+                outcomes={o.value: n for o, n in matrix.counts[fid][phase].items()},
+                runs=[
+                    CellRun(
+                        run_id=r.id,
+                        status=RunStatus(r.status),
+                        outcome=_outcome(r.outcome),
+                        params=(r.fault or {}).get("params"),
+                    )
+                    for r in cell_runs
+                ],
+                figures=figures,
+            )
+    return CampaignReport(
+        campaign_id=campaign.id,
+        name=campaign.name,
+        status=CampaignStatus(campaign.status),
+        progress=progress(session=session, campaign_id=campaign.id),
+        faults=sorted(matrix.worst),
+        phases=matrix.phases,
+        matrix=matrix.worst,
+        cells=cells,
+        baselines=[
+            BaselineRun.model_validate(
                 {"run_id": r.id, "key": r.key, "status": r.status, "outcome": r.outcome, "metrics": r.metrics}
             )
-            continue
-        fid = r.fault_id or "?"
-        phase = r.phase or "-"
-        cell = cells.setdefault(fid, {}).setdefault(phase, {"outcome": None, "outcomes": {}, "runs": [], "figures": {}})
-        cell["runs"].append(
-            {
-                "run_id": r.id,
-                "status": r.status,
-                "outcome": r.outcome,
-                "params": (r.fault or {}).get("params"),
-            }
-        )
-        if r.outcome:
-            cell["outcomes"][r.outcome] = cell["outcomes"].get(r.outcome, 0) + 1
-            worst = cell["outcome"]
-            if worst is None or _SEVERITY.index(r.outcome) > _SEVERITY.index(worst):
-                cell["outcome"] = r.outcome
-        for m in _REPORT_METRICS:
-            v = getattr(r, m)
-            if v is not None:
-                cell["figures"].setdefault(m, []).append(float(v))
-    for by_phase in cells.values():
-        for cell in by_phase.values():
-            cell["figures"] = {
-                m: {"min": min(vs), "max": max(vs), "mean": sum(vs) / len(vs)} for m, vs in cell["figures"].items()
-            }
-    phases = sorted({p for by_phase in cells.values() for p in by_phase})
-    return {
-        "campaign_id": campaign.id,
-        "name": campaign.name,
-        "status": campaign.status,
-        "progress": progress(session=session, campaign_id=campaign.id),
-        "faults": sorted(cells),
-        "phases": phases,
-        "matrix": {fid: {ph: c["outcome"] for ph, c in by_phase.items()} for fid, by_phase in cells.items()},
-        "cells": cells,
-        "baselines": baselines,
-    }
+            for r in runs
+            if r.is_baseline
+        ],
+    )

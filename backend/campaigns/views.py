@@ -6,10 +6,11 @@ from fastapi import APIRouter, Body, Query
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
+from backend import flows
 from backend.api.deps import CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
-from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CancelBody, Progress
+from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CampaignReport, CancelBody, SpecCheck
 from backend.core.db import new_session
 from backend.runs import service as runs_service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
@@ -23,7 +24,7 @@ QUEUE_PATTERN = r"^(sitl|hil\.[A-Za-z0-9_-]+)$"
 
 def _out(session: Any, c: Campaign, detail: bool = False) -> CampaignOut:
     base = CampaignOut.model_validate(c)
-    base.progress = Progress(**service.progress(session=session, campaign_id=c.id))
+    base.progress = service.progress(session=session, campaign_id=c.id)
     if detail:
         return CampaignDetail(**base.model_dump(), spec=c.spec)
     return base
@@ -38,18 +39,14 @@ def create_campaign(
     start: bool = False,
 ) -> CampaignOut:
     """Create a campaign from a spec (validated against the catalog); `start=true` queues it at once."""
-    campaign = service.create_campaign(session=session, data=spec, queue=queue, user=user)
-    session.commit()
-    if start:
-        service.start_campaign(session=session, campaign=campaign)
+    campaign = flows.create_campaign(session=session, data=spec, queue=queue, user=user, start=start)
     return _out(session, campaign, detail=True)
 
 
-@router.post("/validate")
-def validate_campaign(_: CurrentUser, spec: Annotated[dict[str, Any], Body()]) -> dict[str, Any]:
+@router.post("/validate", response_model=SpecCheck)
+def validate_campaign(_: CurrentUser, spec: Annotated[dict[str, Any], Body()]) -> SpecCheck:
     """Validate a spec without storing it."""
-    parsed = service.validate_spec(data=spec)
-    return {"valid": True, "spec": parsed.model_dump(mode="json")}
+    return SpecCheck(valid=True, spec=service.validate_spec(data=spec))
 
 
 @router.get("", response_model=CampaignPage)
@@ -77,7 +74,7 @@ def get_campaign(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> Ca
 @router.post("/{campaign_id}/start", response_model=CampaignOut)
 def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath) -> CampaignOut:
     """Queue a draft campaign's runs."""
-    c = service.start_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
+    c = flows.start_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
     return _out(session, c)
 
 
@@ -87,17 +84,16 @@ def cancel_campaign(
 ) -> CampaignOut:
     """Cancel a campaign: queued and running runs are revoked and recorded as cancelled."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
-    c = service.cancel_campaign(session=session, campaign=c, reason=(body or CancelBody()).reason)
+    c = flows.cancel_campaign(session=session, campaign=c, reason=(body or CancelBody()).reason)
     return _out(session, c)
 
 
 @router.post("/{campaign_id}/clone", response_model=CampaignDetail, status_code=201)
 def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: IdPath) -> CampaignOut:
     """A new draft from the same spec."""
-    c = service.clone_campaign(
+    c = flows.clone_campaign(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id), user=user
     )
-    session.commit()
     return _out(session, c, detail=True)
 
 
@@ -107,8 +103,8 @@ def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath) -
     service.delete_campaign(session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id))
 
 
-@router.get("/{campaign_id}/report")
-def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> dict[str, Any]:
+@router.get("/{campaign_id}/report", response_model=CampaignReport)
+def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> CampaignReport:
     """The fault x phase -> outcome matrix, with the figures behind every cell."""
     return service.campaign_report(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id)

@@ -1,6 +1,11 @@
-"""Engine, sessions and the declarative base. SQLite gets WAL and a busy timeout."""
+"""Engine, sessions and the declarative base. SQLite gets WAL and a busy timeout.
 
-from collections.abc import Iterator
+One owner commits a transaction: the request (`api.deps.get_session`), the task or the sweep that opened
+it with `session_scope`. Services and flows never commit; what must happen only once their changes are
+visible to others (sending a run to the queue, revoking tasks) is registered with `after_commit`.
+"""
+
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
 from functools import lru_cache
@@ -26,6 +31,32 @@ class Base(DeclarativeBase):
     """Declarative base of every table."""
 
     metadata = MetaData(naming_convention=NAMING)
+
+
+_AFTER_COMMIT = "uavsim.after_commit"
+
+
+def after_commit(session: Session, fn: Callable[[], None]) -> None:
+    """Call `fn` once the session's current transaction has committed (never, if it rolls back)."""
+    session.info.setdefault(_AFTER_COMMIT, []).append(fn)
+
+
+@event.listens_for(Session, "after_commit")
+def _run_after_commit(session: Session) -> None:
+    pending: list[Callable[[], None]] = session.info.pop(_AFTER_COMMIT, [])
+    failure: Exception | None = None
+    for fn in pending:  # every callback runs; the first failure is raised once all have had their turn
+        try:
+            fn()
+        except Exception as exc:
+            failure = failure or exc
+    if failure is not None:
+        raise failure
+
+
+@event.listens_for(Session, "after_rollback")
+def _drop_after_commit(session: Session) -> None:
+    session.info.pop(_AFTER_COMMIT, None)
 
 
 def utcnow() -> datetime:

@@ -12,8 +12,15 @@ import threading
 import time
 from typing import Any
 
+import httpx
+import redis
+
 from backend.core.config import Settings
 from backend.live.hub import STREAM_KEY, STREAM_TTL_S
+from backend.live.schemas import LiveEnd, LiveEvent, LiveFrame, LiveStart
+from sim_worker.specs.common import Outcome
+from sim_worker.specs.results import Event, EventKind
+from sim_worker.specs.telemetry import TelemetryFrame
 
 log = logging.getLogger("uavsim.live")
 
@@ -31,33 +38,39 @@ class LivePublisher:
         self._q: queue.Queue[dict[str, Any] | None] = queue.Queue(maxsize=2000)
         self._thread = threading.Thread(target=self._loop, name=f"live-{run_id}", daemon=True)
         self._thread.start()
-        self.put({"type": "start", "run_id": run_id})
+        self.put(LiveStart(run_id=run_id, sent_at=time.time()))
 
-    def put(self, msg: dict[str, Any]) -> None:
+    def put(self, msg: LiveStart | LiveFrame | LiveEvent | LiveEnd) -> None:
         """Queue a message (dropped if the sender is far behind)."""
-        msg.setdefault("sent_at", time.time())
         with contextlib.suppress(queue.Full):
-            self._q.put_nowait(msg)
+            self._q.put_nowait(msg.model_dump(mode="json"))
 
-    def frame(self, frame: dict[str, Any]) -> None:
+    def frame(self, frame: TelemetryFrame) -> None:
         """A frame from the run engine: emit phase/mode changes as events, frames at most at max rate."""
-        t = float(frame.get("t_s", 0.0))
-        phase, mode = frame.get("phase"), frame.get("mode")
-        if phase is not None and phase != self._last_phase:
-            self.put({"type": "event", "run_id": self.run_id, "t_s": t, "kind": "phase", "name": str(phase)})
-            self._last_phase = str(phase)
-        if mode is not None and mode != self._last_mode:
-            self.put({"type": "event", "run_id": self.run_id, "t_s": t, "kind": "mode", "name": str(mode)})
-            self._last_mode = str(mode)
+        t, rid = frame.t_s, self.run_id
+        if frame.phase != self._last_phase:
+            self.put(LiveEvent(run_id=rid, t_s=t, kind=EventKind.phase, name=frame.phase.value, sent_at=time.time()))
+            self._last_phase = frame.phase
+        if frame.mode != self._last_mode:
+            self.put(LiveEvent(run_id=rid, t_s=t, kind=EventKind.mode, name=frame.mode.value, sent_at=time.time()))
+            self._last_mode = frame.mode
         now = time.monotonic()
         if now - self._last_sent < self.min_interval:
             return
         self._last_sent = now
-        self.put({"type": "frame", **frame, "run_id": self.run_id})
+        fields = frame.model_dump()
+        fields["run_id"] = self.run_id
+        self.put(LiveFrame(**fields, sent_at=time.time()))
 
-    def close(self, status: str, **extra: Any) -> None:
+    def event(self, ev: Event) -> None:
+        """A run event (from the flown result)."""
+        data = ev.model_dump(mode="json")
+        self.put(LiveEvent(run_id=self.run_id, **data, sent_at=time.time()))
+
+    def close(self, status: str, *, outcome: Outcome | None = None) -> None:
         """Send `end` and flush."""
-        self.put({"type": "end", "run_id": self.run_id, "status": status, **extra})
+        end = {"run_id": self.run_id, "status": status, "outcome": outcome, "sent_at": time.time()}
+        self.put(LiveEnd.model_validate(end))
         self._q.put(None)
         self._thread.join(timeout=5.0)
 
@@ -96,8 +109,6 @@ class LivePublisher:
 
 class _HttpSender:
     def __init__(self, settings: Settings, run_id: int) -> None:
-        import httpx
-
         self.url = f"{settings.API_URL.rstrip('/')}/api/v1/ingest/runs/{run_id}/live"
         self.client = httpx.Client(timeout=2.0, headers={"Authorization": f"Bearer {settings.WORKER_TOKEN}"})
 
@@ -110,8 +121,6 @@ class _HttpSender:
 
 class _RedisSender:
     def __init__(self, settings: Settings, run_id: int) -> None:
-        import redis
-
         self.key = STREAM_KEY.format(run_id=run_id)
         self.recent = settings.LIVE_RECENT_FRAMES
         self.redis = redis.Redis.from_url(settings.REDIS_URL)

@@ -2,31 +2,23 @@
 
 import asyncio
 import json
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect, status
+from fastapi import APIRouter, Body, WebSocket, WebSocketDisconnect, status
 
 from backend.api.deps import IdPath, WorkerAuth, user_from_token
 from backend.core.db import new_session
-from backend.core.errors import BadRequest
 from backend.live.hub import get_hub
-from backend.runs.models import FINAL_RUN, Run
-
-FINAL_STATUSES = {s.value for s in FINAL_RUN}
+from backend.live.schemas import LiveEnd, LiveHello, LiveMessage
+from backend.runs.models import FINAL_RUN, Run, RunStatus
 
 router = APIRouter(tags=["live"])
 
 
 @router.post("/ingest/runs/{run_id}/live", dependencies=[WorkerAuth], status_code=204)
-async def ingest(run_id: IdPath, request: Request) -> None:
-    """Workers push a batch of live messages (JSON list) of a running run."""
-    try:
-        batch = json.loads(await request.body())
-    except ValueError:
-        raise BadRequest("body", "expected a JSON list of messages") from None
-    if not isinstance(batch, list) or not all(isinstance(m, dict) for m in batch):
-        raise BadRequest("body", "expected a JSON list of objects")
-    await get_hub().publish(run_id, batch)
+async def ingest(run_id: IdPath, batch: Annotated[list[LiveMessage], Body(max_length=2000)]) -> None:
+    """Workers push a batch of live messages of a running run (what viewers then get on the WebSocket)."""
+    await get_hub().publish(run_id, [m.model_dump(mode="json") for m in batch])
 
 
 def _authorised(token: str | None, run_id: int) -> tuple[bool, str | None]:
@@ -57,14 +49,15 @@ async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
         await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason=f"run_id: run {run_id} not found")
         return
     await websocket.accept()
-    await websocket.send_json({"type": "hello", "run_id": run_id, "status": run_status})
+    await websocket.send_json(LiveHello(run_id=run_id, status=RunStatus(run_status)).model_dump(mode="json"))
 
     async def pump() -> None:
         async for msg in get_hub().subscribe(run_id):
             if msg.get("type") == "keepalive":
                 st = await asyncio.to_thread(_authorised, token, run_id)
-                if st[1] in FINAL_STATUSES:
-                    await websocket.send_json({"type": "end", "run_id": run_id, "status": st[1]})
+                if st[1] in FINAL_RUN:
+                    end = LiveEnd.model_validate({"run_id": run_id, "status": st[1]})
+                    await websocket.send_json(end.model_dump(mode="json"))
                     return
                 continue
             await websocket.send_text(json.dumps(msg))

@@ -33,7 +33,15 @@ class RunStatus(StrEnum):
     cancelled = "cancelled"
 
 
-FINAL_RUN = frozenset({RunStatus.completed, RunStatus.failed, RunStatus.cancelled})
+class FinalRunStatus(StrEnum):
+    """The statuses a run ends in (published in the API, so the UI's copy comes from here)."""
+
+    completed = "completed"
+    failed = "failed"
+    cancelled = "cancelled"
+
+
+FINAL_RUN: frozenset[RunStatus] = frozenset(RunStatus(s.value) for s in FinalRunStatus)
 
 # Metrics copied into indexed/typed columns for campaign-wide queries; the whole set stays in `metrics`.
 METRIC_COLUMNS = (
@@ -97,15 +105,21 @@ class Run(Base):
     mode_changes: Mapped[int | None] = mapped_column(Integer, nullable=True)
     # what the engine reports beside the series, e.g. the paced-mode jitter figures and `overrun_flag`
     extra: Mapped[dict[str, Any] | None] = mapped_column(JSONType, nullable=True)
+    # the next sequence number of the run's events, taken by `runs.service.next_event_seqs`
+    event_seq: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
 
 
 class RunEvent(Base):
-    """A timed event of a run (phase, fault onset/end, mode change, detection, end, retry, cancel)."""
+    """A timed event of a run (phase, fault onset/end, mode change, detection, end, retry, cancel).
+
+    `seq` orders the events of one run that share a time; the database keeps it unique per run.
+    """
 
     __tablename__ = "run_events"
+    __table_args__ = (Index("uq_run_events_run_id_seq", "run_id", "seq", unique=True),)
     id: Mapped[int] = mapped_column(primary_key=True)
     run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
-    seq: Mapped[int] = mapped_column(Integer, default=0)
+    seq: Mapped[int] = mapped_column(Integer)
     t_s: Mapped[float] = mapped_column(Float)
     kind: Mapped[str] = mapped_column(String(50))
     name: Mapped[str] = mapped_column(String(200))

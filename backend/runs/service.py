@@ -1,14 +1,23 @@
-"""Runs: queries, storing results, reports."""
+"""Runs: queries, state changes, storing flown results, reports. Database work only (no commit)."""
 
+import uuid
+from datetime import datetime
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+import zstandard
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
 
+from backend.core.db import utcnow
 from backend.core.errors import NotFound
-from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries, RunTlog
+from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries, RunStatus, RunTlog
+from backend.runs.schemas import ChannelStats, ReportEvent, RunReport
 from backend.timeseries import service as ts
+from sim_worker.engine.result import RunResult
+from sim_worker.specs.common import Outcome
+from sim_worker.specs.results import PLATFORM_EVENT_KINDS, EndReason, Event, EventKind, Metrics
+from sim_worker.specs.run import RunSpec
 
 
 def get_run(*, session: Session, run_id: int) -> Run:
@@ -47,6 +56,34 @@ def list_runs(
     return list(rows), int(total)
 
 
+def runs_of(*, session: Session, campaign_id: int, statuses: list[RunStatus] | None = None) -> list[Run]:
+    """The runs of a campaign (in a status among `statuses`), in id order."""
+    stmt = select(Run).where(Run.campaign_id == campaign_id)
+    if statuses is not None:
+        stmt = stmt.where(Run.status.in_([s.value for s in statuses]))
+    return list(session.scalars(stmt.order_by(Run.id)))
+
+
+def first_runs(*, session: Session, campaign_id: int) -> list[Run]:
+    """The pending runs of a campaign that wait on no baseline (baselines, and fault runs without one)."""
+    return list(
+        session.scalars(
+            select(Run).where(
+                Run.campaign_id == campaign_id,
+                Run.status == RunStatus.pending.value,
+                Run.baseline_run_id.is_(None),
+            )
+        )
+    )
+
+
+def dependents_of(*, session: Session, baseline_id: int) -> list[Run]:
+    """The pending fault runs waiting on the baseline `baseline_id`."""
+    return list(
+        session.scalars(select(Run).where(Run.baseline_run_id == baseline_id, Run.status == RunStatus.pending.value))
+    )
+
+
 def events_of(*, session: Session, run_id: int) -> list[RunEvent]:
     """The events of a run in time order."""
     return list(session.scalars(select(RunEvent).where(RunEvent.run_id == run_id).order_by(RunEvent.t_s, RunEvent.seq)))
@@ -57,51 +94,79 @@ def channel_names(*, session: Session, run_id: int) -> list[str]:
     return list(session.scalars(select(RunSeries.channel).where(RunSeries.run_id == run_id).order_by(RunSeries.id)))
 
 
+def next_event_seqs(*, session: Session, run_id: int, n: int = 1) -> int:
+    """Take `n` sequence numbers for new events of a run; returns the first (the run's row serialises writers)."""
+    end = session.execute(
+        update(Run).where(Run.id == run_id).values(event_seq=Run.event_seq + n).returning(Run.event_seq)
+    ).scalar_one()
+    return int(end) - n
+
+
 def add_event(
     *,
     session: Session,
     run_id: int,
     t_s: float,
-    kind: str,
+    kind: EventKind,
     name: str,
     reason: str = "",
     data: dict[str, Any] | None = None,
 ) -> None:
-    """Record one event of a run (also used for retry/cancel bookkeeping)."""
-    seq = session.scalar(select(func.count()).where(RunEvent.run_id == run_id)) or 0
-    session.add(RunEvent(run_id=run_id, seq=int(seq), t_s=t_s, kind=kind, name=name, reason=reason, data=data or {}))
+    """Record one event of a run (also used for the platform's retry/cancel/error bookkeeping)."""
+    seq = next_event_seqs(session=session, run_id=run_id)
+    session.add(RunEvent(run_id=run_id, seq=seq, t_s=t_s, kind=kind.value, name=name, reason=reason, data=data or {}))
 
 
-def store_result(
-    *,
-    session: Session,
-    run: Run,
-    columns: dict[str, np.ndarray],
-    events: list[dict[str, Any]],
-) -> None:
-    """Store a flown run's series and events (replacing any from an earlier attempt)."""
+def store_result(*, session: Session, run: Run, result: RunResult) -> None:
+    """Store a flown run's series and flight events (replacing any from an earlier attempt)."""
+    columns = result.columns
     run.n_samples = int(np.asarray(columns["t_s"]).shape[0]) if "t_s" in columns else 0
     ts.store_columns(session=session, run_id=run.id, columns=columns)
-    session.query(RunEvent).filter(RunEvent.run_id == run.id, RunEvent.kind.notin_(["retry", "cancel"])).delete()
-    for i, ev in enumerate(events):
-        session.add(
-            RunEvent(
-                run_id=run.id,
-                seq=1000 + i,
-                t_s=float(ev.get("t_s", 0.0)),
-                kind=str(ev.get("kind", "")),
-                name=str(ev.get("name", "")),
-                reason=str(ev.get("reason", "")),
-                data=dict(ev.get("data") or {}),
-            )
+    platform = [k.value for k in PLATFORM_EVENT_KINDS]
+    session.execute(delete(RunEvent).where(RunEvent.run_id == run.id, RunEvent.kind.notin_(platform)))
+    first = next_event_seqs(session=session, run_id=run.id, n=len(result.events))
+    session.add_all(
+        RunEvent(
+            run_id=run.id,
+            seq=first + i,
+            t_s=ev.t_s,
+            kind=ev.kind.value,
+            name=ev.name,
+            reason=ev.reason,
+            data=ev.model_dump(mode="json")["data"],
         )
+        for i, ev in enumerate(result.events)
+    )
+    run.end_reason = result.end_reason.value
+    run.extra = dict(result.extra) or None
+
+
+def load_result(*, session: Session, run_id: int) -> RunResult | None:
+    """A completed run rebuilt from the database as the RunResult it was stored from, else None."""
+    run = session.get(Run, run_id)
+    if run is None or run.status != RunStatus.completed.value or run.end_reason is None:
+        return None
+    cols = ts.load_columns(session=session, run_id=run_id)
+    platform = {k.value for k in PLATFORM_EVENT_KINDS}
+    events = [
+        Event(t_s=e.t_s, kind=EventKind(e.kind), name=e.name, reason=e.reason, data=e.data)
+        for e in events_of(session=session, run_id=run_id)
+        if e.kind not in platform
+    ]
+    t = cols.get("t_s")
+    return RunResult(
+        spec=RunSpec.model_validate(run.spec),
+        columns=cols,
+        events=events,
+        end_reason=EndReason(run.end_reason),
+        end_time_s=float(t[-1]) if t is not None and t.size else 0.0,
+        wall_time_s=run.wall_time_s or 0.0,
+    )
 
 
 def store_tlog(*, session: Session, run: Run, data: bytes) -> None:
     """Keep a HIL run's `.tlog` (replacing one from an earlier attempt)."""
-    import zstandard
-
-    session.query(RunTlog).filter(RunTlog.run_id == run.id).delete()
+    session.execute(delete(RunTlog).where(RunTlog.run_id == run.id))
     session.add(
         RunTlog(run_id=run.id, size=len(data), codec="zstd", data=zstandard.ZstdCompressor(level=3).compress(data))
     )
@@ -117,18 +182,53 @@ def load_tlog(*, session: Session, run_id: int) -> bytes | None:
     row = session.scalar(select(RunTlog).where(RunTlog.run_id == run_id))
     if row is None:
         return None
-    import zstandard
-
     return zstandard.ZstdDecompressor().decompress(row.data, max_output_size=max(row.size, 1))
 
 
-def set_assessment(*, session: Session, run: Run, outcome: str, metrics: dict[str, Any]) -> None:
+def set_assessment(*, run: Run, outcome: Outcome, metrics: Metrics | None) -> None:
     """Record outcome and metrics, copying the headline metrics into indexed columns."""
-    run.outcome = outcome
-    run.metrics = metrics
+    values = metrics.model_dump(mode="json") if metrics is not None else {}
+    run.outcome = outcome.value
+    run.metrics = values or None
     for name in METRIC_COLUMNS:
-        value = metrics.get(name)
-        setattr(run, name, value)
+        setattr(run, name, values.get(name))
+
+
+def mark_queued(*, session: Session, run: Run) -> str | None:
+    """Give a pending (or lost running) run a fresh task id and mark it queued; its task id, else None."""
+    task_id = uuid.uuid4().hex
+    res = session.execute(
+        update(Run)
+        .where(Run.id == run.id, Run.status.in_([RunStatus.pending.value, RunStatus.running.value]))
+        .values(status=RunStatus.queued.value, task_id=task_id, queued_at=utcnow(), attempt=Run.attempt + 1)
+    )
+    return task_id if getattr(res, "rowcount", 1) else None
+
+
+def mark_running(*, run: Run, worker_name: str) -> None:
+    """A worker took the run."""
+    run.status = RunStatus.running.value
+    run.worker_name = worker_name
+    run.started_at = utcnow()
+    run.error = None
+
+
+def mark_cancelled(*, session: Session, run: Run, reason: str, now: datetime) -> None:
+    """Cancel a run that has not finished, with a `cancel` event naming the state it was in."""
+    was = run.status
+    run.status = RunStatus.cancelled.value
+    run.finished_at = now
+    run.error = f"cancelled: {reason}"
+    add_event(session=session, run_id=run.id, t_s=0.0, kind=EventKind.cancel, name=was, reason=reason)
+
+
+def mark_failed(*, session: Session, run: Run, reason: str) -> None:
+    """Mark a run failed with `reason` (outcome `error`, an `error` event)."""
+    run.status = RunStatus.failed.value
+    run.error = reason
+    run.outcome = Outcome.error.value
+    run.finished_at = utcnow()
+    add_event(session=session, run_id=run.id, t_s=0.0, kind=EventKind.error, name="failed", reason=reason)
 
 
 def run_meta(run: Run) -> dict[str, Any]:
@@ -146,14 +246,10 @@ def run_meta(run: Run) -> dict[str, Any]:
     }
 
 
-def run_report(*, session: Session, run: Run) -> dict[str, Any]:
+def run_report(*, session: Session, run: Run) -> RunReport:
     """A run's report: identity, fault, outcome, metrics, events, the baseline's figures beside them."""
     baseline = session.get(Run, run.baseline_run_id) if run.baseline_run_id else None
-    stats = [
-        {"channel": s.channel, "n": s.n, "min": s.vmin, "max": s.vmax}
-        for s in ts.list_channels(session=session, run_id=run.id)
-    ]
-    return {
+    report: dict[str, Any] = {
         **run_meta(run),
         "status": run.status,
         "error": run.error,
@@ -163,8 +259,12 @@ def run_report(*, session: Session, run: Run) -> dict[str, Any]:
         if baseline is None
         else {"run_id": baseline.id, "outcome": baseline.outcome, "metrics": baseline.metrics},
         "events": [
-            {"t_s": e.t_s, "kind": e.kind, "name": e.name, "reason": e.reason}
+            ReportEvent(t_s=e.t_s, kind=EventKind(e.kind), name=e.name, reason=e.reason)
             for e in events_of(session=session, run_id=run.id)
         ],
-        "channels": stats,
+        "channels": [
+            ChannelStats(channel=s.channel, n=s.n, min=s.vmin, max=s.vmax)
+            for s in ts.list_channels(session=session, run_id=run.id)
+        ],
     }
+    return RunReport.model_validate(report)

@@ -12,7 +12,7 @@ from backend.core.errors import APIError, BadRequest
 from backend.runs import service
 from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import RunStatus
-from backend.runs.schemas import EventOut, RunDetail, RunOut, RunPage, TimeseriesOut
+from backend.runs.schemas import EventOut, RunDetail, RunOut, RunPage, RunReport, TimeseriesOut
 from backend.timeseries import service as ts
 from sim_worker.specs.common import Outcome, Phase
 
@@ -127,8 +127,8 @@ def get_timeseries(
     return Response(json.dumps(out, separators=(",", ":")), media_type="application/json")
 
 
-@router.get("/{run_id}/report")
-def get_report(session: SessionDep, _: CurrentUser, run_id: IdPath) -> dict[str, Any]:
+@router.get("/{run_id}/report", response_model=RunReport)
+def get_report(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunReport:
     """A run's damage report: outcome, metrics, baseline figures, events, channel stats."""
     run = service.get_run(session=session, run_id=run_id)
     return service.run_report(session=session, run=run)

@@ -1,12 +1,21 @@
 """Registered simulation workers (SITL, or HIL wired to a bench) and their heartbeat."""
 
 from datetime import datetime
+from enum import StrEnum
 
 from sqlalchemy import ForeignKey, Integer, String
 from sqlalchemy.orm import Mapped, mapped_column
 
 from backend.core.db import Base, utcnow
 from backend.core.types import UTCDateTime
+
+
+class WorkerStatus(StrEnum):
+    """What a registered worker is doing."""
+
+    idle = "idle"
+    busy = "busy"  # flying a run (`current_run_id`)
+    offline = "offline"  # shut down, or silent for longer than `WORKER_STALE_AFTER_S`
 
 
 class Worker(Base):
@@ -21,7 +30,7 @@ class Worker(Base):
     hostname: Mapped[str] = mapped_column(String(200), default="")
     pid: Mapped[int] = mapped_column(Integer, default=0)
     concurrency: Mapped[int] = mapped_column(Integer, default=1)
-    status: Mapped[str] = mapped_column(String(20), default="idle")  # idle | busy | offline
+    status: Mapped[str] = mapped_column(String(20), default=WorkerStatus.idle.value)
     current_run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"), nullable=True)
     started_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
     last_heartbeat: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow, index=True)

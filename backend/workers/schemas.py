@@ -4,6 +4,8 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict
 
+from backend.workers.models import WorkerStatus
+
 
 class WorkerOut(BaseModel):
     """A registered worker."""
@@ -17,7 +19,7 @@ class WorkerOut(BaseModel):
     hostname: str
     pid: int
     concurrency: int
-    status: str
+    status: WorkerStatus
     current_run_id: int | None
     started_at: datetime
     last_heartbeat: datetime

@@ -1,26 +1,27 @@
-"""Worker registration, heartbeat, and the reaper that recovers runs of lost workers."""
+"""Worker registration, heartbeat, liveness, and which running runs have lost their worker. Database work only.
 
-import logging
-from datetime import timedelta
+What is done with a run whose worker was lost (retry or fail, then advance its campaign) is `backend.flows.reap`.
+"""
+
+from datetime import datetime, timedelta
 from typing import Any
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.campaigns import service as campaign_service
-from backend.campaigns.models import Campaign
 from backend.core.config import get_settings
 from backend.core.db import utcnow
-from backend.runs import service as run_service
 from backend.runs.models import Run, RunStatus
-from backend.workers.models import Worker
-
-log = logging.getLogger("uavsim.reaper")
+from backend.workers.models import Worker, WorkerStatus
 
 
 def queue_for(*, kind: str, bench: str | None) -> str:
     """The queue a worker consumes: `sitl` or `hil.<bench>`."""
     return f"hil.{bench}" if kind == "hil" else "sitl"
+
+
+def _by_name(session: Session, name: str) -> Worker | None:
+    return session.scalar(select(Worker).where(Worker.name == name))
 
 
 def register(
@@ -35,7 +36,7 @@ def register(
     link: dict[str, Any] | None = None,
 ) -> Worker:
     """Create or refresh the row of a starting worker (`link`: a bench's protocol, endpoint, state, MAVLink out)."""
-    w = session.scalar(select(Worker).where(Worker.name == name))
+    w = _by_name(session, name)
     if w is None:
         w = Worker(name=name)
         session.add(w)
@@ -44,7 +45,7 @@ def register(
     w.protocol, w.endpoint = link.get("protocol"), link.get("endpoint")
     w.link_state, w.mavlink_out = link.get("link_state"), link.get("mavlink_out")
     w.hostname, w.pid, w.concurrency = hostname, pid, concurrency
-    w.status, w.current_run_id = "idle", None
+    w.status, w.current_run_id = WorkerStatus.idle.value, None
     w.started_at = w.last_heartbeat = utcnow()
     session.flush()
     return w
@@ -52,29 +53,29 @@ def register(
 
 def heartbeat(*, session: Session, name: str, link_state: str | None = None) -> None:
     """Refresh a worker's heartbeat (and a bench worker's link state)."""
-    w = session.scalar(select(Worker).where(Worker.name == name))
+    w = _by_name(session, name)
     if w is not None:
         w.last_heartbeat = utcnow()
         if link_state is not None:
             w.link_state = link_state
-        if w.status == "offline":
-            w.status = "idle"
+        if w.status == WorkerStatus.offline.value:
+            w.status = WorkerStatus.idle.value
 
 
 def set_current(*, session: Session, name: str, run_id: int | None) -> None:
     """Record which run a worker is flying (None: idle)."""
-    w = session.scalar(select(Worker).where(Worker.name == name))
+    w = _by_name(session, name)
     if w is not None:
         w.current_run_id = run_id
-        w.status = "busy" if run_id is not None else "idle"
+        w.status = (WorkerStatus.busy if run_id is not None else WorkerStatus.idle).value
         w.last_heartbeat = utcnow()
 
 
 def mark_offline(*, session: Session, name: str) -> None:
     """A worker shutting down cleanly."""
-    w = session.scalar(select(Worker).where(Worker.name == name))
+    w = _by_name(session, name)
     if w is not None:
-        w.status, w.current_run_id = "offline", None
+        w.status, w.current_run_id = WorkerStatus.offline.value, None
 
 
 def bench_served(*, session: Session, bench: str) -> bool:
@@ -85,7 +86,7 @@ def bench_served(*, session: Session, bench: str) -> bool:
 def is_alive(worker: Worker) -> bool:
     """Heartbeat recent enough."""
     return (
-        worker.status != "offline"
+        worker.status != WorkerStatus.offline.value
         and (utcnow() - worker.last_heartbeat).total_seconds() < get_settings().WORKER_STALE_AFTER_S
     )
 
@@ -95,53 +96,25 @@ def list_workers(*, session: Session) -> list[Worker]:
     return list(session.scalars(select(Worker).order_by(Worker.id)))
 
 
-def reap(*, session: Session) -> list[int]:
-    """Recover runs whose worker went silent or that overran the time limit: retry, or fail with a reason.
-
-    Returns the ids of runs acted on.
-    """
+def stalled_runs(*, session: Session, now: datetime) -> list[tuple[Run, str]]:
+    """Running runs that will not finish by themselves, each with why: their worker went silent, they overran
+    the time limit, or their (single-slot) worker moved on. Silent workers are marked offline."""
     settings = get_settings()
-    now = utcnow()
     stale_before = now - timedelta(seconds=settings.WORKER_STALE_AFTER_S)
     workers = {w.name: w for w in session.scalars(select(Worker))}
     for wk in workers.values():
-        if wk.status != "offline" and wk.last_heartbeat < stale_before:
-            wk.status = "offline"
-    acted: list[int] = []
-    running = list(session.scalars(select(Run).where(Run.status == RunStatus.running.value)))
-    for run in running:
-        w: Worker | None = workers.get(run.worker_name or "")
-        reason = None
+        if wk.status != WorkerStatus.offline.value and wk.last_heartbeat < stale_before:
+            wk.status = WorkerStatus.offline.value
+    stalled: list[tuple[Run, str]] = []
+    for run in session.scalars(select(Run).where(Run.status == RunStatus.running.value)):
+        w = workers.get(run.worker_name or "")
         if w is None or w.last_heartbeat < stale_before:
             reason = f"worker {run.worker_name} lost (no heartbeat for {settings.WORKER_STALE_AFTER_S:g} s)"
         elif run.started_at and (now - run.started_at).total_seconds() > settings.RUN_TIME_LIMIT_S + 60:
             reason = f"run exceeded the time limit of {settings.RUN_TIME_LIMIT_S} s"
         elif w.current_run_id not in (None, run.id) and w.concurrency <= 1:
             reason = f"worker {w.name} moved on to run {w.current_run_id}"
-        if reason is None:
-            continue
-        acted.append(run.id)
-        campaign = session.get(Campaign, run.campaign_id)
-        if run.attempt < settings.MAX_RUN_ATTEMPTS and campaign is not None:
-            log.warning("run %s: %s; retrying (attempt %s)", run.id, reason, run.attempt + 1)
-            run_service.add_event(session=session, run_id=run.id, t_s=0.0, kind="retry", name="requeued", reason=reason)
-            campaign_service.enqueue_runs(session=session, runs=[run], queue=campaign.queue)
         else:
-            log.warning("run %s: %s; marking failed", run.id, reason)
-            fail_run(session=session, run=run, reason=reason)
-            session.commit()
-            if run.is_baseline:
-                campaign_service.enqueue_dependents(session=session, baseline=run)
-            campaign_service.refresh_status(session=session, campaign_id=run.campaign_id)
-            session.commit()
-    session.commit()
-    return acted
-
-
-def fail_run(*, session: Session, run: Run, reason: str) -> None:
-    """Mark a run failed with `reason` (outcome `error`)."""
-    run.status = RunStatus.failed.value
-    run.error = reason
-    run.outcome = "error"
-    run.finished_at = utcnow()
-    run_service.add_event(session=session, run_id=run.id, t_s=0.0, kind="error", name="failed", reason=reason)
+            continue
+        stalled.append((run, reason))
+    return stalled

@@ -1,237 +1,84 @@
 """Run an expanded campaign locally on all cores and write `summary.json` plus one Parquet file per run.
 
-Each run flies in a worker process (`ProcessPoolExecutor`, forkserver/spawn context): `run_flight`, then its
-columns go to `runs/<id>.parquet` (t_s first; the run spec, events and end reason in the file's metadata
-under `uavsim.run`, so a run can be re-read as a `RunResult`). Baselines are queued first. A fault run is
-assessed against its baseline in the worker if the baseline's file is already there, else by a short
-follow-up task once the baseline has finished; memory stays bounded to a couple of runs per worker.
-A run that raises gets outcome `error` with the message; the campaign goes on.
+Each run goes through the one run pipeline (`sim_worker.pipeline.run_pipeline`) in a worker process
+(`ProcessPoolExecutor`, forkserver/spawn context); its columns go to `runs/<id>.parquet`
+(`sim_worker.engine.parquet`). `RunScheduler` queues the baselines first. A fault run is judged against
+its baseline in the worker if the baseline's file is already there, else by a short follow-up task once
+the baseline is done; memory stays bounded to a couple of runs per worker. A run that fails gets outcome
+`error` with the message; the campaign goes on. A worker process that dies is replaced: its run is
+retried once in a fresh pool.
 """
 
-import json
 import multiprocessing as mp
 import os
 import sys
 import time
-import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
-import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from sim_worker.campaign.expand import PlannedRun, expand_campaign
+from sim_worker.campaign.output import prepare, relative, run_file, write_summary
+from sim_worker.campaign.report import CampaignReport, summary_of
+from sim_worker.engine.parquet import read_run_parquet, write_run_parquet
+from sim_worker.engine.result import RunResult
+from sim_worker.pipeline import BaselineNotReady, BaselineSource, RunRecord, error_text, judge_stored, run_pipeline
 from sim_worker.specs.campaign import CampaignSpec
-from sim_worker.specs.common import OUTCOME_SEVERITY, PHASE_ORDER, Outcome
-from sim_worker.specs.mission import MissionSpec
-from sim_worker.specs.results import Event, Metrics, RunSummary
-from sim_worker.specs.run import RunSpec
+from sim_worker.specs.results import RunSummary
 
-META_KEY = b"uavsim.run"
-RUNS_DIR = "runs"
 MAX_ATTEMPTS = 2  # a run whose worker process died is retried once in a fresh pool
-
-
-# --------------------------------------------------------------------------------------- parquet
-
-
-def write_run_parquet(result: Any, path: Path) -> None:
-    """Write a RunResult's columns (t_s first) atomically, with spec/events/end reason as metadata."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    cols = result.columns
-    names = ["t_s", *[c for c in cols if c != "t_s"]] if "t_s" in cols else list(cols)
-    meta = {
-        "spec": result.spec.model_dump(mode="json"),
-        "events": [e.model_dump(mode="json") for e in result.events],
-        "end_reason": result.end_reason,
-        "end_time_s": result.end_time_s,
-        "wall_time_s": result.wall_time_s,
-        "extra": result.extra,
-    }
-    table = pa.table({n: np.asarray(cols[n]) for n in names})
-    table = table.replace_schema_metadata({META_KEY: json.dumps(meta).encode()})
-    tmp = path.with_suffix(".parquet.tmp")
-    # dictionary encoding only pays for codes/flags; on float signals it costs 4x the write time for nothing
-    coded = [n for n in names if not np.issubdtype(np.asarray(cols[n]).dtype, np.floating)]
-    pq.write_table(table, tmp, compression="zstd", use_dictionary=coded)
-    os.replace(tmp, path)
-
-
-def read_run_parquet(path: Path) -> Any:
-    """Read a run written by `write_run_parquet` back into a RunResult."""
-    import pyarrow.parquet as pq
-
-    from sim_worker.engine.result import RunResult
-
-    table = pq.read_table(path)
-    meta = json.loads((table.schema.metadata or {}).get(META_KEY, b"{}"))
-    columns = {n: table.column(n).to_numpy() for n in table.column_names}
-    return RunResult(
-        spec=RunSpec.model_validate(meta["spec"]),
-        columns=columns,
-        events=[Event.model_validate(e) for e in meta.get("events", [])],
-        end_reason=str(meta.get("end_reason", "")),
-        end_time_s=float(meta.get("end_time_s", 0.0)),
-        wall_time_s=float(meta.get("wall_time_s", 0.0)),
-        extra=dict(meta.get("extra", {})),
-    )
-
 
 # --------------------------------------------------------------------------------------- worker side
 
 
-def _error_text(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}"
-    return text if len(text) <= 2000 else text[:1997] + "..."
+def _parquet_baseline(out: Path, planned: PlannedRun, wait_for_it: bool) -> BaselineSource | None:
+    """The baseline as its Parquet file: not ready while the file is not there (when it is in the plan)."""
+    if planned.is_baseline or planned.baseline_id is None or not wait_for_it:
+        return None
+    path = run_file(out, planned.baseline_id)
+
+    def load() -> RunResult:
+        if not path.exists():
+            raise BaselineNotReady(planned.baseline_id)
+        return read_run_parquet(path)
+
+    return load
 
 
-def _assess(run: Any, baseline: Any, mission: MissionSpec) -> tuple[str, dict[str, Any]]:
-    from sim_worker.analysis.assess import assess_run
+def _parquet_store(out: Path, path: Path) -> Callable[[RunRecord, RunResult | None], None]:
+    def store(record: RunRecord, result: RunResult | None) -> None:
+        if result is not None:
+            write_run_parquet(result, path)
+            record.timeseries = relative(out, path)
 
-    outcome, metrics = assess_run(run=run, baseline=baseline, mission=mission)
-    return Outcome(outcome).value, metrics.model_dump(mode="json")
-
-
-def fly_task(planned_json: str, out_dir: str) -> dict[str, Any]:
-    """Worker: fly one planned run, write its Parquet, assess it if its baseline is ready."""
-    planned = PlannedRun.model_validate_json(planned_json)
-    runs = Path(out_dir) / RUNS_DIR
-    path = runs / f"{planned.id}.parquet"
-    t0 = time.perf_counter()
-    res: dict[str, Any] = {"id": planned.id, "outcome": None, "metrics": None, "events": [], "error": None}
-    try:
-        from sim_worker.engine.run import run_flight
-
-        result = run_flight(planned.run)
-        write_run_parquet(result, path)
-        res["timeseries"] = f"{RUNS_DIR}/{path.name}"
-        res["events"] = [e.model_dump(mode="json") for e in result.events]
-        res["end_reason"] = result.end_reason
-    except Exception as exc:
-        res["error"] = _error_text(exc)
-        res["traceback"] = traceback.format_exc(limit=8)
-        res["wall_time_s"] = time.perf_counter() - t0
-        return res
-    try:
-        if planned.is_baseline or planned.baseline_id is None:
-            res["outcome"], res["metrics"] = _assess(result, None, planned.run.mission)
-        else:
-            bpath = runs / f"{planned.baseline_id}.parquet"
-            if bpath.exists():
-                baseline = read_run_parquet(bpath)
-                res["outcome"], res["metrics"] = _assess(result, baseline, planned.run.mission)
-    except Exception as exc:
-        res["error"] = "assessment failed: " + _error_text(exc)
-        res["traceback"] = traceback.format_exc(limit=8)
-    res["wall_time_s"] = time.perf_counter() - t0
-    return res
+    return store
 
 
-def assess_task(run_path: str, baseline_path: str | None) -> dict[str, Any]:
-    """Worker: assess an already flown run against its baseline (None: baseline missing or failed)."""
-    res: dict[str, Any] = {"outcome": None, "metrics": None, "error": None}
+def fly_task(planned: PlannedRun, out_dir: str, baseline_in_plan: bool) -> RunRecord:
+    """Worker: one planned run through the pipeline, stored as its Parquet file."""
+    out = Path(out_dir)
+    return run_pipeline(
+        planned.run,
+        baseline=_parquet_baseline(out, planned, baseline_in_plan),
+        store=_parquet_store(out, run_file(out, planned.id)),
+    )
+
+
+def judge_task(record: RunRecord, run_path: str, baseline_path: str | None) -> RunRecord:
+    """Worker: judge a stored run whose baseline is now done (`baseline_path` None: the baseline failed)."""
     try:
         run = read_run_parquet(Path(run_path))
-        baseline = read_run_parquet(Path(baseline_path)) if baseline_path else None
-        res["outcome"], res["metrics"] = _assess(run, baseline, run.spec.mission)
     except Exception as exc:
-        res["error"] = "assessment failed: " + _error_text(exc)
-    return res
-
-
-# --------------------------------------------------------------------------------------- report
-
-
-@dataclass
-class CampaignReport:
-    """What a campaign produced: one summary per run, the fault x phase matrix and the counts."""
-
-    spec: CampaignSpec
-    runs: list[RunSummary]
-    out_dir: Path | None = None
-    wall_time_s: float = 0.0
-    workers: int = 1
-    matrix: dict[str, dict[str, str]] = field(default_factory=dict)
-    matrix_counts: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
-    counts: dict[str, int] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if not self.matrix:
-            self.matrix, self.matrix_counts, self.counts = build_matrix(self.runs)
-
-    @property
-    def n_errors(self) -> int:
-        """Runs whose outcome is `error`."""
-        return sum(1 for r in self.runs if r.outcome == Outcome.error)
-
-    def worst(self) -> Outcome | None:
-        """The worst outcome of all runs (baselines included), None for an empty campaign."""
-        if not self.runs:
-            return None
-        return max((r.outcome for r in self.runs), key=lambda o: OUTCOME_SEVERITY[o])
-
-    def runs_at_or_worse(self, threshold: Outcome) -> list[RunSummary]:
-        """Runs whose outcome is at least as severe as `threshold`."""
-        level = OUTCOME_SEVERITY[threshold]
-        return [r for r in self.runs if OUTCOME_SEVERITY[r.outcome] >= level]
-
-    def exit_code(self, fail_on: Outcome | None = None) -> int:
-        """0 ok; 1 a run errored; 3 `fail_on` given and a run's outcome is at or above it."""
-        if self.n_errors:
-            return 1
-        if fail_on is not None and self.runs_at_or_worse(fail_on):
-            return 3
-        return 0
-
-    def to_json(self) -> dict[str, Any]:
-        """The content of summary.json."""
-        return {
-            "campaign": self.spec.model_dump(mode="json"),
-            "runs": [r.model_dump(mode="json") for r in self.runs],
-            "matrix": self.matrix,
-            "matrix_counts": self.matrix_counts,
-            "counts": self.counts,
-            "n_runs": len(self.runs),
-            "wall_time_s": self.wall_time_s,
-            "workers": self.workers,
-        }
-
-
-def build_matrix(
-    runs: list[RunSummary],
-) -> tuple[dict[str, dict[str, str]], dict[str, dict[str, dict[str, int]]], dict[str, int]]:
-    """fault id x phase -> worst outcome (and per-cell counts); counts of outcomes over all runs."""
-    cells: dict[str, dict[str, list[Outcome]]] = {}
-    for r in runs:
-        if r.fault is None:
-            continue
-        fid = str(r.fault.get("id"))
-        cells.setdefault(fid, {}).setdefault(r.phase or "", []).append(r.outcome)
-    order = {p.value: i for i, p in enumerate(PHASE_ORDER)}
-    matrix: dict[str, dict[str, str]] = {}
-    matrix_counts: dict[str, dict[str, dict[str, int]]] = {}
-    for fid, by_phase in cells.items():
-        phases = sorted(by_phase, key=lambda p: order.get(p, len(order)))
-        matrix[fid] = {}
-        matrix_counts[fid] = {}
-        for p in phases:
-            outs = by_phase[p]
-            matrix[fid][p] = max(outs, key=lambda o: OUTCOME_SEVERITY[o]).value
-            matrix_counts[fid][p] = {o.value: outs.count(o) for o in Outcome if outs.count(o)}
-    counts = {o.value: sum(1 for r in runs if r.outcome == o) for o in Outcome}
-    return matrix, matrix_counts, counts
-
-
-def matrix_phases(matrix: dict[str, dict[str, str]]) -> list[str]:
-    """The matrix's columns, in flight order."""
-    order = {p.value: i for i, p in enumerate(PHASE_ORDER)}
-    found = {p for row in matrix.values() for p in row}
-    return sorted(found, key=lambda p: order.get(p, len(order)))
+        failed = record.model_copy(deep=True)
+        failed.fail("assessment failed: " + error_text(exc), exc)
+        return failed
+    return judge_stored(record, run, (lambda: read_run_parquet(Path(baseline_path))) if baseline_path else None)
 
 
 # --------------------------------------------------------------------------------------- parent side
@@ -247,9 +94,7 @@ def _worker_init() -> None:
 
 
 _SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-_PRELOAD = ("sim_worker.campaign.runner", "sim_worker.engine.run", "sim_worker.analysis.assess")
+_PRELOAD = ("sim_worker.campaign.runner",)
 
 
 def _mp_context() -> Any:
@@ -268,44 +113,14 @@ def _make_pool(n_workers: int) -> Executor:
     return ProcessPoolExecutor(max_workers=n_workers, mp_context=_mp_context(), initializer=_worker_init)
 
 
-def _summary(planned: PlannedRun, res: dict[str, Any]) -> RunSummary:
-    error = res.get("error")
-    outcome = Outcome.error if error or res.get("outcome") is None else Outcome(res["outcome"])
-    metrics = Metrics.model_validate(res["metrics"]) if res.get("metrics") else Metrics()
-    return RunSummary(
-        id=planned.id,
-        fault=planned.fault,
-        phase=planned.phase,
-        seed=planned.run.seed,
-        repetition=planned.repetition,
-        baseline_id=planned.baseline_id,
-        outcome=outcome,
-        metrics=metrics,
-        events=[Event.model_validate(e) for e in res.get("events", [])],
-        error=error,
-        wall_time_s=float(res.get("wall_time_s", 0.0)),
-        timeseries=res.get("timeseries"),
-    )
-
-
 class _Progress:
     """A rich progress bar on stderr, or nothing."""
 
     def __init__(self, enabled: bool, total: int, name: str) -> None:
-        self._p: Any = None
+        self._p: Progress | None = None
         self._task: Any = None
         if not enabled:
             return
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
         self._p = Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
@@ -328,6 +143,140 @@ class _Progress:
             self._p.stop()
 
 
+@dataclass(frozen=True)
+class _Task:
+    """One unit of work for the pool: fly a run, or judge a flown run against its now finished baseline."""
+
+    kind: Literal["fly", "judge"]
+    run_id: str
+
+
+class RunScheduler:
+    """Flies a plan on a process pool and keeps the state between tasks: which baselines are done, which
+    fault runs wait for theirs, how often each run was attempted, the final summaries."""
+
+    def __init__(self, plan: list[PlannedRun], out: Path, n_workers: int, on_done: Callable[[RunSummary], None]):
+        self.by_id = {p.id: p for p in plan}
+        self.out = out
+        self.n_workers = n_workers
+        self.on_done = on_done
+        self.done: dict[str, RunSummary] = {}
+        self.waiting: dict[str, RunRecord] = {}  # fault runs flown before their baseline was done
+        self.baseline_ok: dict[str, bool] = {}  # baseline id -> its time series is stored
+        self.attempts: dict[str, int] = {}
+        self._pool: Executor | None = None
+        self._futures: dict[Future[RunRecord], _Task] = {}
+
+    def run(self) -> dict[str, RunSummary]:
+        """Fly every run (baselines first), retrying in a fresh pool if a worker process dies."""
+        plan = sorted(self.by_id.values(), key=lambda p: not p.is_baseline)  # stable: plan order otherwise
+        tasks = [_Task("fly", p.id) for p in plan]
+        while tasks:
+            tasks = self._round(tasks)
+        return self.done
+
+    # -- one pool
+    def _round(self, tasks: list[_Task]) -> list[_Task]:
+        """Run tasks in one pool; returns the tasks to retry in a fresh pool if a worker process died."""
+        retry: list[_Task] = []
+        with _make_pool(self.n_workers) as pool:
+            self._pool = pool
+            for task in tasks:
+                self._submit(task)
+            try:
+                while self._futures and not retry:
+                    ready, _ = wait(list(self._futures), timeout=1.0, return_when=FIRST_COMPLETED)
+                    for fut in ready:
+                        task = self._futures.pop(fut)
+                        try:
+                            record = fut.result()
+                        except BrokenProcessPool:
+                            retry.append(task)
+                            continue
+                        except Exception as exc:  # pickling problems and the like
+                            record = self._failed(task, error_text(exc))
+                        self._on_record(task, record)
+            except KeyboardInterrupt:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            if retry:
+                for fut, task in list(self._futures.items()):
+                    fut.cancel()
+                    retry.append(task)
+                self._futures.clear()
+        self._pool = None
+        return self._after_broken_pool(retry) if retry else []
+
+    def _submit(self, task: _Task) -> None:
+        assert self._pool is not None
+        planned = self.by_id[task.run_id]
+        fut: Future[RunRecord]
+        if task.kind == "fly":
+            self.attempts[task.run_id] = self.attempts.get(task.run_id, 0) + 1
+            in_plan = planned.baseline_id is not None and planned.baseline_id in self.by_id
+            fut = self._pool.submit(fly_task, planned, str(self.out), in_plan)
+        else:
+            bid = planned.baseline_id
+            assert bid is not None
+            bpath = str(run_file(self.out, bid)) if self.baseline_ok.get(bid) else None
+            run_path = str(run_file(self.out, task.run_id))
+            fut = self._pool.submit(judge_task, self.waiting[task.run_id], run_path, bpath)
+        self._futures[fut] = task
+
+    def _failed(self, task: _Task, message: str) -> RunRecord:
+        if task.kind == "judge":
+            record = self.waiting[task.run_id].model_copy(deep=True)
+            record.fail("assessment failed: " + message)
+            return record
+        record = RunRecord(id=task.run_id, spec=self.by_id[task.run_id].run)
+        record.fail(message)
+        return record
+
+    # -- results
+    def _on_record(self, task: _Task, record: RunRecord) -> None:
+        planned = self.by_id[task.run_id]
+        if task.kind == "judge":
+            self.waiting.pop(task.run_id, None)
+            self._finish(planned, record)
+        elif planned.is_baseline:
+            self._baseline_done(planned, ok=record.timeseries is not None)
+            self._finish(planned, record)
+        elif record.awaiting_baseline:
+            self.waiting[task.run_id] = record
+            if planned.baseline_id in self.baseline_ok:  # the baseline ended while this run flew
+                self._submit(_Task("judge", task.run_id))
+        else:
+            self._finish(planned, record)
+
+    def _baseline_done(self, baseline: PlannedRun, *, ok: bool) -> None:
+        self.baseline_ok[baseline.id] = ok
+        for wid in [w for w in self.waiting if self.by_id[w].baseline_id == baseline.id]:
+            self._submit(_Task("judge", wid))
+
+    def _finish(self, planned: PlannedRun, record: RunRecord) -> None:
+        summary = summary_of(planned, record)
+        self.done[planned.id] = summary
+        self.on_done(summary)
+
+    def _after_broken_pool(self, retry: list[_Task]) -> list[_Task]:
+        again: list[_Task] = []
+        judge_now: list[PlannedRun] = []
+        for task in retry:
+            if task.kind == "fly" and self.attempts.get(task.run_id, 0) >= MAX_ATTEMPTS:
+                planned = self.by_id[task.run_id]
+                self._finish(planned, self._failed(task, "worker process died while flying this run"))
+                if planned.is_baseline:
+                    self.baseline_ok[planned.id] = False
+                    judge_now.append(planned)
+            else:
+                again.append(task)
+        for baseline in judge_now:
+            waiting = [_Task("judge", w) for w in self.waiting if self.by_id[w].baseline_id == baseline.id]
+            again += [t for t in waiting if t not in again]
+        print(f"warning: a worker process died; retrying {len(again)} task(s) in a fresh pool", file=sys.stderr)
+        return again
+
+
 def run_campaign(
     *,
     spec: CampaignSpec,
@@ -345,145 +294,26 @@ def run_campaign(
     """
     t_start = time.perf_counter()
     out = Path(out_dir)
-    (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     plan = planned if planned is not None else expand_campaign(spec)
-    # a re-run into the same folder must not assess against (or report) files of an earlier campaign
-    (out / "summary.json").unlink(missing_ok=True)
-    for p in plan:
-        (out / RUNS_DIR / f"{p.id}.parquet").unlink(missing_ok=True)
-    (out / "campaign.json").write_text(json.dumps(spec.model_dump(mode="json"), indent=2) + "\n")
+    prepare(out, spec, plan)
     n_workers = max(1, min(workers or os.cpu_count() or 1, max(1, len(plan))))
-    by_id = {p.id: p for p in plan}
-    order = {p.id: i for i, p in enumerate(plan)}
-    # baselines first, so that fault runs find them ready
-    queue = [p for p in plan if p.is_baseline] + [p for p in plan if not p.is_baseline]
-
-    done: dict[str, RunSummary] = {}
-    flown: dict[str, dict[str, Any]] = {}  # fault runs flown but waiting for their baseline
-    baseline_state: dict[str, str] = {}  # baseline id -> "ok" | "failed"
-    attempts: dict[str, int] = {}
     bar = _Progress(progress, len(plan), spec.name)
 
-    def finish(pid: str, res: dict[str, Any]) -> None:
-        summary = _summary(by_id[pid], res)
-        done[pid] = summary
-        bar.advance(f"{pid}: {summary.outcome.value}")
+    def on_done(summary: RunSummary) -> None:
+        bar.advance(f"{summary.id}: {summary.outcome.value}")
         if on_run is not None:
             on_run(summary)
 
-    pending_tasks: list[tuple[str, str, Any]] = [("fly", p.id, None) for p in queue]
     try:
-        while pending_tasks:
-            pending_tasks = _run_pool(
-                pending_tasks, n_workers, out, by_id, done, flown, baseline_state, attempts, finish
-            )
+        done = RunScheduler(plan, out, n_workers, on_done).run()
     finally:
         bar.stop()
-
-    runs = [done[p.id] for p in sorted(plan, key=lambda p: order[p.id])]
     report = CampaignReport(
-        spec=spec, runs=runs, out_dir=out, wall_time_s=time.perf_counter() - t_start, workers=n_workers
+        spec=spec,
+        runs=[done[p.id] for p in plan],
+        out_dir=out,
+        wall_time_s=time.perf_counter() - t_start,
+        workers=n_workers,
     )
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(report.to_json(), indent=2) + "\n")
-    os.replace(tmp, out / "summary.json")
+    write_summary(out, report.to_json())
     return report
-
-
-def _run_pool(
-    tasks: list[tuple[str, str, Any]],
-    n_workers: int,
-    out: Path,
-    by_id: dict[str, PlannedRun],
-    done: dict[str, RunSummary],
-    flown: dict[str, dict[str, Any]],
-    baseline_state: dict[str, str],
-    attempts: dict[str, int],
-    finish: Callable[[str, dict[str, Any]], None],
-) -> list[tuple[str, str, Any]]:
-    """Run tasks in one pool; returns the tasks to retry in a fresh pool if a worker process died."""
-    runs_dir = out / RUNS_DIR
-    futures: dict[Future[dict[str, Any]], tuple[str, str, Any]] = {}
-    retry: list[tuple[str, str, Any]] = []
-
-    with _make_pool(n_workers) as pool:
-
-        def submit(task: tuple[str, str, Any]) -> None:
-            kind, pid, arg = task
-            if kind == "fly":
-                attempts[pid] = attempts.get(pid, 0) + 1
-                fut = pool.submit(fly_task, by_id[pid].model_dump_json(), str(out))
-            else:
-                fut = pool.submit(assess_task, str(runs_dir / f"{pid}.parquet"), arg)
-            futures[fut] = task
-
-        def schedule_assessment(pid: str) -> None:
-            bid = by_id[pid].baseline_id
-            assert bid is not None
-            state = baseline_state[bid]
-            bpath = str(runs_dir / f"{bid}.parquet") if state == "ok" else None
-            submit(("assess", pid, bpath))
-
-        def on_fly_result(pid: str, res: dict[str, Any]) -> None:
-            planned = by_id[pid]
-            if planned.is_baseline:
-                baseline_state[pid] = "ok" if res.get("timeseries") else "failed"
-                finish(pid, res)
-                for wid in [w for w, r in flown.items() if by_id[w].baseline_id == pid]:
-                    schedule_assessment(wid)
-                return
-            bid = planned.baseline_id
-            if res.get("error") or res.get("outcome") is not None or bid is None or bid not in by_id:
-                finish(pid, res)
-                return
-            flown[pid] = res
-            if bid in baseline_state:
-                schedule_assessment(pid)
-
-        for task in tasks:
-            submit(task)
-        broken = False
-        try:
-            while futures and not broken:
-                ready, _ = wait(list(futures), timeout=1.0, return_when=FIRST_COMPLETED)
-                for fut in ready:
-                    task = futures.pop(fut)
-                    kind, pid, _arg = task
-                    try:
-                        res = fut.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        retry.append(task)
-                        continue
-                    except Exception as exc:  # pickling problems and the like
-                        res = {"id": pid, "error": _error_text(exc)}
-                    if kind == "fly":
-                        on_fly_result(pid, res)
-                    else:
-                        merged = {**flown.pop(pid), **{k: v for k, v in res.items() if v is not None}}
-                        if res.get("error"):
-                            merged["error"] = res["error"]
-                        finish(pid, merged)
-        except KeyboardInterrupt:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        if broken:
-            for fut, task in list(futures.items()):
-                fut.cancel()
-                retry.append(task)
-            futures.clear()
-    if not retry:
-        return []
-    again: list[tuple[str, str, Any]] = []
-    for task in retry:
-        kind, pid, _arg = task
-        if kind == "fly" and attempts.get(pid, 0) >= MAX_ATTEMPTS:
-            finish(pid, {"id": pid, "error": "worker process died while flying this run"})
-            if by_id[pid].is_baseline:
-                baseline_state[pid] = "failed"
-                for wid in [w for w, r in flown.items() if by_id[w].baseline_id == pid]:
-                    again.append(("assess", wid, None))
-        else:
-            again.append(task)
-    print(f"warning: a worker process died; retrying {len(again)} task(s) in a fresh pool", file=sys.stderr)
-    return again

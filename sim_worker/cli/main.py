@@ -220,7 +220,7 @@ def run_cmd(
 ) -> None:
     """Fly one run spec and write its time series (Parquet); prints the events and end reason as JSON."""
     from sim_worker.campaign.load import SpecError, parse_model, read_spec_file
-    from sim_worker.campaign.runner import write_run_parquet
+    from sim_worker.engine.parquet import write_run_parquet
     from sim_worker.specs.run import RunSpec
 
     try:

@@ -6,7 +6,7 @@ from typing import Any
 from rich.table import Table
 
 from sim_worker.campaign.expand import PlannedRun
-from sim_worker.campaign.runner import CampaignReport, matrix_phases
+from sim_worker.campaign.report import CampaignReport, matrix_phases
 from sim_worker.specs.common import Outcome
 
 OUTCOME_STYLE: dict[str, str] = {

@@ -7,11 +7,10 @@ sensor noise is drawn once per run, packets are filled in place, rows go into a 
 import math
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
-from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES, SERVO_NAMES
+from sim_worker.engine.columns import COLUMNS, SERVO_NAMES
 from sim_worker.engine.flight_computer_link import FlightComputerLink, builtin_link
 from sim_worker.engine.pacing import Pacer
 from sim_worker.engine.plant import Plant
@@ -20,15 +19,26 @@ from sim_worker.faults.injector import FaultInjector
 from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.sensors.config import SensorConfig
 from sim_worker.sensors.suite import SensorSuite
+from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import MODE_CODE, PHASE_CODE
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import EndReason, Event, EventKind
 from sim_worker.specs.run import RunSpec
+from sim_worker.specs.telemetry import TelemetryFrame
 from sim_worker.units import HPA_TO_PA
 
-FrameCallback = Callable[[dict[str, Any]], None]
+FrameCallback = Callable[[TelemetryFrame], None]
 
 # The airframe's lowest structure sits ~7 cm below the CG: at this height it is on the ground (impact).
 IMPACT_AGL_M = 0.15
+# `should_stop` is asked at most this often in wall time (a database query in the service), whatever the pacing.
+STOP_POLL_S = 0.5
+
+END_TEXT: dict[EndReason, str] = {
+    EndReason.impact: "aircraft reached the ground",
+    EndReason.timeout: "mission time limit reached",
+    EndReason.cancelled: "run cancelled",
+    EndReason.link_lost: "flight-computer link lost",
+}
 
 
 def run_flight(
@@ -39,9 +49,37 @@ def run_flight(
     should_stop: Callable[[], bool] | None = None,
     link: FlightComputerLink | None = None,
     sensor_config: SensorConfig | None = None,
+    stop_poll_s: float = STOP_POLL_S,
 ) -> RunResult:
-    """Fly `spec` to impact or timeout and return its recorded time series and events."""
+    """Fly `spec` to impact or timeout and return its recorded time series and events.
+
+    `link` (default: the built-in flight computer) and the plant are closed whatever happens, so a raising
+    run never leaks a HIL socket. `should_stop` is polled every `stop_poll_s` of wall time.
+    """
     wall0 = time.perf_counter()
+    fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=spec.execution.fc_rate_hz)
+    try:
+        plant = Plant(aircraft=spec.aircraft, mission=spec.mission, fdm_rate_hz=spec.execution.fdm_rate_hz)
+        try:
+            return _fly(spec, plant, fc, on_frame, frame_rate_hz, should_stop, stop_poll_s, sensor_config, wall0)
+        finally:
+            plant.close()
+    finally:
+        fc.close()
+
+
+def _fly(
+    spec: RunSpec,
+    plant: Plant,
+    fc: FlightComputerLink,
+    on_frame: FrameCallback | None,
+    frame_rate_hz: float,
+    should_stop: Callable[[], bool] | None,
+    stop_poll_s: float,
+    sensor_config: SensorConfig | None,
+    wall0: float,
+) -> RunResult:
+    """The loop of `run_flight` on an opened plant and flight-computer link."""
     ex = spec.execution
     mission = spec.mission
     fdm_rate = ex.fdm_rate_hz
@@ -49,8 +87,6 @@ def run_flight(
     steps_per_rec = round(fdm_rate / ex.record_rate_hz)
     fc_dt = steps_per_fc / fdm_rate
     n_fc_ticks = int(mission.max_duration_s / fc_dt) + 1
-
-    plant = Plant(aircraft=spec.aircraft, mission=mission, fdm_rate_hz=fdm_rate)
     truth = plant.truth
     # one injector for sensor and servo faults: one schedule, one set of events
     injector = FaultInjector(faults=spec.faults, seed=spec.seed, fc_rate_hz=ex.fc_rate_hz)
@@ -63,7 +99,6 @@ def run_flight(
         lon0_deg=mission.launch_lon_deg,
         injector=injector,
     )
-    fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=ex.fc_rate_hz)
     sensor, gps, cmd = SensorPacket(), GpsPacket(), ActuatorCommand()
 
     n_rows = int(mission.max_duration_s * ex.record_rate_hz) + 2
@@ -139,9 +174,10 @@ def run_flight(
         )
         row += 1
 
-    end_reason = "timeout"
+    end_reason = EndReason.timeout
     t = 0.0
     step = 0
+    next_poll_s = time.monotonic()
     plant.read_truth(t)
     fc.initialize(truth=truth)
     for tick in range(n_fc_ticks):
@@ -149,16 +185,18 @@ def run_flight(
         if tick:
             plant.read_truth(t)
         if truth.alt_agl_m <= IMPACT_AGL_M and t > 1.0:
-            end_reason = "impact"
+            end_reason = EndReason.impact
             break
-        if should_stop is not None and tick % 25 == 0 and should_stop():
-            end_reason = "cancelled"
-            break
+        if should_stop is not None and time.monotonic() >= next_poll_s:
+            next_poll_s = time.monotonic() + stop_poll_s
+            if should_stop():
+                end_reason = EndReason.cancelled
+                break
         injector.update(t_s=t)
         suite.sample(truth, sensor, gps)
         sensor.time_s = t
         if not fc.step(sensor, gps, cmd):
-            end_reason = "link_lost"
+            end_reason = EndReason.link_lost
             break
         phase = fc.phase
         if phase is not last_phase:
@@ -199,7 +237,7 @@ def run_flight(
     events.extend(fc.events)
     events.extend(injector.events)
     events.sort(key=lambda e: e.t_s)
-    events.append(Event(t_s=round(t, 6), kind="end", name=end_reason, reason=_END_TEXT[end_reason]))
+    events.append(Event(t_s=round(t, 6), kind=EventKind.end, name=end_reason.value, reason=END_TEXT[end_reason]))
     data = buf[:row]
     columns = {name: data[:, i].copy() for i, name in enumerate(COLUMNS)}
     result = RunResult(
@@ -213,54 +251,41 @@ def run_flight(
     if pacer is not None:
         result.extra.update(pacer.stats())
         result.extra["overrun_flag"] = 1.0 if pacer.overruns else 0.0  # a run with overruns is flagged
-    plant.close()
-    fc.close()
     return result
-
-
-_END_TEXT = {
-    "impact": "aircraft reached the ground",
-    "timeout": "mission time limit reached",
-    "cancelled": "run cancelled",
-    "link_lost": "flight-computer link lost",
-}
 
 
 def _frame(
     run_id: str,
     t: float,
     fc: FlightComputerLink,
-    truth: Any,
+    truth: Truth,
     positions: list[float],
     gps: GpsPacket,
     injector: FaultInjector,
-) -> dict[str, Any]:
-    return {
-        "run_id": run_id,
-        "t_s": t,
-        "phase": fc.phase.value,
-        "mode": fc.mode.value,
-        "lat_deg": truth.lat_deg,
-        "lon_deg": truth.lon_deg,
-        "north_m": truth.north_m,
-        "east_m": truth.east_m,
-        "alt_m": truth.alt_msl_m,
-        "alt_agl_m": truth.alt_agl_m,
-        "roll_rad": truth.roll_rad,
-        "pitch_rad": truth.pitch_rad,
-        "yaw_rad": truth.yaw_rad,
-        "p_radps": truth.p_radps,
-        "q_radps": truth.q_radps,
-        "r_radps": truth.r_radps,
-        "airspeed_mps": truth.airspeed_mps,
-        "groundspeed_mps": math.hypot(truth.vn_mps, truth.ve_mps),
-        "climb_rate_mps": -truth.vd_mps,
-        "throttle_norm": positions[4],
-        "servo_pos_rad": {SERVO_NAMES[i][:-4]: positions[i] for i in range(4)},
-        "gps_satellites": gps.satellites_visible,
-        "gps_fix_type": gps.fix_type,
-        "active_faults": sorted(injector.active_fault_ids),
-    }
-
-
-__all__ = ["MODE_NAMES", "PHASE_NAMES", "run_flight"]
+) -> TelemetryFrame:
+    return TelemetryFrame(
+        run_id=run_id,
+        t_s=t,
+        phase=fc.phase,
+        mode=fc.mode,
+        lat_deg=truth.lat_deg,
+        lon_deg=truth.lon_deg,
+        north_m=truth.north_m,
+        east_m=truth.east_m,
+        alt_m=truth.alt_msl_m,
+        alt_agl_m=truth.alt_agl_m,
+        roll_rad=truth.roll_rad,
+        pitch_rad=truth.pitch_rad,
+        yaw_rad=truth.yaw_rad,
+        p_radps=truth.p_radps,
+        q_radps=truth.q_radps,
+        r_radps=truth.r_radps,
+        airspeed_mps=truth.airspeed_mps,
+        groundspeed_mps=math.hypot(truth.vn_mps, truth.ve_mps),
+        climb_rate_mps=-truth.vd_mps,
+        throttle_norm=positions[4],
+        servo_pos_rad={SERVO_NAMES[i][:-4]: positions[i] for i in range(4)},
+        gps_satellites=gps.satellites_visible,
+        gps_fix_type=gps.fix_type,
+        active_faults=sorted(injector.active_fault_ids),
+    )

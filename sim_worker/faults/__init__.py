@@ -1,4 +1,4 @@
-"""Faults as data (SPEC §4-§6): the catalog and the injector that applies y_s = k y + d, u_m = k u_c + d."""
+"""Faults as data (docs/domain.md §4-§6): the catalog and the injector that applies y_s = k y + d, u_m = k u_c + d."""
 
 from sim_worker.faults.catalog import (
     CATALOG,

@@ -1,8 +1,9 @@
-"""The fault catalog (SPEC §4-§6): every fault mode as data, and the validation of a `FaultSpec` against it.
+"""The fault catalog (docs/domain.md §4-§6): every fault mode as data, and the validation of a `FaultSpec`.
 
 Sensor faults: y_s(t) = k(t) * y(t) + d(t); servo faults: u_m(t) = k(t) * u_c(t) + d(t), per channel/axis.
-Magnitudes are given in the units an operator thinks in (deg, deg/s, m/s, m, gauss); the injector converts
-them to SI. `docs/faults.md` is the human-readable version of this table.
+Magnitudes are given in the units an operator thinks in (`ParamUnit`: deg, deg/s, m/s, m, gauss); the
+effects convert them to SI. Each entry carries its effect builder (`sim_worker.faults.effects`): the
+injector never branches on a fault id. `docs/faults.md` is the human-readable version of this table.
 """
 
 from __future__ import annotations
@@ -13,13 +14,23 @@ from typing import Any, Literal
 
 import numpy as np
 
+from sim_worker.faults import effects as fx
+from sim_worker.faults.effects import EffectBuilder
 from sim_worker.faults.errors import FaultSpecError
 from sim_worker.specs.common import SERVO_CHANNELS, SURFACE_CHANNELS
-from sim_worker.specs.faults import FaultSpec, ParamValue, ResolvedFault, UniformRange
+from sim_worker.specs.faults import (
+    FaultChannels,
+    FaultInfo,
+    FaultParamInfo,
+    FaultSpec,
+    ParamUnit,
+    ParamValue,
+    ResolvedFault,
+    UniformRange,
+)
 
 IMU_AXES: tuple[str, ...] = ("x", "y", "z")
 IMU_SIGNALS: tuple[str, ...] = ("attitude", "rate", "accel", "all")
-IMU_UNIT = "deg | deg/s | m/s² (by signal)"
 SERVO_NAMES: tuple[str, ...] = tuple(c.value for c in SERVO_CHANNELS)
 SURFACE_NAMES: tuple[str, ...] = tuple(c.value for c in SURFACE_CHANNELS)
 
@@ -29,7 +40,7 @@ class ParamDef:
     """One parameter of a fault mode: name, unit, default and range (or choices)."""
 
     name: str
-    unit: str
+    unit: ParamUnit
     default: ParamValue
     min: float | None = None
     max: float | None = None
@@ -37,18 +48,18 @@ class ParamDef:
     choices: tuple[str, ...] | None = None
     integer: bool = False
 
-    def as_json(self) -> dict[str, Any]:
-        """JSON form for `uavsim faults --json`."""
-        return {
-            "name": self.name,
-            "unit": self.unit,
-            "default": self.default,
-            "min": self.min,
-            "max": self.max,
-            "choices": list(self.choices) if self.choices is not None else None,
-            "type": "choice" if self.choices is not None else ("int" if self.integer else "float"),
-            "description": self.description,
-        }
+    def info(self) -> FaultParamInfo:
+        """The published form (`uavsim faults --json`, the API)."""
+        return FaultParamInfo(
+            name=self.name,
+            unit=self.unit,
+            default=self.default,
+            min=self.min,
+            max=self.max,
+            choices=list(self.choices) if self.choices is not None else None,
+            type="choice" if self.choices is not None else ("int" if self.integer else "float"),
+            description=self.description,
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,8 +75,10 @@ class CatalogEntry:
     applied: str
     allowed_channels: tuple[str, ...]
     default_channels: tuple[str, ...]
+    build: EffectBuilder = field(repr=False)
     params: tuple[ParamDef, ...] = field(default_factory=tuple)
     default_duration_s: float | None = None
+    window_param: str | None = None  # a parameter that is the fault's window (its duration_s follows it)
 
     def param(self, name: str) -> ParamDef | None:
         """The parameter called `name`, or None."""
@@ -74,26 +87,26 @@ class CatalogEntry:
                 return p
         return None
 
-    def as_json(self) -> dict[str, Any]:
-        """JSON form for `uavsim faults --json`."""
-        return {
-            "id": self.id,
-            "location": self.location,
-            "sensor": self.sensor,
-            "description": self.description,
-            "reference": self.reference,
-            "formula": self.formula,
-            "applied": self.applied,
-            "channels": {"allowed": list(self.allowed_channels), "default": list(self.default_channels)},
-            "params": [p.as_json() for p in self.params],
-            "default_duration_s": self.default_duration_s,
-        }
+    def info(self) -> FaultInfo:
+        """The published form (`uavsim faults --json`, the API)."""
+        return FaultInfo(
+            id=self.id,
+            location=self.location,
+            sensor=self.sensor,
+            description=self.description,
+            reference=self.reference,
+            formula=self.formula,
+            applied=self.applied,
+            channels=FaultChannels(allowed=list(self.allowed_channels), default=list(self.default_channels)),
+            params=[p.info() for p in self.params],
+            default_duration_s=self.default_duration_s,
+        )
 
 
 def _signal(default: str) -> ParamDef:
     return ParamDef(
         "signal",
-        "",
+        ParamUnit.none,
         default,
         choices=IMU_SIGNALS,
         description="IMU output hit: AHRS attitude (deg), gyro rate (deg/s), accelerometer (m/s²), or all",
@@ -101,7 +114,7 @@ def _signal(default: str) -> ParamDef:
 
 
 def _axes(
-    prefix: str, unit: str, defaults: tuple[float, float, float], lo: float, hi: float, what: str
+    prefix: str, unit: ParamUnit, defaults: tuple[float, float, float], lo: float, hi: float, what: str
 ) -> tuple[ParamDef, ...]:
     return tuple(
         ParamDef(f"{prefix}_{ax}", unit, d, lo, hi, f"{what}, {ax} axis")
@@ -128,10 +141,11 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied="GPS output lat/lon after the receiver model, on fixes with fix_type >= 2",
         allowed_channels=("lat", "lon"),
         default_channels=("lat", "lon"),
+        build=fx.gps_spoofing,
         params=(
-            ParamDef("lat_offset_deg", "deg", 0.05, -1.0, 1.0, "latitude shift"),
-            ParamDef("lon_offset_deg", "deg", 0.05, -1.0, 1.0, "longitude shift"),
-            ParamDef("ramp_s", "s", 0.0, 0.0, 600.0, "time to reach the full shift; 0 = sudden jump"),
+            ParamDef("lat_offset_deg", ParamUnit.deg, 0.05, -1.0, 1.0, "latitude shift"),
+            ParamDef("lon_offset_deg", ParamUnit.deg, 0.05, -1.0, 1.0, "longitude shift"),
+            ParamDef("ramp_s", ParamUnit.s, 0.0, 0.0, 600.0, "time to reach the full shift; 0 = sudden jump"),
         ),
     ),
     CatalogEntry(
@@ -144,8 +158,9 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SATS_APPLIED,
         allowed_channels=("satellites",),
         default_channels=("satellites",),
+        build=fx.forced_satellites,
         params=(
-            ParamDef("satellites", "count", 12, 0, 30, "satellites visible while faulted", integer=True),
+            ParamDef("satellites", ParamUnit.quantity, 12, 0, 30, "satellites visible while faulted", integer=True),
         ),
     ),
     CatalogEntry(
@@ -158,7 +173,10 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SATS_APPLIED,
         allowed_channels=("satellites",),
         default_channels=("satellites",),
-        params=(ParamDef("satellites", "count", 7, 0, 30, "satellites visible while faulted", integer=True),),
+        build=fx.forced_satellites,
+        params=(
+            ParamDef("satellites", ParamUnit.quantity, 7, 0, 30, "satellites visible while faulted", integer=True),
+        ),
     ),
     CatalogEntry(
         id="gps.interruption",
@@ -170,6 +188,7 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied="every GPS output after the receiver model; messages still arrive at the GPS rate",
         allowed_channels=("all",),
         default_channels=("all",),
+        build=fx.gps_interruption,
     ),
     # ---------------------------------------------------------------- IMU
     CatalogEntry(
@@ -182,7 +201,8 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_IMU_APPLIED,
         allowed_channels=IMU_AXES,
         default_channels=("x", "z"),
-        params=(*_axes("gain", "1", (1.2, 1.0, 1.3), 0.0, 3.0, "scale factor"), _signal("attitude")),
+        build=fx.imu_multiplicative,
+        params=(*_axes("gain", ParamUnit.ratio, (1.2, 1.0, 1.3), 0.0, 3.0, "scale factor"), _signal("attitude")),
     ),
     CatalogEntry(
         id="imu.bias",
@@ -194,8 +214,9 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_IMU_APPLIED,
         allowed_channels=IMU_AXES,
         default_channels=("x", "z"),
+        build=fx.imu_bias,
         params=(
-            *_axes("bias", IMU_UNIT, (3.0, 0.0, 5.0), -180.0, 180.0, "constant deviation"),
+            *_axes("bias", ParamUnit.by_imu_signal, (3.0, 0.0, 5.0), -180.0, 180.0, "constant deviation"),
             _signal("attitude"),
         ),
     ),
@@ -209,8 +230,9 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_IMU_APPLIED,
         allowed_channels=IMU_AXES,
         default_channels=("x", "z"),
+        build=fx.imu_drift,
         params=(
-            *_axes("rate", IMU_UNIT + " per s", (0.25, 0.0, 0.25), -50.0, 50.0, "drift rate"),
+            *_axes("rate", ParamUnit.by_imu_signal_per_s, (0.25, 0.0, 0.25), -50.0, 50.0, "drift rate"),
             _signal("attitude"),
         ),
         default_duration_s=40.0,
@@ -225,9 +247,11 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_IMU_APPLIED,
         allowed_channels=IMU_AXES,
         default_channels=IMU_AXES,
+        build=fx.imu_transient,
+        window_param="width_s",
         params=(
-            *_axes("amplitude", IMU_UNIT, (10.0, 10.0, 10.0), -180.0, 180.0, "spike height"),
-            ParamDef("width_s", "s", 0.1, 0.001, 10.0, "spike width (the fault window)"),
+            *_axes("amplitude", ParamUnit.by_imu_signal, (10.0, 10.0, 10.0), -180.0, 180.0, "spike height"),
+            ParamDef("width_s", ParamUnit.s, 0.1, 0.001, 10.0, "spike width (the fault window)"),
             _signal("attitude"),
         ),
     ),
@@ -241,6 +265,7 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_IMU_APPLIED + "; fields_updated bits stay set (the link delivers zeros)",
         allowed_channels=IMU_AXES,
         default_channels=IMU_AXES,
+        build=fx.imu_disconnection,
         params=(_signal("all"),),
     ),
     # ---------------------------------------------------------------- air data, mag
@@ -254,7 +279,8 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied="pitot differential pressure after the sensor model (consistent with the IAS the FC derives)",
         allowed_channels=("airspeed",),
         default_channels=("airspeed",),
-        params=(ParamDef("bias_mps", "m/s", 3.0, -30.0, 30.0, "deviation on indicated airspeed"),),
+        build=fx.airspeed_bias,
+        params=(ParamDef("bias_mps", ParamUnit.mps, 3.0, -30.0, 30.0, "deviation on indicated airspeed"),),
     ),
     CatalogEntry(
         id="baro.bias",
@@ -266,7 +292,8 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied="barometer pressure altitude and absolute pressure after the sensor model",
         allowed_channels=("altitude",),
         default_channels=("altitude",),
-        params=(ParamDef("bias_m", "m", 20.0, -1000.0, 1000.0, "deviation on pressure altitude"),),
+        build=fx.baro_bias,
+        params=(ParamDef("bias_m", ParamUnit.m, 20.0, -1000.0, 1000.0, "deviation on pressure altitude"),),
     ),
     CatalogEntry(
         id="mag.bias",
@@ -278,7 +305,8 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied="magnetometer body-axis outputs after the sensor model",
         allowed_channels=IMU_AXES,
         default_channels=IMU_AXES,
-        params=_axes("bias", "gauss", (0.1, 0.1, 0.0), -2.0, 2.0, "constant deviation"),
+        build=fx.mag_bias,
+        params=_axes("bias", ParamUnit.gauss, (0.1, 0.1, 0.0), -2.0, 2.0, "constant deviation"),
     ),
     # ---------------------------------------------------------------- servos
     CatalogEntry(
@@ -291,9 +319,10 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SERVO_APPLIED,
         allowed_channels=SERVO_NAMES,
         default_channels=SURFACE_NAMES,
+        build=fx.servo_bias,
         params=(
-            ParamDef("bias_deg", "deg", -2.0, -30.0, 30.0, "deviation of a surface"),
-            ParamDef("throttle_bias", "1", -0.1, -1.0, 1.0, "deviation of the throttle (fraction of full)"),
+            ParamDef("bias_deg", ParamUnit.deg, -2.0, -30.0, 30.0, "deviation of a surface"),
+            ParamDef("throttle_bias", ParamUnit.ratio, -0.1, -1.0, 1.0, "deviation of the throttle (fraction of full)"),
         ),
     ),
     CatalogEntry(
@@ -306,6 +335,7 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SERVO_APPLIED,
         allowed_channels=SERVO_NAMES,
         default_channels=SURFACE_NAMES,
+        build=fx.servo_stuck,
     ),
     CatalogEntry(
         id="servo.loose",
@@ -317,9 +347,10 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SERVO_APPLIED + "; on throttle only the gain acts",
         allowed_channels=SERVO_NAMES,
         default_channels=SURFACE_NAMES,
+        build=fx.servo_loose,
         params=(
-            ParamDef("gain", "1", 0.9, 0.0, 1.0, "transmission gain"),
-            ParamDef("play_deg", "deg", 1.0, 0.0, 20.0, "total free play (dead band width)"),
+            ParamDef("gain", ParamUnit.ratio, 0.9, 0.0, 1.0, "transmission gain"),
+            ParamDef("play_deg", ParamUnit.deg, 1.0, 0.0, 20.0, "total free play (dead band width)"),
         ),
     ),
     CatalogEntry(
@@ -332,7 +363,8 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SERVO_APPLIED,
         allowed_channels=SERVO_NAMES,
         default_channels=SURFACE_NAMES,
-        params=(ParamDef("gain", "1", 0.8, 0.0, 1.0, "transmission gain"),),
+        build=fx.servo_damage,
+        params=(ParamDef("gain", ParamUnit.ratio, 0.8, 0.0, 1.0, "transmission gain"),),
     ),
     CatalogEntry(
         id="servo.jitter",
@@ -345,11 +377,12 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
         applied=_SERVO_APPLIED,
         allowed_channels=SERVO_NAMES,
         default_channels=SURFACE_NAMES,
+        build=fx.servo_jitter,
         params=(
-            ParamDef("amplitude_deg", "deg", 3.0, 0.0, 30.0, "peak random deflection of a surface"),
-            ParamDef("throttle_amplitude", "1", 0.1, 0.0, 1.0, "peak random throttle deviation"),
-            ParamDef("burst_s", "s", 0.5, 0.02, 60.0, "length of a burst"),
-            ParamDef("interval_s", "s", 3.0, 0.0, 600.0, "mean quiet time between bursts"),
+            ParamDef("amplitude_deg", ParamUnit.deg, 3.0, 0.0, 30.0, "peak random deflection of a surface"),
+            ParamDef("throttle_amplitude", ParamUnit.ratio, 0.1, 0.0, 1.0, "peak random throttle deviation"),
+            ParamDef("burst_s", ParamUnit.s, 0.5, 0.02, 60.0, "length of a burst"),
+            ParamDef("interval_s", ParamUnit.s, 3.0, 0.0, 600.0, "mean quiet time between bursts"),
         ),
     ),
 )
@@ -357,9 +390,14 @@ _ENTRIES: tuple[CatalogEntry, ...] = (
 CATALOG: dict[str, CatalogEntry] = {e.id: e for e in _ENTRIES}
 
 
+def catalog_info() -> list[FaultInfo]:
+    """The catalog as published: the API's `GET /faults`."""
+    return [e.info() for e in _ENTRIES]
+
+
 def catalog_json() -> list[dict[str, Any]]:
     """The catalog as printed by `uavsim faults --json`."""
-    return [e.as_json() for e in _ENTRIES]
+    return [e.model_dump(mode="json") for e in catalog_info()]
 
 
 def allowed_channels(fault_id: str) -> tuple[str, ...]:
@@ -431,10 +469,12 @@ def resolve_fault(
             offset = float(onset.offset_s)
 
     duration = spec.duration_s if spec.duration_s is not None else entry.default_duration_s
-    if entry.id == "imu.transient":
-        width = float(params["width_s"])
+    if entry.window_param is not None:
+        width = float(params[entry.window_param])
         if spec.duration_s is not None and spec.duration_s != width:
-            raise FaultSpecError(f"{path}.duration_s", "the window of imu.transient is its width_s parameter")
+            raise FaultSpecError(
+                f"{path}.duration_s", f"the window of {entry.id} is its {entry.window_param} parameter"
+            )
         duration = width
     return ResolvedFault(
         id=entry.id,

@@ -14,7 +14,7 @@ from sim_worker.fcc.navigation import Navigator
 from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.specs.common import FlightMode, Phase
 from sim_worker.specs.mission import MissionSpec
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import Event, EventKind
 from sim_worker.units import DEG_TO_RAD, G0_MPS2, HPA_TO_PA, ISA_RHO0_KGPM3, isa_density_kgpm3, wrap_pi
 
 
@@ -99,9 +99,9 @@ class FlightComputer:
         self.nav.initialize(north_m=0.0, east_m=0.0, alt_agl_m=alt_agl_m, vn_mps=vn_mps, ve_mps=ve_mps, vd_mps=vd_mps)
         self.pitch_pi.reset()
         self._phase_since_s = t_s
-        self._event(t_s, "phase", self.phase.value, "launch")
+        self._event(t_s, EventKind.phase, self.phase.value, "launch")
 
-    def _event(self, t_s: float, kind: str, name: str, reason: str = "") -> None:
+    def _event(self, t_s: float, kind: EventKind, name: str, reason: str = "") -> None:
         self.events.append(Event(t_s=round(t_s, 6), kind=kind, name=name, reason=reason))
 
     def _set_mode(self, t_s: float) -> None:
@@ -109,7 +109,7 @@ class FlightComputer:
         if new is not self.mode:
             reason = self._mode_reason(new)
             self.mode = new
-            self._event(t_s, "mode", new.value, reason)
+            self._event(t_s, EventKind.mode, new.value, reason)
 
     def _mode_reason(self, new: FlightMode) -> str:
         if new is FlightMode.imu_hold:
@@ -123,7 +123,7 @@ class FlightComputer:
     def _set_phase(self, phase: Phase, t_s: float, reason: str) -> None:
         self.phase = phase
         self._phase_since_s = t_s
-        self._event(t_s, "phase", phase.value, reason)
+        self._event(t_s, EventKind.phase, phase.value, reason)
 
     # ------------------------------------------------------------------ the tick
     def step(self, s: SensorPacket, g: GpsPacket, cmd: ActuatorCommand) -> None:
@@ -140,7 +140,7 @@ class FlightComputer:
                 self._held = self._last_surfaces
             if not self._imu_bad and self._imu_bad_timer.update(condition=True, t_s=t):
                 self._imu_bad = True
-                self._event(t, "detection", "imu_invalid", imu_reason)
+                self._event(t, EventKind.detection, "imu_invalid", imu_reason)
         else:
             if self._imu_bad_timer.since_s is not None:
                 self._imu_bad_timer.update(condition=False, t_s=t)
@@ -148,7 +148,7 @@ class FlightComputer:
                 if self._imu_ok_timer.update(condition=True, t_s=t):
                     self._imu_bad = False
                     self._imu_suspect = False
-                    self._event(t, "detection", "imu_valid", "IMU plausible again")
+                    self._event(t, EventKind.detection, "imu_valid", "IMU plausible again")
             else:
                 self._imu_suspect = False
         imu_usable = not (self._imu_bad or self._imu_suspect)
@@ -190,7 +190,7 @@ class FlightComputer:
         if self.gps_valid and self._gps_bad_timer.since_s is not None:
             if t - self._gps_bad_timer.since_s >= cfg.gps_confirm_s - 1e-9:
                 self.gps_valid = False
-                self._event(t, "detection", "gps_invalid", self._gps_reason)
+                self._event(t, EventKind.detection, "gps_invalid", self._gps_reason)
                 if self._nav_mode is FlightMode.nominal:
                     self._nav_mode = FlightMode.inertial
                     self._inertial_since_s = t
@@ -200,7 +200,7 @@ class FlightComputer:
             and t - self._gps_ok_timer.since_s >= cfg.gps_recover_s - 1e-9
         ):
             self.gps_valid = True
-            self._event(t, "detection", "gps_valid", "GPS plausible again")
+            self._event(t, EventKind.detection, "gps_valid", "GPS plausible again")
             if self._nav_mode is FlightMode.inertial:
                 self._nav_mode = FlightMode.nominal
         if self.gps_valid and g.updated and good_fix:

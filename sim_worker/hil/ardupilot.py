@@ -35,7 +35,7 @@ from sim_worker.hil.tlog import TlogWriter
 from sim_worker.hil.transport import parse_endpoint
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import FlightMode, Phase
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import Event, EventKind
 from sim_worker.specs.run import RunSpec
 from sim_worker.units import HPA_TO_PA, ISA_R, ned_from_geodetic
 
@@ -263,7 +263,7 @@ class ArduPilotJsonLink:
 
     def _lose(self, t_s: float, reason: str) -> bool:
         self.lost_at_s = t_s
-        self.events.append(Event(t_s=round(t_s, 6), kind="link", name="link_lost", reason=reason))
+        self.events.append(Event(t_s=round(t_s, 6), kind=EventKind.link, name="link_lost", reason=reason))
         return False
 
     # ------------------------------------------------------------------ SIM_* parameters over MAVLink
@@ -275,7 +275,8 @@ class ArduPilotJsonLink:
         try:
             tr = connect(self.server.mavlink_endpoint, timeout_s=2.0)
         except OSError as exc:
-            self.events.append(Event(t_s=0.0, kind="link", name="ardupilot_mavlink", reason=f"not connected: {exc}"))
+            reason = f"not connected: {exc}"
+            self.events.append(Event(t_s=0.0, kind=EventKind.link, name="ardupilot_mavlink", reason=reason))
             return
         self._params = _Params(MavStream(tr, p.new_mav(255, 190), tlog=self._tlog))
 

@@ -6,19 +6,28 @@ campaign run by run on one bench (a bench has one flight computer: runs are sequ
 Parquet with its MAVLink `.tlog` beside it, MAVLink out to the ground stations listed.
 """
 
-import json
-import os
 import subprocess
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from sim_worker.campaign.expand import PlannedRun, expand_campaign
+from sim_worker.campaign.output import prepare, relative, run_file, write_summary
+from sim_worker.campaign.report import CampaignReport, summary_of
+from sim_worker.engine.parquet import write_run_parquet
+from sim_worker.engine.result import RunResult
+from sim_worker.engine.run import run_flight
 from sim_worker.hil.channels import ChannelMap
+from sim_worker.hil.mavout import MavlinkOut
 from sim_worker.hil.transport import parse_endpoint
+from sim_worker.pipeline import Fly, RunRecord, Store, run_pipeline
+from sim_worker.specs.campaign import CampaignSpec
+from sim_worker.specs.results import RunSummary
 from sim_worker.specs.run import ExecutionSpec, RunSpec
 
 HIL_EXECUTION = ExecutionSpec(fdm_rate_hz=250.0, fc_rate_hz=250.0, record_rate_hz=50.0, pacing="fast")
@@ -140,86 +149,79 @@ def spawn_virtual_fc(port: int, host: str = "127.0.0.1") -> subprocess.Popen[byt
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
 
 
+def _bench_fly(bench: Bench, pub: MavlinkOut | None, run_id: str, tlog: Path) -> Fly:
+    """How a run flies on the bench: its execution rates, its link (with the tlog), MAVLink out beside it."""
+
+    def fly(spec: RunSpec) -> RunResult:
+        flown = bench.run_spec(spec)
+        if pub is None:
+            return run_flight(flown, link=bench.link(flown, tlog_path=tlog))
+        pub.start_run(run_id)
+        result = run_flight(
+            flown, link=bench.link(flown, tlog_path=tlog), on_frame=lambda f: pub.on_frame(f.model_dump(mode="json"))
+        )
+        pub.text(f"run {run_id} ended: {result.end_reason}")
+        return result
+
+    return fly
+
+
+def _bench_store(out: Path, planned: PlannedRun, baselines: dict[str, RunResult]) -> Store:
+    """Each run's Parquet in the campaign folder; a good baseline is kept in memory for its fault runs."""
+
+    def store(record: RunRecord, result: RunResult | None) -> None:
+        if result is None:
+            return
+        path = run_file(out, planned.id)
+        write_run_parquet(result, path)
+        record.timeseries = relative(out, path)
+        if planned.is_baseline and record.error is None:
+            baselines[planned.id] = result
+
+    return store
+
+
 def run_bench_campaign(
-    campaign: Any,
+    campaign: CampaignSpec,
     bench_spec: BenchSpec,
     *,
     out_dir: str | Path,
     spawn_fcc: bool = False,
     log: Callable[[str], Any] | None = None,
 ) -> dict[str, Any]:
-    """Fly every run of `campaign` on the bench; write runs/<id>.parquet (+ .tlog) and summary.json."""
-    from sim_worker.analysis.assess import assess_run
-    from sim_worker.campaign.expand import expand_campaign
-    from sim_worker.campaign.runner import RUNS_DIR, CampaignReport, write_run_parquet
-    from sim_worker.engine.run import run_flight
-    from sim_worker.hil.mavout import MavlinkOut
-    from sim_worker.specs.common import Outcome
-    from sim_worker.specs.results import Metrics, RunSummary
-
+    """Fly every run of `campaign` on the bench through the run pipeline, baselines first; write
+    runs/<id>.parquet (+ .tlog) and summary.json."""
     say = log or (lambda _m: None)
     out = Path(out_dir)
-    (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     planned = sorted(expand_campaign(campaign), key=lambda r: not r.is_baseline)
+    prepare(out, campaign, planned)
     wall0 = time.perf_counter()
     bench = Bench(bench_spec)
     pub = MavlinkOut(bench_spec.mavlink_out, bind=bench_spec.mavlink_out_bind) if bench_spec.mavlink_out else None
     proc = spawn_virtual_fc(bench.port) if spawn_fcc else None
-    baselines: dict[str, Any] = {}
+    baselines: dict[str, RunResult] = {}
     summaries: list[RunSummary] = []
     bench_runs: list[dict[str, Any]] = []
     try:
         for pr in planned:
-            spec = bench.run_spec(pr.run)
             if proc is not None and proc.poll() is not None:
                 proc = spawn_virtual_fc(bench.port)  # the bench reconnects before its next run
-            t0 = time.perf_counter()
-            tlog = out / RUNS_DIR / f"{pr.id}.tlog"
-            error = None
-            outcome, metrics = Outcome.error, Metrics()
-            events: list[Any] = []
-            extra: dict[str, Any] = {}
-            try:
-                if pub is not None:
-                    pub.start_run(pr.id)
-                res = run_flight(
-                    spec, link=bench.link(spec, tlog_path=tlog), on_frame=pub.on_frame if pub else None
-                )
-                write_run_parquet(res, out / RUNS_DIR / f"{pr.id}.parquet")
-                events = res.events
-                extra = dict(res.extra)
-                if pub is not None:
-                    pub.text(f"run {pr.id} ended: {res.end_reason}")
-                if res.end_reason == "link_lost":
-                    error = f"flight-computer link lost at t={res.end_time_s:.2f} s"
-                else:
-                    if pr.is_baseline:
-                        baselines[pr.id] = res
-                    base = baselines.get(pr.baseline_id) if pr.baseline_id else None
-                    outcome, metrics = assess_run(run=res, baseline=base, mission=spec.mission)
-            except Exception as exc:
-                error = f"{type(exc).__name__}: {exc}"
-            wall = time.perf_counter() - t0
-            summaries.append(
-                RunSummary(
-                    id=pr.id,
-                    fault=pr.fault,
-                    phase=pr.phase,
-                    seed=pr.run.seed,
-                    repetition=pr.repetition,
-                    baseline_id=pr.baseline_id,
-                    outcome=outcome,
-                    metrics=metrics,
-                    events=events,
-                    error=error,
-                    wall_time_s=wall,
-                    timeseries=f"{RUNS_DIR}/{pr.id}.parquet" if error is None else None,
-                )
+            tlog = run_file(out, pr.id, ".tlog")
+            bid = pr.baseline_id
+            record = run_pipeline(
+                pr.run,
+                fly=_bench_fly(bench, pub, pr.id, tlog),
+                baseline=partial(baselines.get, bid) if bid is not None else None,
+                store=_bench_store(out, pr, baselines),
             )
-            row = {"id": pr.id, "wall_time_s": wall, "tlog": f"{RUNS_DIR}/{tlog.name}", **extra}
-            row["overrun_flag"] = bool(extra.get("overruns", 0.0))
+            summary = summary_of(pr, record)
+            summaries.append(summary)
+            row: dict[str, Any] = {"id": pr.id, "wall_time_s": record.wall_time_s, "tlog": relative(out, tlog)}
+            row.update(record.extra)
+            row["overrun_flag"] = bool(record.extra.get("overruns", 0.0))
             bench_runs.append(row)
-            say(f"{pr.id}: {outcome.value}{' (' + error + ')' if error else ''} in {wall:.1f} s")
+            error = f" ({record.error})" if record.error else ""
+            say(f"{pr.id}: {summary.outcome.value}{error} in {record.wall_time_s:.1f} s")
     finally:
         if proc is not None and proc.poll() is None:
             proc.terminate()
@@ -230,8 +232,5 @@ def run_bench_campaign(
     report = CampaignReport(spec=campaign, runs=summaries, out_dir=out, wall_time_s=time.perf_counter() - wall0)
     doc = report.to_json()
     doc["bench"] = {"spec": bench_spec.model_dump(mode="json"), "runs": bench_runs}
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(doc, indent=2, default=str))
-    os.replace(tmp, out / "summary.json")
+    write_summary(out, doc)
     return doc
-

@@ -29,7 +29,7 @@ from sim_worker.hil.transport import Endpoint, LinkClosed, Listener, MavStream
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import FlightMode, Phase
 from sim_worker.specs.mission import MissionSpec
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import Event, EventKind
 from sim_worker.specs.run import RunSpec
 from sim_worker.units import DEG_TO_RAD
 
@@ -247,9 +247,8 @@ class Px4SimLink:
 
     def _lose(self, t_s: float, reason: str) -> bool:
         self.lost_at_s = t_s
-        self.events.append(
-            Event(t_s=round(t_s, 6), kind="link", name="link_lost", reason=reason, data={"wall_time": time.time()})
-        )
+        data = {"wall_time": time.time()}
+        self.events.append(Event(t_s=round(t_s, 6), kind=EventKind.link, name="link_lost", reason=reason, data=data))
         self.server.listener.drop_peer()
         return False
 
@@ -279,13 +278,14 @@ class Px4SimLink:
         obj = p.parse_private(text)
         if obj is None:
             t = self._truth.t_s if self._truth is not None else 0.0
-            self.events.append(Event(t_s=round(t, 6), kind="fc_text", name="statustext", reason=text))
+            self.events.append(Event(t_s=round(t, 6), kind=EventKind.fc_text, name="statustext", reason=text))
             return
         if obj.get("type") != "event":
             return
+        kinds = {k.value: k for k in EventKind}
         ev = Event(
             t_s=float(obj.get("t_s", 0.0)),
-            kind=str(obj.get("kind", "")),
+            kind=kinds.get(str(obj.get("kind", "")), EventKind.fc_text),
             name=str(obj.get("name", "")),
             reason=str(obj.get("reason", "")),
         )

@@ -1,9 +1,11 @@
-"""Fault specification: what to break, how, when and for how long (SPEC §4-§6).
+"""Fault specification: what to break, how, when and for how long (docs/domain.md §4-§6).
 
 A `FaultSpec` is data only; `sim_worker.faults.catalog` validates it against the catalog entry it names
-(parameters, units, ranges, allowed channels) and `sim_worker.faults.injector` turns it into k(t), d(t).
+(parameters, units, ranges, allowed channels) and the entry's effect builder (`sim_worker.faults.effects`)
+turns it into k(t), d(t).
 """
 
+from enum import StrEnum
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -71,3 +73,53 @@ class ResolvedFault(BaseModel):
     onset_phase: Phase | None = None
     onset_offset_s: float = 0.0
     duration_s: float | None = None
+
+
+class ParamUnit(StrEnum):
+    """The units a fault parameter may be given in (what an operator thinks in; the injector converts)."""
+
+    none = ""  # a choice among names
+    ratio = "1"  # a gain or a fraction
+    quantity = "count"  # how many (e.g. satellites)
+    s = "s"
+    deg = "deg"
+    m = "m"
+    mps = "m/s"
+    gauss = "gauss"
+    by_imu_signal = "deg | deg/s | m/s² (by signal)"  # attitude in deg, rate in deg/s, acceleration in m/s²
+    by_imu_signal_per_s = "deg | deg/s | m/s² (by signal) per s"
+
+
+class FaultParamInfo(BaseModel):
+    """One parameter of a catalog entry, as published (`uavsim faults --json`, `GET /api/v1/faults`)."""
+
+    name: str
+    unit: ParamUnit
+    default: ParamValue
+    min: float | None
+    max: float | None
+    choices: list[str] | None
+    type: Literal["choice", "int", "float"]
+    description: str
+
+
+class FaultChannels(BaseModel):
+    """The channels/axes a fault may hit, and those it hits by default."""
+
+    allowed: list[str]
+    default: list[str]
+
+
+class FaultInfo(BaseModel):
+    """A catalog entry, as published: where it acts, its k(t), d(t), its channels and parameters."""
+
+    id: str
+    location: Literal["sensor", "servo"]
+    sensor: str | None
+    description: str
+    reference: str = Field(description="the reference injection (the defaults)")
+    formula: str
+    applied: str = Field(description="where in the signal path it acts")
+    channels: FaultChannels
+    params: list[FaultParamInfo]
+    default_duration_s: float | None

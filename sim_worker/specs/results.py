@@ -1,10 +1,40 @@
 """What a run produces besides its time series: events, metrics, outcome."""
 
-from typing import Any
+from enum import StrEnum
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from sim_worker.specs.common import Outcome
+
+
+class EndReason(StrEnum):
+    """Why a flight ended."""
+
+    impact = "impact"  # the aircraft reached the ground
+    timeout = "timeout"  # the mission's time limit
+    cancelled = "cancelled"  # the run was cancelled while flying
+    link_lost = "link_lost"  # an external flight computer went silent (hardware in the loop)
+
+
+class EventKind(StrEnum):
+    """What an event records. The first group comes from the flight, the last from the platform."""
+
+    phase = "phase"  # a new mission phase (name: the phase)
+    fault_onset = "fault_onset"  # a fault became active (name: the fault id)
+    fault_end = "fault_end"  # a fault window ended
+    mode = "mode"  # a flight-computer mode change (name: the new mode)
+    detection = "detection"  # a monitor judged a sensor invalid or valid again (name: e.g. imu_invalid)
+    link = "link"  # the external flight computer's link (name: e.g. link_lost)
+    fc_text = "fc_text"  # a text the external flight computer sent (STATUSTEXT)
+    end = "end"  # the end of the flight (name: the end reason)
+    retry = "retry"  # platform: the run was queued again (its worker was lost)
+    cancel = "cancel"  # platform: the run was cancelled
+    error = "error"  # platform: the run was failed by the platform (name: failed)
+
+
+# Events the platform adds around a flight; a stored run's flight events are the others.
+PLATFORM_EVENT_KINDS: frozenset[EventKind] = frozenset({EventKind.retry, EventKind.cancel, EventKind.error})
 
 
 class Event(BaseModel):
@@ -12,14 +42,14 @@ class Event(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     t_s: float
-    kind: str  # phase | fault_onset | fault_end | mode | detection | end
+    kind: EventKind
     name: str  # new phase / fault id / new mode / end reason
     reason: str = ""
     data: dict[str, Any] = Field(default_factory=dict)
 
 
 class Metrics(BaseModel):
-    """Figures behind an outcome (SPEC §8). Distances in m, angles in rad, times in s."""
+    """Figures behind an outcome (docs/domain.md §8). Distances in m, angles in rad, times in s."""
 
     model_config = ConfigDict(extra="forbid")
     miss_distance_m: float | None = None
@@ -36,7 +66,13 @@ class Metrics(BaseModel):
     max_abs_pitch_rad: float = 0.0
     detection_time_s: float | None = None
     mode_changes: int = 0
-    end_reason: str = ""
+    end_reason: EndReason | Literal[""] = ""  # "" for a run that was never assessed
+
+
+class RunAnalysis(BaseModel):
+    """What the pipeline's analysis step found in one run beyond its outcome class (`sim_worker.pipeline.analyse`)."""
+
+    model_config = ConfigDict(extra="forbid")
 
 
 class RunSummary(BaseModel):

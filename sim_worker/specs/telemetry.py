@@ -1,16 +1,22 @@
-"""The live telemetry frame a running run streams (to the backend, the UI, MAVLink out)."""
+"""The live telemetry frame a running run streams (to the backend, the UI, MAVLink out): `TelemetryFrame`."""
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from sim_worker.specs.common import FlightMode, Phase
+
 
 class TelemetryFrame(BaseModel):
-    """One decimated snapshot of a running run. SI units, NED frame, body FRD attitude."""
+    """One decimated snapshot of a running run (true state). SI units, NED frame, body FRD attitude.
+
+    `sim_worker.engine.run.run_flight` builds one every `1 / frame_rate_hz` and hands it to `on_frame`; the backend
+    streams it (with the run's database id) to the browser, MAVLink out turns it into messages.
+    """
 
     model_config = ConfigDict(extra="forbid")
-    run_id: str
+    run_id: str = Field(description="the run spec's id")
     t_s: float
-    phase: str
-    mode: str
+    phase: Phase
+    mode: FlightMode
     lat_deg: float
     lon_deg: float
     north_m: float
@@ -27,10 +33,7 @@ class TelemetryFrame(BaseModel):
     groundspeed_mps: float
     climb_rate_mps: float
     throttle_norm: float
-    servo_pos_rad: dict[str, float] = Field(default_factory=dict)
+    servo_pos_rad: dict[str, float] = Field(default_factory=dict, description="surface servos' actual positions")
     gps_satellites: int = 0
     gps_fix_type: int = 0
-    active_faults: list[str] = Field(default_factory=list)
-
-
-TELEMETRY_FIELDS: tuple[str, ...] = tuple(TelemetryFrame.model_fields)
+    active_faults: list[str] = Field(default_factory=list, description="ids of the faults active now")

@@ -49,7 +49,7 @@ class Dispatched:
 @pytest.fixture
 def dispatched() -> Iterator[Dispatched]:
     """Capture dispatch/revoke."""
-    from backend.worker import dispatch
+    from backend.taskqueue import dispatch
 
     d = Dispatched()
     dispatch.set_dispatcher(d.sent.append, d.revoked.extend)

@@ -13,6 +13,10 @@ from scipy.io import loadmat
 from backend.core.db import session_scope
 from backend.runs import service as run_service
 from backend.runs.models import Run
+from sim_worker.engine.result import RunResult
+from sim_worker.specs.common import Outcome
+from sim_worker.specs.results import EndReason, Event, EventKind, Metrics
+from sim_worker.specs.run import RunSpec
 
 
 def _create(client: Any, headers: dict[str, str], spec: dict[str, Any] | None = None, **params: Any) -> dict:
@@ -25,21 +29,19 @@ def _store_fake(run_id: int, outcome: str = "degraded") -> None:
     with session_scope() as s:
         run = s.get(Run, run_id)
         assert run is not None
-        run_service.store_result(
-            session=s,
-            run=run,
+        events = [
+            Event(t_s=1.0, kind=EventKind.phase, name="climb"),
+            Event(t_s=9.0, kind=EventKind.mode, name="inertial"),
+        ]
+        result = RunResult(
+            spec=RunSpec.model_validate(run.spec),
             columns=fake_columns(),
-            events=[
-                {"t_s": 1.0, "kind": "phase", "name": "climb"},
-                {"t_s": 9.0, "kind": "mode", "name": "inertial"},
-            ],
+            end_reason=EndReason.impact,
+            events=events,
         )
-        run_service.set_assessment(
-            session=s,
-            run=run,
-            outcome=outcome,
-            metrics={"miss_distance_m": 12.5, "impact": True, "mode_changes": 1},
-        )
+        run_service.store_result(session=s, run=run, result=result)
+        metrics = Metrics(miss_distance_m=12.5, impact=True, mode_changes=1)
+        run_service.set_assessment(run=run, outcome=Outcome(outcome), metrics=metrics)
         run.status = "completed"
 
 

@@ -6,6 +6,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from backend.worker.celery_app import celery_app  # noqa: E402  (after the path set-up)
+from backend.taskqueue.celery_app import celery_app  # noqa: E402  (after the path set-up)
 
 celery_app.worker_main(sys.argv[1:])

@@ -2,7 +2,8 @@
 
 The worker runs Celery's solo pool (one process, concurrency 1), so the bench's listener, the task and the
 heartbeat thread share one process: runs fly through the bench's `FlightComputerLink` (`Bench.link`) on the
-same task code path as software runs, and the heartbeat reports the link state.
+same run pipeline as software runs (`BenchHost.fly` is their `fly` step), and the heartbeat reports the
+link state.
 
 Link state: `connected` (a flight computer is attached), `listening` (waiting for one; before the first run
 a TCP peer is accepted when the run starts), `lost` (the last run lost its flight computer and none has
@@ -17,10 +18,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from backend.core.config import get_settings
 from sim_worker.engine.result import RunResult
+from sim_worker.engine.run import run_flight
 from sim_worker.hil.bench import Bench, BenchSpec, load_bench, spawn_virtual_fc
+from sim_worker.hil.mavout import MavlinkOut
 from sim_worker.hil.transport import parse_endpoint
+from sim_worker.specs.results import EndReason
 from sim_worker.specs.run import RunSpec
+from sim_worker.specs.telemetry import TelemetryFrame
 
 log = logging.getLogger("uavsim.worker")
 
@@ -29,8 +35,6 @@ class BenchHost:
     """A worker's bench: the listener, MAVLink out, the optional spawned `uavsim fcc`, the link state."""
 
     def __init__(self, spec: BenchSpec, *, spawn_fcc: bool = False) -> None:
-        from sim_worker.hil.mavout import MavlinkOut
-
         self.spec = spec
         self.bench = Bench(spec)
         self.pub = MavlinkOut(spec.mavlink_out, bind=spec.mavlink_out_bind) if spec.mavlink_out else None
@@ -79,39 +83,41 @@ class BenchHost:
                 log.warning("bench %s: uavsim fcc exited (%s); restarting it", self.name, self.proc.returncode)
             self.proc = spawn_virtual_fc(self.bench.port)
 
-    def run(
+    def fly(
         self,
         spec: RunSpec,
         *,
         tlog_path: Path,
-        fly: Callable[..., RunResult],
-        on_frame: Callable[[dict[str, Any]], None] | None,
+        on_frame: Callable[[TelemetryFrame], None] | None,
         **kwargs: Any,
-    ) -> tuple[RunSpec, RunResult]:
-        """Fly one run through the bench: its execution settings, its link, MAVLink out beside the live feed."""
+    ) -> RunResult:
+        """Fly one run through the bench: its execution settings, its link, MAVLink out beside the live feed.
+
+        The result's spec is the run as the bench flew it.
+        """
         with self.lock:
             self._ensure_fcc()  # the bench reconnects before its next run
             flown = self.bench.run_spec(spec)
             pub = self.pub
 
-            def frame(f: dict[str, Any]) -> None:
+            def frame(f: TelemetryFrame) -> None:
                 if on_frame is not None:
                     on_frame(f)
                 if pub is not None:
-                    pub.on_frame(f)
+                    pub.on_frame(f.model_dump(mode="json"))
 
             if pub is not None:
                 pub.start_run(spec.id)
             try:
-                result = fly(flown, link=self.bench.link(flown, tlog_path=tlog_path), on_frame=frame, **kwargs)
+                result = run_flight(flown, link=self.bench.link(flown, tlog_path=tlog_path), on_frame=frame, **kwargs)
             except Exception:
                 self.lost = not bool(self.bench.state().get("connected"))
                 raise
-            self.lost = result.end_reason == "link_lost"
+            self.lost = result.end_reason is EndReason.link_lost
             if pub is not None:
                 with contextlib.suppress(OSError):
                     pub.text(f"run {spec.id} ended: {result.end_reason}")
-            return flown, result
+            return result
 
     def close(self) -> None:
         """Stop the spawned flight computer, MAVLink out and the listener."""
@@ -140,8 +146,6 @@ def open_bench(path: str | Path, *, spawn_fcc: bool = False) -> BenchHost:
 def current() -> BenchHost | None:
     """This process's bench, opening it from the settings (`UAVSIM_WORKER_BENCH_FILE`) on first use."""
     if _host is None:
-        from backend.core.config import get_settings
-
         settings = get_settings()
         if settings.WORKER_BENCH_FILE:
             return open_bench(settings.WORKER_BENCH_FILE, spawn_fcc=settings.WORKER_SPAWN_FCC)

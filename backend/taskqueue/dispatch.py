@@ -4,9 +4,11 @@ import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
 
-TASK_NAME = "uavsim.run_flight"
+from celery import Celery
+
+from backend.core.config import get_settings
+from backend.taskqueue.celery_app import TASK_NAME, celery_app, make_celery
 
 
 @dataclass(frozen=True)
@@ -23,16 +25,12 @@ Revoker = Callable[[list[str]], None]
 
 
 @lru_cache(maxsize=4)
-def _sender(broker_url: str) -> Any:
+def _sender(broker_url: str) -> Celery:
     """A Celery app for sending to `broker_url` (the settings may change broker within one process)."""
-    from backend.worker.celery_app import celery_app, make_celery
-
     return celery_app if celery_app.conf.broker_url == broker_url else make_celery()
 
 
-def _current_sender() -> Any:
-    from backend.core.config import get_settings
-
+def _current_sender() -> Celery:
     return _sender(get_settings().broker_url)
 
 

@@ -16,14 +16,17 @@ from celery.signals import worker_process_init, worker_ready, worker_shutdown
 
 from backend.core.config import get_settings
 from backend.core.db import reset_caches, session_scope
+from backend.taskqueue.bench import close_bench, current
+from backend.workers import service as worker_service
 
 log = logging.getLogger("uavsim.worker")
+TASK_NAME = "uavsim.run_flight"
 
 
 def make_celery() -> Celery:
     """Build the Celery app from the settings."""
     settings = get_settings()
-    app = Celery("uavsim", broker=settings.broker_url, include=["backend.worker.tasks"])
+    app = Celery("uavsim", broker=settings.broker_url, include=["backend.taskqueue.tasks"])
     transport: dict[str, Any] = {}
     if settings.broker_url.startswith(("redis://", "rediss://")):
         # a task unacknowledged this long is redelivered: longer than a run may take
@@ -55,14 +58,13 @@ _state: dict[str, str] = {}
 
 
 def _heartbeat_loop(name: str, interval: float) -> None:
-    from backend.worker.bench import current
-    from backend.workers.service import heartbeat
-
     while not _stop.wait(interval):
         try:
             host = current()
             with session_scope() as s:
-                heartbeat(session=s, name=name, link_state=host.link_state() if host is not None else None)
+                worker_service.heartbeat(
+                    session=s, name=name, link_state=host.link_state() if host is not None else None
+                )
         except Exception as exc:
             log.warning("heartbeat failed: %s", exc)
 
@@ -76,17 +78,13 @@ def _fresh_connections(**_: Any) -> None:
 @worker_ready.connect
 def _register(sender: Any = None, **_: Any) -> None:
     """Register the worker and start its heartbeat thread."""
-    from backend.workers.service import register
-
     settings = get_settings()
     name = str(getattr(sender, "hostname", None) or f"worker@{socket.gethostname()}-{os.getpid()}")
     _state["name"] = name
     concurrency = int(getattr(getattr(sender, "controller", None), "concurrency", 1) or 1)
-    from backend.worker.bench import current
-
     host = current()  # a bench worker opens its bench (listener, MAVLink out) here, in its only process
     with session_scope() as s:
-        register(
+        worker_service.register(
             session=s,
             name=name,
             kind="hil" if host is not None else settings.WORKER_KIND,
@@ -105,17 +103,13 @@ def _register(sender: Any = None, **_: Any) -> None:
 @worker_shutdown.connect
 def _unregister(**_: Any) -> None:
     """Mark the worker offline on a clean shutdown."""
-    from backend.workers.service import mark_offline
-
     _stop.set()
-    from backend.worker.bench import close_bench
-
     with contextlib.suppress(Exception):
         close_bench()
     name = _state.get("name")
     if name:
         try:
             with session_scope() as s:
-                mark_offline(session=s, name=name)
+                worker_service.mark_offline(session=s, name=name)
         except Exception:
             pass

@@ -4,8 +4,8 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from backend.worker.celery_app import celery_app
-from backend.worker.dispatch import TASK_NAME
+from backend.taskqueue.celery_app import TASK_NAME, celery_app
+from backend.taskqueue.service import execute_run
 
 
 class RunFlightPayload(BaseModel):
@@ -17,8 +17,6 @@ class RunFlightPayload(BaseModel):
 @celery_app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True)
 def run_flight_task(self: Any, **payload: Any) -> str:
     """Fly one run of a campaign and store its results."""
-    from backend.worker.service import execute_run
-
     try:
         args = RunFlightPayload.model_validate(payload)
     except ValidationError as exc:

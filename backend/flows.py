@@ -1,0 +1,241 @@
+"""Orchestration: the flows that span domains (campaigns, runs, workers) and the task queue.
+
+Domain services (`backend/<domain>/service.py`) read and write their own tables and nothing else; the
+flows here combine them and talk to the task queue. No flow commits: the scope that opened the session
+(the request, the worker's task, the reaper's sweep) owns the transaction, and messages go out only once
+it has committed (`backend.core.db.after_commit`), so a worker never receives a run whose queued state it
+cannot see yet. A sweep that reconciles the queue with the database belongs here too, beside `reap`.
+(The layout follows Netflix Dispatch, whose multi-domain flows live in `flows.py`.)
+"""
+
+import logging
+from dataclasses import dataclass
+from typing import Literal
+
+from sqlalchemy.orm import Session
+
+from backend.auth.models import User
+from backend.campaigns import service as campaign_service
+from backend.campaigns.models import FINAL_CAMPAIGN, Campaign, CampaignStatus
+from backend.core.config import get_settings
+from backend.core.db import after_commit, utcnow
+from backend.core.errors import BadRequest
+from backend.runs import service as run_service
+from backend.runs.models import FINAL_RUN, Run, RunStatus
+from backend.taskqueue import dispatch
+from backend.workers import service as worker_service
+from sim_worker.engine.result import RunResult
+from sim_worker.pipeline import RunRecord
+from sim_worker.specs.campaign import CampaignSpec
+from sim_worker.specs.results import EventKind
+from sim_worker.specs.run import RunSpec
+
+log = logging.getLogger("uavsim.flows")
+
+# ------------------------------------------------------------------------------------------------ campaigns
+
+
+def campaign_queue(*, session: Session, spec: CampaignSpec, queue: str, check_served: bool = True) -> str:
+    """The queue of a campaign: `hil.<bench>` when its spec names a bench (refused when no live worker
+    serves that bench, or when `queue` names another one), else `queue`."""
+    bench = spec.bench
+    if bench is None:
+        return queue
+    if queue not in ("sitl", f"hil.{bench}"):
+        raise BadRequest("bench", f"the spec names bench {bench!r} (queue hil.{bench}) but queue {queue} was asked")
+    if check_served and not worker_service.bench_served(session=session, bench=bench):
+        hint = "start one: uavsim worker --bench BENCH.yaml"
+        raise BadRequest("bench", f"no live worker serves bench {bench!r} ({hint})")
+    return f"hil.{bench}"
+
+
+def create_campaign(
+    *, session: Session, data: object, queue: str, user: User | None, start: bool = False, check_bench: bool = True
+) -> Campaign:
+    """Validate a spec, store it expanded into runs (a draft), and start it if asked."""
+    spec = campaign_service.validate_spec(data=data)
+    queue = campaign_queue(session=session, spec=spec, queue=queue, check_served=check_bench)
+    campaign = campaign_service.create_campaign(session=session, spec=spec, queue=queue, user=user)
+    if start:
+        start_campaign(session=session, campaign=campaign)
+    return campaign
+
+
+def clone_campaign(*, session: Session, campaign: Campaign, user: User | None) -> Campaign:
+    """A new draft campaign from the same spec."""
+    clone = create_campaign(session=session, data=campaign.spec, queue=campaign.queue, user=user, check_bench=False)
+    clone.cloned_from_id = campaign.id
+    return clone
+
+
+def start_campaign(*, session: Session, campaign: Campaign) -> Campaign:
+    """Queue a draft campaign: baselines (and runs without one) now, fault runs once their baseline ends."""
+    campaign_service.mark_queued(campaign=campaign)
+    first = run_service.first_runs(session=session, campaign_id=campaign.id)
+    enqueue_runs(session=session, runs=first, queue=campaign.queue)
+    if not first:
+        refresh_status(session=session, campaign_id=campaign.id)
+    return campaign
+
+
+def cancel_campaign(*, session: Session, campaign: Campaign, reason: str) -> Campaign:
+    """Cancel a campaign: its pending, queued and running runs are cancelled and their tasks revoked."""
+    campaign_service.mark_cancelled(campaign=campaign, reason=reason)
+    live = run_service.runs_of(
+        session=session, campaign_id=campaign.id, statuses=[RunStatus.pending, RunStatus.queued, RunStatus.running]
+    )
+    task_ids = [r.task_id for r in live if r.task_id]
+    now = campaign.finished_at or utcnow()
+    for run in live:
+        run_service.mark_cancelled(session=session, run=run, reason=reason, now=now)
+    after_commit(session, lambda: dispatch.revoke(task_ids))
+    return campaign
+
+
+def refresh_status(*, session: Session, campaign_id: int) -> Campaign | None:
+    """Derive the campaign's status from its runs (its row locked on PostgreSQL while doing so)."""
+    campaign = campaign_service.find_campaign(session=session, campaign_id=campaign_id, for_update=True)
+    if campaign is not None:
+        campaign_service.derive_status(session=session, campaign=campaign)
+    return campaign
+
+
+# ------------------------------------------------------------------------------------------------ runs
+
+
+def enqueue_runs(*, session: Session, runs: list[Run], queue: str) -> int:
+    """Mark runs queued with a fresh task id; they are sent once the transaction commits. How many were queued."""
+    messages = []
+    for run in runs:
+        task_id = run_service.mark_queued(session=session, run=run)
+        if task_id is not None:
+            messages.append(dispatch.RunMessage(run_id=run.id, task_id=task_id, queue=queue))
+
+    def send() -> None:
+        for msg in messages:
+            dispatch.dispatch(msg)
+
+    if messages:
+        after_commit(session, send)
+    return len(messages)
+
+
+def enqueue_dependents(*, session: Session, baseline: Run) -> int:
+    """Queue the fault runs waiting on `baseline` (unless their campaign has ended)."""
+    campaign = session.get(Campaign, baseline.campaign_id)
+    if campaign is None or campaign.status in FINAL_CAMPAIGN:
+        return 0
+    waiting = run_service.dependents_of(session=session, baseline_id=baseline.id)
+    return enqueue_runs(session=session, runs=waiting, queue=campaign.queue)
+
+
+def after_run(*, session: Session, run: Run) -> None:
+    """A run has ended: queue the fault runs waiting on it, update its campaign's status."""
+    if run.is_baseline:
+        enqueue_dependents(session=session, baseline=run)
+    refresh_status(session=session, campaign_id=run.campaign_id)
+
+
+def fail_run(*, session: Session, run: Run, reason: str) -> None:
+    """Fail a run with `reason` (outcome `error`) and advance its campaign."""
+    run_service.mark_failed(session=session, run=run, reason=reason)
+    after_run(session=session, run=run)
+
+
+Verdict = Literal["go", "missing", "stale", "done", "failed"]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """What a worker may do with a delivered run: `go` (with its spec and baseline) or why not."""
+
+    verdict: Verdict
+    spec: RunSpec | None = None
+    baseline_run_id: int | None = None
+
+
+def claim_run(*, session: Session, run_id: int, task_id: str, worker_name: str) -> Claim:
+    """A worker takes run `run_id` for task `task_id`; duplicates, stale and redelivered tasks are sorted out."""
+    run = session.get(Run, run_id)
+    if run is None:
+        return Claim("missing")
+    if run.task_id != task_id:
+        return Claim("stale")  # superseded by a retry, or a message from another deployment
+    if run.status in FINAL_RUN:
+        return Claim("done")
+    if run.status == RunStatus.running.value:  # redelivered: the worker that had it died
+        reason = f"redelivered after worker {run.worker_name} was lost"
+        if run.attempt >= get_settings().MAX_RUN_ATTEMPTS:
+            fail_run(session=session, run=run, reason=f"{reason}; gave up after {run.attempt} attempts")
+            return Claim("failed")
+        run.attempt += 1
+        run_service.add_event(
+            session=session, run_id=run.id, t_s=0.0, kind=EventKind.retry, name="redelivered", reason=reason
+        )
+    run_service.mark_running(run=run, worker_name=worker_name)
+    worker_service.set_current(session=session, name=worker_name, run_id=run.id)
+    campaign = session.get(Campaign, run.campaign_id)
+    if campaign is not None and campaign.status == CampaignStatus.queued.value:
+        campaign.status = CampaignStatus.running.value
+    return Claim("go", RunSpec.model_validate(run.spec), run.baseline_run_id)
+
+
+def finish_run(
+    *,
+    session: Session,
+    run_id: int,
+    task_id: str,
+    worker_name: str,
+    record: RunRecord,
+    result: RunResult | None,
+    tlog: bytes | None,
+) -> str:
+    """Store what the pipeline produced for a claimed run, free its worker, advance its campaign.
+
+    Returns the run's final status, or `superseded` when the run was meanwhile given to another task.
+    """
+    run = session.get(Run, run_id)
+    if run is None or run.task_id != task_id:
+        return "superseded"
+    if result is not None:
+        run_service.store_result(session=session, run=run, result=result)
+        flown = record.spec.model_dump(mode="json")
+        if flown != run.spec:
+            run.spec = flown  # as the bench flew it (its execution settings)
+    if tlog is not None:
+        run_service.store_tlog(session=session, run=run, data=tlog)
+    if run.status == RunStatus.cancelled.value:
+        status = RunStatus.cancelled
+    else:
+        status = RunStatus.failed if record.error else RunStatus.completed
+        run.status = status.value
+        run.error = record.error if not record.traceback else f"{record.error}\n{record.traceback}"
+        if record.outcome is not None:
+            run_service.set_assessment(run=run, outcome=record.outcome, metrics=record.metrics)
+        run.finished_at = utcnow()
+    run.wall_time_s = record.wall_time_s
+    worker_service.set_current(session=session, name=worker_name, run_id=None)
+    after_run(session=session, run=run)
+    return status.value
+
+
+def reap(*, session: Session) -> list[int]:
+    """Recover runs whose worker went silent or that overran the time limit: retry, or fail with a reason.
+
+    Returns the ids of the runs acted on.
+    """
+    settings = get_settings()
+    acted: list[int] = []
+    for run, reason in worker_service.stalled_runs(session=session, now=utcnow()):
+        acted.append(run.id)
+        campaign = session.get(Campaign, run.campaign_id)
+        if run.attempt < settings.MAX_RUN_ATTEMPTS and campaign is not None:
+            log.warning("run %s: %s; retrying (attempt %s)", run.id, reason, run.attempt + 1)
+            run_service.add_event(
+                session=session, run_id=run.id, t_s=0.0, kind=EventKind.retry, name="requeued", reason=reason
+            )
+            enqueue_runs(session=session, runs=[run], queue=campaign.queue)
+        else:
+            log.warning("run %s: %s; marking failed", run.id, reason)
+            fail_run(session=session, run=run, reason=reason)
+    return acted
