@@ -9,9 +9,9 @@ from pydantic import ValidationError
 
 from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES
 from sim_worker.engine.flight_computer_link import BuiltinLink, builtin_link
-from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import IMPACT_AGL_M, run_flight
+from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import ExecutionSpec, RunSpec
 from sim_worker.specs.telemetry import TelemetryFrame

@@ -1,14 +1,21 @@
-"""The built-in flight computer flies the mission and degrades as SPEC §7 says."""
+"""The built-in flight computer flies the mission and degrades as docs/domain.md §7 says."""
 
 import math
 
 import numpy as np
+import pytest
 from flights import fly
 
+from sim_worker.analysis.assess import assess_run
 from sim_worker.engine.columns import MODE_NAMES, PHASE_NAMES
+from sim_worker.engine.flight_computer_link import builtin_link
 from sim_worker.engine.result import RunResult
+from sim_worker.engine.run import run_flight
+from sim_worker.fcc.computer import FlightComputer
 from sim_worker.fcc.config import FlightComputerConfig
-from sim_worker.specs.mission import REFERENCE_MISSION
+from sim_worker.specs.mission import BUILTIN_MISSIONS, REFERENCE_MISSION
+from sim_worker.specs.results import Detection
+from sim_worker.specs.run import ExecutionSpec, RunSpec
 
 
 def _events(run: RunResult, kind: str) -> list[tuple[float, str]]:
@@ -104,3 +111,85 @@ def test_servo_faults_are_not_reported_to_the_flight_computer() -> None:
     for ch in ("front_left_aileron_rad", "left_ruddervator_rad"):
         offset = c[f"pos_{ch}"][i:i + 500] - c[f"cmd_{ch}"][i:i + 500]
         assert abs(float(np.median(offset)) - math.radians(-2.0)) < math.radians(0.2)
+
+
+# ------------------------------------------------------------------ a diverging attitude source (docs/domain.md §7.4)
+
+
+def _fly_watched(spec: RunSpec) -> tuple[RunResult, FlightComputer]:
+    """Fly with a built-in flight computer we keep a handle on (to read its cross-checks)."""
+    link = builtin_link(spec=spec, fc_rate_hz=spec.execution.fc_rate_hz)
+    return run_flight(spec, link=link), link.fc
+
+
+def test_a_drifting_attitude_is_caught_and_the_deflections_held(baseline_run: RunResult) -> None:
+    """imu.drift at its reference injection (roll and yaw, 0.25 deg/s for 40 s): the monitor of dead and
+    jumping outputs sees nothing, the cross-check sees the attitude the gyros do not explain."""
+    run = fly("imu.drift")
+    onset = next(e.t_s for e in run.events if e.kind == "fault_onset")
+    end = next(e.t_s for e in run.events if e.kind == "fault_end")
+    det = [e for e in run.events if e.kind == "detection"]
+    assert [e.name for e in det][:1] == [Detection.imu_diverged], det
+    t_det = det[0].t_s
+    # slow: well after the onset (not a jump), before the drift window ends (10 deg at its end)
+    assert 10.0 < t_det - onset < end - onset
+    assert "gyros do not explain" in det[0].reason or "gravity direction" in det[0].reason
+    mode = next(e for e in run.events if e.kind == "mode")
+    assert mode.name == "imu_hold" and mode.t_s == t_det and "diverging" in mode.reason
+    c = run.columns
+    i0 = _at(run, t_det + 0.05)
+    for ch in ("front_left_aileron_rad", "front_right_aileron_rad", "left_ruddervator_rad", "right_ruddervator_rad"):
+        assert np.ptp(c[f"cmd_{ch}"][i0:]) == 0.0, ch  # held exactly, as for a lost IMU
+    assert np.ptp(c["cmd_throttle_norm"][i0:]) > 0.01  # speed control kept
+    # the drift was real when it was caught: the AHRS roll was off the true roll by about the limit
+    cfg = FlightComputerConfig()
+    off = abs(c["imu_roll_rad"][i0] - c["roll_rad"][i0])
+    assert 0.5 * cfg.attitude_rate_limit_rad < off < 3.0 * cfg.attitude_rate_limit_rad
+    _, m = assess_run(run=run, baseline=baseline_run, mission=REFERENCE_MISSION)
+    assert m.detection_time_s == pytest.approx(t_det - onset)
+
+
+def test_a_pitch_drift_is_caught_too() -> None:
+    run = fly("imu.drift", channels=["y"], params={"rate_y": 0.25})
+    det = next(e for e in run.events if e.kind == "detection")
+    assert det.name == Detection.imu_diverged and "pitch" in det.reason
+
+
+def test_a_slow_drift_is_caught_against_gravity() -> None:
+    """0.1 deg/s: too slow for the rate cross-check's memory (D * tau = 6 deg settles slowly), the
+    accelerometers' gravity direction in steady flight catches it."""
+    run = fly("imu.drift", channels=["x"], params={"rate_x": 0.1}, duration_s=120.0)
+    det = next(e for e in run.events if e.kind == "detection")
+    assert det.name == Detection.imu_diverged and "gravity direction" in det.reason and "roll" in det.reason
+
+
+def test_a_bias_step_is_left_to_the_jump_monitor() -> None:
+    """A bias that appears at once (3 deg roll, 5 deg yaw) is not a divergence: flown through, as before."""
+    run = fly("imu.bias")
+    assert not [e for e in run.events if e.kind in ("detection", "mode")]
+
+
+FAULT_FREE = [
+    ("reference", 0, None, 50.0),
+    ("reference", 1, (0.0, -15.0), 50.0),
+    ("short", 2, None, 50.0),
+    ("short", 3, (10.0, 10.0), 50.0),
+    ("short", 1, None, 250.0),
+]
+
+
+@pytest.mark.parametrize(("mission", "seed", "wind", "fc_rate_hz"), FAULT_FREE)
+def test_no_false_divergence_in_fault_free_flight(
+    mission: str, seed: int, wind: tuple[float, float] | None, fc_rate_hz: float
+) -> None:
+    """No trip, and every cross-check stays below half its limit (the margin turbulence will take)."""
+    m = BUILTIN_MISSIONS[mission]
+    if wind is not None:
+        m = m.model_copy(update={"wind_north_mps": wind[0], "wind_east_mps": wind[1]})
+    ex = ExecutionSpec(fdm_rate_hz=max(150.0, fc_rate_hz), fc_rate_hz=fc_rate_hz)
+    run, fc = _fly_watched(RunSpec(mission=m, seed=seed, execution=ex))
+    assert run.end_reason == "impact"
+    assert not [e for e in run.events if e.kind in ("detection", "mode")]
+    peaks = fc.attitude_check.peaks
+    assert max(peaks.values()) < 0.5, peaks
+    assert min(peaks.values()) > 0.0, peaks  # every check did look

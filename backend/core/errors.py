@@ -2,10 +2,12 @@
 
 import logging
 from typing import Any
+from urllib.parse import parse_qsl, unquote
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DataError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 log = logging.getLogger("uavsim.api")
@@ -86,8 +88,6 @@ class RejectNul:
 
 
 def _nul_field(scope: dict[str, Any]) -> str:
-    from urllib.parse import parse_qsl, unquote
-
     if "\x00" in unquote(scope.get("path", "")):
         return "path"
     qs = scope.get("query_string", b"").decode("latin-1")
@@ -99,8 +99,6 @@ def _nul_field(scope: dict[str, Any]) -> str:
 
 def install_error_handlers(app: FastAPI) -> None:
     """Register the handlers on `app`."""
-    from sqlalchemy.exc import DataError
-
     app.add_middleware(RejectNul)
 
     @app.exception_handler(DataError)

@@ -15,6 +15,10 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+import redis.asyncio as aioredis
+
+from backend.core.config import get_settings
+
 STREAM_KEY = "uavsim:live:{run_id}"
 STREAM_TTL_S = 3600
 
@@ -90,8 +94,6 @@ class RedisHub:
     """Redis streams: capped per-run stream, tail for late joiners, XREAD BLOCK for live."""
 
     def __init__(self, url: str, recent: int = 250) -> None:
-        import redis.asyncio as aioredis
-
         self.url = url
         self.recent = recent
         self.redis: Any = aioredis.from_url(url)
@@ -145,8 +147,6 @@ def get_hub() -> LiveSource:
     """The process's live source, chosen from the settings."""
     global _hub
     if _hub is None:
-        from backend.core.config import get_settings
-
         s = get_settings()
         _hub = RedisHub(s.REDIS_URL, s.LIVE_RECENT_FRAMES) if s.REDIS_URL else MemoryHub(s.LIVE_RECENT_FRAMES)
     return _hub

@@ -7,7 +7,11 @@ from collections.abc import Callable, Iterator
 from enum import StrEnum
 from typing import Any
 
+import h5py
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from scipy.io import savemat
 
 CHUNK = 1 << 20
 
@@ -57,7 +61,6 @@ def _csv_rows(meta: dict[str, Any], cols: dict[str, np.ndarray], *, header: bool
 
 
 def _arrow_table(meta: dict[str, Any], cols: dict[str, np.ndarray], with_run: bool) -> Any:
-    import pyarrow as pa
 
     n = len(next(iter(cols.values()))) if cols else 0
     arrays = {"run_id": pa.array(np.full(n, meta["run_id"], dtype=np.int64))} if with_run else {}
@@ -83,8 +86,6 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
             first = False
         return
     if fmt is ExportFormat.parquet:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
 
         def write_parquet(fh: Any) -> None:
             writer: pq.ParquetWriter | None = None
@@ -105,8 +106,6 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
         yield from _stream_file(write_parquet)
         return
     if fmt is ExportFormat.hdf5:
-        import h5py
-
         def write_h5(fh: Any) -> None:
             with h5py.File(fh, "w") as f:
                 if many:
@@ -119,8 +118,6 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
 
         yield from _stream_file(write_h5)
         return
-    from scipy.io import savemat
-
     def write_mat(fh: Any) -> None:
         data: dict[str, Any] = {}
         for meta, cols in runs():

@@ -5,6 +5,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 from sqlalchemy import delete, insert, select
 from sqlalchemy.orm import Session
+from tsdownsample import LTTBDownsampler, MinMaxDownsampler
 
 from backend.core.errors import BadRequest
 from backend.runs.models import RunSeries
@@ -82,8 +83,6 @@ def window(t: np.ndarray, t0: float | None, t1: float | None) -> slice:
 
 def downsample(t: np.ndarray, y: np.ndarray, *, n_out: int, method: str) -> np.ndarray:
     """Indices of at most `n_out` points of (t, y) chosen by LTTB or min/max (tsdownsample)."""
-    from tsdownsample import LTTBDownsampler, MinMaxDownsampler
-
     n = t.shape[0]
     if n <= n_out:
         return np.arange(n)

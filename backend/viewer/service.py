@@ -13,6 +13,7 @@ axes and rotated by the NED attitude (yaw, pitch, roll), scaled up so it stays v
 """
 
 import contextlib
+import json
 import logging
 import threading
 import time
@@ -20,7 +21,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import redis
 from scipy.spatial.transform import Rotation
+
+from backend.core.config import get_settings
+from backend.core.db import session_scope
+from backend.live.hub import STREAM_KEY, MemoryHub, get_hub
+from backend.runs.models import FINAL_RUN, Run
+from backend.timeseries import service as ts
 
 log = logging.getLogger("uavsim.viewer")
 
@@ -54,7 +62,7 @@ class ViewerService:
     """The viser server and the thread that keeps its scene on the selected run."""
 
     def __init__(self, *, port: int, host: str = "0.0.0.0", poll_s: float = 0.1) -> None:
-        import viser
+        import viser  # a second of start-up and a web server: only when the 3D view is on
 
         self.port = port
         self.host = host
@@ -193,10 +201,6 @@ class ViewerService:
 
     # -- data -------------------------------------------------------------------------------------------
     def _load_run(self, run_id: int) -> tuple[_Track, dict[str, Any] | None, str]:
-        from backend.core.db import session_scope
-        from backend.runs.models import Run
-        from backend.timeseries import service as ts
-
         track = _Track(run_id=run_id)
         with session_scope() as s:
             run = s.get(Run, run_id)
@@ -205,7 +209,7 @@ class ViewerService:
             status = str(run.status)
             mission = (run.spec or {}).get("mission") if isinstance(run.spec, dict) else None
             self._set_target(mission)
-            if status in ("completed", "failed", "cancelled"):
+            if status in FINAL_RUN:
                 names = ["north_m", "east_m", "alt_agl_m", "roll_rad", "pitch_rad", "yaw_rad", "t_s"]
                 try:
                     cols = ts.load_columns(session=s, run_id=run_id, channels=names)
@@ -222,9 +226,6 @@ class ViewerService:
         return track, None, status
 
     def _live_frames(self, run_id: int) -> list[dict[str, Any]]:
-        from backend.core.config import get_settings
-        from backend.live.hub import MemoryHub, get_hub
-
         hub = get_hub()
         if isinstance(hub, MemoryHub):
             ch = hub.channels.get(run_id)
@@ -238,12 +239,6 @@ class ViewerService:
             return []
         settings = get_settings()
         if settings.REDIS_URL:
-            import json
-
-            import redis
-
-            from backend.live.hub import STREAM_KEY
-
             r = redis.Redis.from_url(settings.REDIS_URL)
             try:
                 entries = r.xrevrange(STREAM_KEY.format(run_id=run_id), count=50)
@@ -298,8 +293,6 @@ _viewer_lock = threading.Lock()
 
 def viewer_port() -> int:
     """The viewer's port: the VISER_PORT setting (UAVSIM_VISER_PORT), default 8081."""
-    from backend.core.config import get_settings
-
     return get_settings().VISER_PORT or DEFAULT_PORT
 
 

@@ -1,4 +1,4 @@
-"""Judge a run against its fault-free baseline: an outcome class and its metrics (SPEC §8).
+"""Judge a run against its fault-free baseline: an outcome class and its metrics (docs/domain.md §8).
 
 Thresholds are module constants so the documentation (docs/analysis.md) and the code cannot disagree.
 """
@@ -11,7 +11,7 @@ from sim_worker.engine.columns import SERVO_NAMES
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.mission import MissionSpec
-from sim_worker.specs.results import Metrics
+from sim_worker.specs.results import FAULT_DETECTIONS, EndReason, EventKind, Metrics
 
 # lost_control: out of the flight envelope for at least LOST_HOLD_S. The flight computer limits bank to
 # 30 deg and pitch to +20/-26 deg, so these are states it would never command.
@@ -36,7 +36,7 @@ _SURFACE_COLUMNS = tuple(f"{g}_{n}" for g in ("cmd", "pos") for n in SERVO_NAMES
 def fault_onset_s(run: RunResult) -> float | None:
     """Time of the first fault onset event, if any."""
     for e in run.events:
-        if e.kind == "fault_onset":
+        if e.kind is EventKind.fault_onset:
             return e.t_s
     return None
 
@@ -64,14 +64,14 @@ def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSp
     dt = float(t[1] - t[0]) if t.size > 1 else 0.02
     onset = fault_onset_s(run)
     i0 = int(np.searchsorted(t, onset)) if onset is not None else 0
-    impact = run.end_reason == "impact"
+    impact = run.end_reason is EndReason.impact
     miss = _miss(run, mission)
     m = Metrics(
         miss_distance_m=miss,
         impact=impact,
         flight_time_s=float(run.end_time_s),
         end_reason=run.end_reason,
-        mode_changes=sum(1 for e in run.events if e.kind == "mode"),
+        mode_changes=sum(1 for e in run.events if e.kind is EventKind.mode),
     )
     after = slice(i0, None)
     roll, pitch = c["roll_rad"][after], c["pitch_rad"][after]
@@ -83,7 +83,7 @@ def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSp
         north, east = c["north_m"][after], c["east_m"][after]
         m.distance_after_fault_m = float(np.sum(np.hypot(np.diff(north), np.diff(east)))) if north.size > 1 else 0.0
         for e in run.events:
-            if e.kind == "detection" and e.t_s >= onset and e.name.endswith("_invalid"):
+            if e.kind is EventKind.detection and e.t_s >= onset and e.name in FAULT_DETECTIONS:
                 m.detection_time_s = round(e.t_s - onset, 6)
                 break
 
@@ -121,7 +121,7 @@ def assess_run(*, run: RunResult, baseline: RunResult | None, mission: MissionSp
     if baseline is None or onset is None:
         return Outcome.nominal, m
     worst_dev = max(m.peak_roll_dev_rad or 0.0, m.peak_pitch_dev_rad or 0.0, m.peak_yaw_dev_rad or 0.0)
-    base_modes = sum(1 for e in baseline.events if e.kind == "mode")
+    base_modes = sum(1 for e in baseline.events if e.kind is EventKind.mode)
     visible = (
         worst_dev > DEGRADED_ATTITUDE_DEV_RAD
         or miss - _miss(baseline, mission) > DEGRADED_MISS_INCREASE_M

@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from sim_worker.campaign.load import sweep_combinations
+from sim_worker.faults import catalog
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.common import Phase
 from sim_worker.specs.faults import FaultSpec, Onset, UniformRange
@@ -155,8 +156,6 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
     Count: repetitions x (1 baseline if `baselines`) + sum over lines of
     (phases, or 1 for an absolute onset) x (sweep combinations) x repetitions.
     """
-    from sim_worker.faults import catalog
-
     mission = spec.mission_spec()
     out: list[PlannedRun] = []
     seeds = [repetition_seed(spec.seed, r) for r in range(spec.repetitions)]

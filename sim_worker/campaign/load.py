@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from sim_worker.faults import catalog
 from sim_worker.faults.errors import FaultSpecError
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.faults import FaultSpec, Onset, ParamValue
@@ -182,8 +183,6 @@ def validate_campaign(spec: CampaignSpec) -> None:
 
     Raises SpecError naming the field, e.g. `faults[2].params.gain_x: 5.0 is above the maximum 3.0`.
     """
-    from sim_worker.faults import catalog  # the catalog is imported lazily: light CLI start-up
-
     for i, line in enumerate(spec.faults):
         prefix = f"faults[{i}]"
         for name in line.sweep:

@@ -9,6 +9,7 @@ from typing import Protocol
 
 from sim_worker.fcc.computer import AirframeTrim, FlightComputer
 from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
+from sim_worker.model.trim import trim_level
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import FlightMode, Phase
 from sim_worker.specs.results import Event
@@ -44,8 +45,6 @@ class FlightComputerLink(Protocol):
 @lru_cache(maxsize=16)
 def airframe_trim(*, aircraft: str, alt_msl_m: float, airspeed_mps: float) -> AirframeTrim:
     """Trim at the cruise point, as a flight computer's parameters would hold it."""
-    from sim_worker.model.trim import trim_level
-
     tr = trim_level(aircraft=aircraft, alt_msl_m=alt_msl_m, airspeed_mps=airspeed_mps)
     if not tr.converged:
         return AirframeTrim()

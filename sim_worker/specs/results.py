@@ -33,6 +33,19 @@ class EventKind(StrEnum):
     error = "error"  # platform: the run was failed by the platform (name: failed)
 
 
+class Detection(StrEnum):
+    """What a flight computer's monitor judged (the name of a `detection` event; its reason says why)."""
+
+    gps_invalid = "gps_invalid"
+    gps_valid = "gps_valid"
+    imu_invalid = "imu_invalid"  # IMU data lost or implausible (dead outputs, jumps the gyros do not see)
+    imu_diverged = "imu_diverged"  # the attitude source diverges from its cross-checks
+    imu_valid = "imu_valid"
+
+
+# Detections that report a fault (the assessment's time to detection counts from the onset to the first).
+FAULT_DETECTIONS: frozenset[str] = frozenset({Detection.gps_invalid, Detection.imu_invalid, Detection.imu_diverged})
+
 # Events the platform adds around a flight; a stored run's flight events are the others.
 PLATFORM_EVENT_KINDS: frozenset[EventKind] = frozenset({EventKind.retry, EventKind.cancel, EventKind.error})
 
