@@ -1,7 +1,7 @@
 """Shared fixtures: flown runs reused across tests (a full mission costs about a second)."""
 
 import pytest
-from flights import fly
+from support.flights import fly
 
 from sim_worker.engine.result import RunResult
 

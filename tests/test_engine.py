@@ -4,8 +4,8 @@ import time
 
 import numpy as np
 import pytest
-from flights import fly
 from pydantic import ValidationError
+from support.flights import fly
 
 from sim_worker.engine.columns import COLUMNS, MODE_NAMES, PHASE_NAMES
 from sim_worker.engine.flight_computer_link import BuiltinLink, builtin_link

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from flights import fly
+from support.flights import fly
 
 from sim_worker.analysis.assess import assess_run
 from sim_worker.engine.columns import MODE_NAMES, PHASE_NAMES

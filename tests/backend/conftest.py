@@ -1,11 +1,14 @@
-"""Fixtures: a fresh database per session on SQLite AND PostgreSQL, an app client, users of each role."""
+"""Fixtures: a fresh database per session on SQLite AND PostgreSQL, an app client, users of each role, and a
+running platform stack (API thread + Celery worker processes)."""
 
 import uuid
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
-from backend_helpers import (
+from fastapi.testclient import TestClient
+from support.services import (
     ADMIN_PASSWORD,
     configure,
     create_pg_database,
@@ -13,13 +16,17 @@ from backend_helpers import (
     login,
     pg_available,
 )
+from support.stack import Stack
+
+from backend.core.db import get_engine, reset_caches
+from backend.core.migrate import upgrade
+from backend.main import create_app
+from backend.taskqueue import dispatch
 
 
 @pytest.fixture(scope="session", params=["sqlite", "postgresql"])
 def db_url(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """A migrated database of each kind, fresh for the session."""
-    from backend.core.migrate import upgrade
-
     if request.param == "sqlite":
         url = f"sqlite:///{tmp_path_factory.mktemp('db')}/uavsim.db"
         upgrade(url)
@@ -32,8 +39,6 @@ def db_url(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFact
         upgrade(url)
         yield url
     finally:
-        from backend.core.db import get_engine
-
         get_engine.cache_clear()
         drop_pg_database(url)
 
@@ -49,8 +54,6 @@ class Dispatched:
 @pytest.fixture
 def dispatched() -> Iterator[Dispatched]:
     """Capture dispatch/revoke."""
-    from backend.taskqueue import dispatch
-
     d = Dispatched()
     dispatch.set_dispatcher(d.sent.append, d.revoked.extend)
     yield d
@@ -60,16 +63,21 @@ def dispatched() -> Iterator[Dispatched]:
 @pytest.fixture
 def client(db_url: str, monkeypatch: pytest.MonkeyPatch, dispatched: Dispatched) -> Iterator[Any]:
     """A TestClient on a fresh app bound to `db_url`."""
-    from fastapi.testclient import TestClient
-
     configure(monkeypatch, db_url)
-    from backend.main import create_app
-
     with TestClient(create_app()) as c:
         yield c
-    from backend.core.db import reset_caches
-
     reset_caches()
+
+
+@pytest.fixture
+def stack(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
+    """The platform running on `db_url`: start workers with `stack.start_worker(name)`."""
+    s = Stack(db_url, tmp_path, monkeypatch)
+    try:
+        yield s
+    finally:
+        s.close()
+        reset_caches()
 
 
 @pytest.fixture

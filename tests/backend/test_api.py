@@ -7,8 +7,8 @@ import h5py
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from backend_helpers import SMALL_SPEC, fake_columns
 from scipy.io import loadmat
+from support.services import SMALL_SPEC, fake_columns
 
 from backend.core.db import session_scope
 from backend.runs import service as run_service

@@ -2,7 +2,7 @@
 
 from typing import Any
 
-from backend_helpers import SMALL_SPEC
+from support.services import SMALL_SPEC
 
 
 def test_login_and_me(client: Any, admin: dict[str, str]) -> None:
@@ -77,10 +77,11 @@ def test_user_admin(client: Any, admin: dict[str, str]) -> None:
 
 def test_worker_token_only_for_ingest(client: Any, admin: dict[str, str]) -> None:
     w = {"Authorization": "Bearer test-worker-token"}
-    assert (
-        client.post("/api/v1/ingest/runs/1/live", json=[{"type": "frame", "t_s": 0}], headers=w).status_code
-        == 204
-    )
+    start = {"type": "start", "run_id": 1, "sent_at": 0.0}
+    assert client.post("/api/v1/ingest/runs/1/live", json=[start], headers=w).status_code == 204
+    # the messages are a typed contract: a frame missing its fields is refused, naming the first
+    r = client.post("/api/v1/ingest/runs/1/live", json=[{"type": "frame", "t_s": 0}], headers=w)
+    assert r.status_code == 422 and r.json()["field"].startswith("[0].frame."), r.json()
     assert client.post("/api/v1/ingest/runs/1/live", json=[], headers=admin).status_code == 401
     r = client.post("/api/v1/ingest/runs/1/live", json={"x": 1}, headers=w)
     assert r.status_code == 422 and r.json()["field"] == "body"

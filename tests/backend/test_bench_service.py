@@ -11,13 +11,11 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import pytest
-from backend_helpers import LIVE_SPEC
-from test_worker_e2e import ROOT, Stack
+from support.services import LIVE_SPEC
+from support.stack import ROOT, Stack
 
 from sim_worker.hil.bench import spawn_virtual_fc
 
@@ -96,18 +94,6 @@ class Bench:
                 p.terminate()
                 p.wait(timeout=10)
         self.gcs.close()
-
-
-@pytest.fixture
-def stack(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
-    s = Stack(db_url, tmp_path, monkeypatch)
-    try:
-        yield s
-    finally:
-        s.close()
-        from backend.core.db import reset_caches
-
-        reset_caches()
 
 
 def _runs(stack: Stack, cid: int) -> list[dict[str, Any]]:

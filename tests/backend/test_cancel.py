@@ -9,13 +9,11 @@ records a `cancel` event. On SQLite (embedded broker) and PostgreSQL + Redis.
 import json
 import threading
 import time
-from collections.abc import Iterator
 from datetime import datetime
-from pathlib import Path
 from typing import Any
 
 import pytest
-from test_worker_e2e import Stack
+from support.stack import Stack
 from websockets.sync.client import connect
 
 FLIGHT_S = 20.0
@@ -27,18 +25,6 @@ CANCEL_SPEC: dict[str, Any] = {
     "faults": [{"id": "servo.stuck", "onset_time_s": t} for t in (4.0, 6.0, 8.0)],
     "execution": {"record_rate_hz": 25, "pacing": "realtime"},
 }
-
-
-@pytest.fixture
-def stack(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
-    s = Stack(db_url, tmp_path, monkeypatch)
-    try:
-        yield s
-    finally:
-        s.close()
-        from backend.core.db import reset_caches
-
-        reset_caches()
 
 
 def _ws_end(stack: Stack, run_id: int, out: list[dict[str, Any]]) -> None:

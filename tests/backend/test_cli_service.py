@@ -14,7 +14,6 @@ import io
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -28,15 +27,17 @@ import httpx
 import pyarrow.parquet as pq
 import pytest
 import redis
-from backend_helpers import (
+from scipy.io import loadmat
+from support.net import free_port
+from support.services import (
     ADMIN_PASSWORD,
     REDIS_URL,
     create_pg_database,
     drop_pg_database,
     pg_available,
     redis_test_url,
+    wait_campaign,
 )
-from scipy.io import loadmat
 
 UAVSIM = str(Path(sys.executable).with_name("uavsim"))
 # 2 runs (a baseline and one fault) of the short mission, at full speed: a few seconds on one worker.
@@ -50,12 +51,6 @@ DEGRADING_SPEC: dict[str, Any] = {
     "faults": [{"id": "servo.damage", "params": {"gain": 0.7}}],
     "execution": {"record_rate_hz": 25},
 }
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _stop(p: subprocess.Popen[bytes], timeout: float = 30) -> None:
@@ -75,7 +70,7 @@ class Service:
     def __init__(self, kind: str, tmp: Path) -> None:
         self.kind = kind
         self.tmp = tmp
-        self.port = _free_port()
+        self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.pg_url: str | None = None
         env = {k: v for k, v in os.environ.items() if not k.startswith("UAVSIM_")}
@@ -148,14 +143,8 @@ class Service:
         return str(path)
 
     def wait_campaign(self, cid: int, timeout: float = 180) -> dict[str, Any]:
-        deadline = time.monotonic() + timeout
-        c: dict[str, Any] = {}
-        while time.monotonic() < deadline:
-            c = self.http.get(f"/api/v1/campaigns/{cid}", headers=self.admin).json()
-            if c["status"] in ("completed", "failed", "cancelled"):
-                return c
-            time.sleep(0.3)
-        raise AssertionError(f"campaign {cid} did not finish: {c}\n{self.logs()}")
+        get = lambda path: self.http.get(path, headers=self.admin)  # noqa: E731
+        return wait_campaign(get, cid, timeout=timeout, logs=self.logs)
 
     def close(self) -> None:
         for p in reversed(self.procs):
@@ -241,7 +230,7 @@ def test_submit_bad_spec_exits_2_with_one_line(svc: Service, spec: dict[str, Any
 
 def test_submit_unreachable_or_refused_exits_4(svc: Service) -> None:
     spec = svc.spec_file(DEGRADING_SPEC, "ok.json")
-    dead = f"http://127.0.0.1:{_free_port()}"  # nothing listens there
+    dead = f"http://127.0.0.1:{free_port()}"  # nothing listens there
     t0 = time.monotonic()
     r = svc.cli("campaign", "submit", spec, "--server", dead, "--token", svc.token, "--wait")
     assert r.returncode == 4, (r.stdout, r.stderr)

@@ -4,8 +4,8 @@ shape gets a 4xx, never a 500. Deterministic (derandomised) and bounded, on SQLi
 from typing import Any
 
 import schemathesis
-from backend_helpers import ADMIN_PASSWORD, login
 from hypothesis import HealthCheck, given, settings
+from support.services import ADMIN_PASSWORD, login
 
 EXAMPLES_PER_OPERATION = 12
 SKIP = ("/ws/", "/ingest/")  # WebSocket and worker-token ingest are covered by their own tests

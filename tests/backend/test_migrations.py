@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
-from backend_helpers import create_pg_database, drop_pg_database, pg_available
 from sqlalchemy import inspect
+from support.services import create_pg_database, drop_pg_database, pg_available
 
 from backend.core.db import make_engine
 from backend.core.migrate import downgrade, upgrade

@@ -7,133 +7,13 @@ SQLite runs in embedded mode (SQLite broker, live frames over HTTP to the API); 
 import json
 import os
 import signal
-import socket
-import subprocess
-import sys
 import threading
 import time
-from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
-import httpx
-import pytest
-from backend_helpers import ADMIN_PASSWORD, LIVE_SPEC, configure, redis_test_url
+from support.services import LIVE_SPEC
+from support.stack import Stack
 from websockets.sync.client import connect
-
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class Stack:
-    """API server thread + worker subprocesses sharing one database and broker."""
-
-    def __init__(self, db_url: str, tmp: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-        self.port = _free_port()
-        self.base = f"http://127.0.0.1:{self.port}"
-        extra = {
-            "API_URL": self.base,
-            "DATA_DIR": str(tmp),
-            "REAPER_INTERVAL_S": "1",
-            "HEARTBEAT_INTERVAL_S": "0.5",
-            "WORKER_STALE_AFTER_S": "4",
-            "RUN_TIME_LIMIT_S": "300",
-        }
-        if db_url.startswith("postgresql"):
-            extra["REDIS_URL"] = redis_test_url()
-        configure(monkeypatch, db_url, **extra)
-        self.env = {k: v for k, v in os.environ.items()}
-        self.env["PYTHONPATH"] = str(ROOT)
-        import uvicorn
-
-        from backend.main import create_app
-
-        self.server = uvicorn.Server(
-            uvicorn.Config(create_app(), host="127.0.0.1", port=self.port, log_level="warning")
-        )
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
-        self.thread.start()
-        for _ in range(100):
-            if self.server.started:
-                break
-            time.sleep(0.05)
-        self.http = httpx.Client(base_url=self.base, timeout=30)
-        r = self.http.post("/api/v1/auth/token", data={"username": "admin", "password": ADMIN_PASSWORD})
-        self.token = r.json()["access_token"]
-        self.http.headers["Authorization"] = f"Bearer {self.token}"
-        self.workers: list[subprocess.Popen[bytes]] = []
-
-    def start_worker(self, name: str, concurrency: int = 1) -> subprocess.Popen[bytes]:
-        argv = [
-            "worker",
-            "-Q",
-            "sitl",
-            "--concurrency",
-            str(concurrency),
-            "--pool",
-            "prefork",
-            "-n",
-            f"{name}@%h",
-            "--loglevel",
-            "WARNING",
-            "--without-gossip",
-            "--without-mingle",
-        ]
-        p = subprocess.Popen(
-            [sys.executable, str(HERE / "worker_launcher.py"), *argv],
-            env=self.env,
-            cwd=str(ROOT),
-            start_new_session=True,
-        )
-        self.workers.append(p)
-        return p
-
-    def wait_campaign(self, cid: int, timeout: float = 180) -> dict[str, Any]:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            c: dict[str, Any] = self.http.get(f"/api/v1/campaigns/{cid}").json()
-            if c["status"] in ("completed", "failed", "cancelled"):
-                return c
-            time.sleep(0.3)
-        raise AssertionError(f"campaign {cid} did not finish: {c}")
-
-    def wait_run_status(self, cid: int, status: str, timeout: float = 60) -> dict[str, Any]:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            runs = self.http.get("/api/v1/runs", params={"campaign_id": cid}).json()["items"]
-            for r in runs:
-                if r["status"] == status:
-                    return r  # type: ignore[no-any-return]
-            time.sleep(0.1)
-        raise AssertionError(f"no run of campaign {cid} reached {status}")
-
-    def close(self) -> None:
-        for p in self.workers:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-        for p in self.workers:
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-        self.server.should_exit = True
-        self.thread.join(timeout=10)
-
-
-@pytest.fixture
-def stack(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
-    s = Stack(db_url, tmp_path, monkeypatch)
-    try:
-        yield s
-    finally:
-        s.close()
-        from backend.core.db import reset_caches
-
-        reset_caches()
 
 
 def _ws_collect(stack: Stack, run_id: int, out: list[dict[str, Any]], max_s: float = 120) -> None:

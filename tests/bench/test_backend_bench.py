@@ -3,22 +3,42 @@ read, 2000-point decimated query, live frame latency worker publish -> WebSocket
 
 import json
 import os
-import socket
+import signal
+import subprocess
 import sys
 import threading
 import time
 import uuid
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import httpx
 import numpy as np
-import psycopg
 import pytest
+import redis
+import uvicorn
+from sqlalchemy import select
+from support.net import free_port
+from support.services import REDIS_URL as REDIS
+from support.services import create_pg_database, drop_pg_database, pg_available
+from websockets.sync.client import connect
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
-PG_ADMIN = os.environ.get("UAVSIM_TEST_PG", "postgresql://postgres@127.0.0.1:5432/postgres")
-REDIS = os.environ.get("UAVSIM_TEST_REDIS", "redis://127.0.0.1:6379")
+from backend import flows
+from backend.campaigns import service as cs
+from backend.campaigns.models import FINAL_CAMPAIGN, Campaign
+from backend.core.config import get_settings
+from backend.core.db import reset_caches, session_scope
+from backend.core.migrate import upgrade
+from backend.live.hub import reset_hub
+from backend.live.publisher import LivePublisher
+from backend.main import create_app
+from backend.runs.models import Run
+from backend.timeseries import service as ts
+from backend.workers.models import Worker, WorkerStatus
+from sim_worker.specs.common import FlightMode, Phase
+from sim_worker.specs.telemetry import TelemetryFrame
 
 pytestmark = pytest.mark.bench
 N_CH = 60
@@ -38,29 +58,16 @@ def _columns(seed: int) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def pg_url() -> Any:
-    try:
-        psycopg.connect(PG_ADMIN, connect_timeout=2).close()
-    except Exception:
+    if not pg_available():
         pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
-    name = f"uavsim_bench_{uuid.uuid4().hex[:8]}"
-    with psycopg.connect(PG_ADMIN, autocommit=True) as c:
-        c.execute(f'CREATE DATABASE "{name}"')
-    url = PG_ADMIN.rsplit("/", 1)[0] + "/" + name
-    from backend.core.migrate import upgrade
-
+    url = create_pg_database()
     upgrade(url)
     yield url
-    from backend.core.db import reset_caches
-
     reset_caches()
-    with psycopg.connect(PG_ADMIN, autocommit=True) as c:
-        c.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+    drop_pg_database(url)
 
 
 def _env(monkeypatch: pytest.MonkeyPatch, url: str, **extra: str) -> None:
-    from backend.core.db import reset_caches
-    from backend.live.hub import reset_hub
-
     monkeypatch.setenv("UAVSIM_DATABASE_URL", url)
     monkeypatch.setenv("UAVSIM_ADMIN_PASSWORD", "bench-admin-pass")
     monkeypatch.setenv("UAVSIM_SECRET_KEY", "bench-secret-key-0123456789-abcdefghij")
@@ -73,10 +80,6 @@ def _env(monkeypatch: pytest.MonkeyPatch, url: str, **extra: str) -> None:
 
 
 def _make_runs(n: int) -> list[int]:
-    from backend.campaigns.models import Campaign
-    from backend.core.db import session_scope
-    from backend.runs.models import Run
-
     with session_scope() as s:
         c = Campaign(name="bench", spec={}, n_runs=n)
         s.add(c)
@@ -88,11 +91,6 @@ def _make_runs(n: int) -> list[int]:
 
 
 def test_timeseries_ingest_read_decimate(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    from concurrent.futures import ThreadPoolExecutor
-
-    from backend.core.db import session_scope
-    from backend.timeseries import service as ts
-
     _env(monkeypatch, pg_url)
     n_runs = 8
     run_ids = _make_runs(n_runs)
@@ -139,26 +137,23 @@ def test_timeseries_ingest_read_decimate(pg_url: str, monkeypatch: pytest.Monkey
     )
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _frame(t_s: float) -> TelemetryFrame:
+    """A level-flight frame (the latency measured does not depend on what it holds)."""
+    z = 0.0
+    return TelemetryFrame(
+        run_id="bench", t_s=t_s, phase=Phase.level, mode=FlightMode.nominal, lat_deg=47.0, lon_deg=8.0,
+        north_m=40.0 * t_s, east_m=z, alt_m=100.0, alt_agl_m=100.0, roll_rad=z, pitch_rad=0.03, yaw_rad=z,
+        p_radps=z, q_radps=z, r_radps=z, airspeed_mps=40.0, groundspeed_mps=40.0, climb_rate_mps=z,
+        throttle_norm=0.4,
+    )  # fmt: skip
 
 
 def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    import redis
-    import uvicorn
-    from websockets.sync.client import connect
-
-    from backend.core.config import get_settings
-    from backend.live.publisher import LivePublisher
-    from backend.main import create_app
-
     try:
         redis.Redis.from_url(REDIS).ping()
     except Exception:
         pytest.fail("Redis not running: the tests need the real service (scripts/services.sh starts it)")
-    port = _free_port()
+    port = free_port()
     _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/14", API_URL=f"http://127.0.0.1:{port}")
     redis.Redis.from_url(f"{REDIS}/14").flushdb()
     run_id = _make_runs(1)[0]
@@ -167,8 +162,6 @@ def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> Non
     th.start()
     while not server.started:
         time.sleep(0.05)
-    import httpx
-
     tok = httpx.post(
         f"http://127.0.0.1:{port}/api/v1/auth/token", data={"username": "admin", "password": "bench-admin-pass"}
     ).json()["access_token"]
@@ -193,7 +186,7 @@ def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> Non
     pub = LivePublisher(settings=get_settings(), run_id=run_id, max_rate_hz=1000)
     t0 = time.perf_counter()
     for i in range(250):  # 5 s at 50 Hz
-        pub.frame({"t_s": i / 50, "phase": "level", "mode": "nominal", "alt_m": 100.0})
+        pub.frame(_frame(i / 50))
         time.sleep(max(0.0, t0 + (i + 1) / 50 - time.perf_counter()))
     pub.close("completed")
     for t in threads:
@@ -223,8 +216,6 @@ UAVSIM = str(Path(sys.executable).with_name("uavsim"))
 
 
 def _worker_proc(env: dict[str, str], name: str, log: Path) -> Any:
-    import subprocess
-
     return subprocess.Popen(
         [UAVSIM, "worker", "--concurrency", "1", "--name", f"{name}@%h", "--loglevel", "WARNING"],
         env=env,
@@ -235,15 +226,10 @@ def _worker_proc(env: dict[str, str], name: str, log: Path) -> Any:
 
 
 def _wait_workers(names: list[str], timeout: float = 60) -> None:
-    from sqlalchemy import select
-
-    from backend.core.db import session_scope
-    from backend.workers.models import Worker
-
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         with session_scope() as s:
-            got = set(s.scalars(select(Worker.name).where(Worker.status != "offline")))
+            got = set(s.scalars(select(Worker.name).where(Worker.status != WorkerStatus.offline.value)))
         if all(any(g.startswith(f"{n}@") for g in got) for n in names):
             return
         time.sleep(0.2)
@@ -252,32 +238,21 @@ def _wait_workers(names: list[str], timeout: float = 60) -> None:
 
 def _run_campaign(spec: dict[str, Any], timeout: float = 300) -> tuple[float, float, dict[str, Any]]:
     """Create and start a campaign; returns (seconds start -> completed from its timestamps, wall, progress)."""
-    from collections import Counter
-
-    from sqlalchemy import select
-
-    from backend.campaigns import service as cs
-    from backend.campaigns.models import Campaign
-    from backend.core.db import session_scope
-    from backend.runs.models import Run
-
     with session_scope() as s:
-        c = cs.create_campaign(session=s, data=spec)
-        s.commit()
-        cid = c.id
+        cid = flows.create_campaign(session=s, data=spec, queue="sitl", user=None).id
     t0 = time.perf_counter()
     with session_scope() as s:
-        cs.start_campaign(session=s, campaign=cs.get_campaign(session=s, campaign_id=cid))
+        flows.start_campaign(session=s, campaign=cs.get_campaign(session=s, campaign_id=cid))
     deadline = time.monotonic() + timeout
     while True:
         with session_scope() as s:
             c = s.get(Campaign, cid)
             assert c is not None
-            if c.status in ("completed", "failed", "cancelled"):
+            if c.status in FINAL_CAMPAIGN:
                 wall = time.perf_counter() - t0
                 assert c.started_at is not None and c.finished_at is not None
                 span = (c.finished_at - c.started_at).total_seconds()
-                prog = cs.progress(session=s, campaign_id=cid)
+                prog = cs.progress(session=s, campaign_id=cid).model_dump()
                 names = s.scalars(select(Run.worker_name).where(Run.campaign_id == cid))
                 prog["per_worker"] = sorted(Counter(str(n).split("-")[0] for n in names).values())
                 return span, wall, prog
@@ -289,11 +264,6 @@ def test_platform_campaign_throughput_1_vs_2_workers(
     pg_url: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """The same 6-run campaign through the platform (PostgreSQL + Redis + `uavsim worker` processes)."""
-    import signal
-    import subprocess
-
-    import redis
-
     try:
         redis.Redis.from_url(REDIS).ping()
     except Exception:

@@ -8,7 +8,6 @@ Screenshots go to test-artifacts/screenshots/.
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,6 +17,7 @@ from typing import Any
 
 import httpx
 import pytest
+from support.net import free_port
 from uavsim_e2e import ADMIN_PASSWORD
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,12 +38,6 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "e2e: browser end-to-end tests (Playwright + Chromium)")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _ensure_ui() -> None:
     if (ROOT / "frontend" / "dist" / "index.html").exists():
         return
@@ -60,8 +54,8 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         pytest.fail(f"Chromium not found at {CHROMIUM}: apt-get install -y chromium")
     _ensure_ui()
     data = tmp_path_factory.mktemp("uavsim-e2e")
-    port = _free_port()
-    viser_port = _free_port()
+    port = free_port()
+    viser_port = free_port()
     env = {
         **os.environ,
         "UAVSIM_ADMIN_PASSWORD": ADMIN_PASSWORD,

@@ -1,12 +1,13 @@
 """The viser 3D viewer: pose maths, and a server that serves its client and follows given frames."""
 
 import math
-import socket
 import time
 
 import httpx
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
+from support.net import free_port
 
 from backend.viewer.service import ViewerService, pose_wxyz
 
@@ -15,8 +16,6 @@ pytestmark = pytest.mark.e2e
 
 def _rot(q: np.ndarray, v: list[float]) -> np.ndarray:
     w, x, y, z = q
-    from scipy.spatial.transform import Rotation
-
     return Rotation.from_quat([x, y, z, w]).apply(v)
 
 
@@ -34,9 +33,7 @@ def test_pose_maps_body_frd_into_enu() -> None:
 
 
 def test_viewer_serves_its_client_and_follows_frames() -> None:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     v = ViewerService(port=port, host="127.0.0.1")
     try:
         deadline = time.monotonic() + 20

@@ -1,18 +1,19 @@
-"""Helpers of the backend tests (importable: `from backend_helpers import ...`)."""
+"""The services the tests need (PostgreSQL, Redis), the settings pointing at them, logins, specs, waits."""
 
 import os
-import sys
+import time
 import uuid
-from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import psycopg
 import pytest
+import redis
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from backend.campaigns.models import FinalCampaignStatus
+from backend.core.db import reset_caches
+from backend.live.hub import reset_hub
 
 PG_ADMIN = os.environ.get("UAVSIM_TEST_PG", "postgresql://postgres@127.0.0.1:5432/postgres")
 REDIS_URL = os.environ.get("UAVSIM_TEST_REDIS", "redis://127.0.0.1:6379")
@@ -38,8 +39,6 @@ LIVE_SPEC: dict[str, Any] = {
 
 def redis_test_url() -> str:
     """A Redis database of this test process alone, emptied (xdist workers never share one)."""
-    import redis
-
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
     db = 1 + int(worker[2:] or 0) % 12
     url = f"{REDIS_URL}/{db}"
@@ -73,9 +72,6 @@ def drop_pg_database(url: str) -> None:
 
 def configure(monkeypatch: pytest.MonkeyPatch, db_url: str, **extra: str) -> None:
     """Point the settings at `db_url` and forget cached engines."""
-    from backend.core.db import reset_caches
-    from backend.live.hub import reset_hub
-
     monkeypatch.setenv("UAVSIM_DATABASE_URL", db_url)
     monkeypatch.setenv("UAVSIM_ADMIN_PASSWORD", ADMIN_PASSWORD)
     monkeypatch.setenv("UAVSIM_SECRET_KEY", "test-secret-key-that-is-long-enough-0123")
@@ -108,3 +104,20 @@ def fake_columns(n: int = 1500, rate_hz: float = 50.0) -> dict[str, np.ndarray]:
         "gps_satellites": np.full(n, 15, dtype=np.int32).astype(np.float64),
         "phase_code": (t > n / rate_hz / 2).astype(np.float32),
     }
+
+
+FINAL_CAMPAIGN = {s.value for s in FinalCampaignStatus}
+
+
+def wait_campaign(
+    get: Callable[[str], Any], cid: int, *, timeout: float = 180, logs: Callable[[], str] = lambda: ""
+) -> dict[str, Any]:
+    """Poll `GET /api/v1/campaigns/{cid}` (through `get`, an authorised client's get) until it has ended."""
+    deadline = time.monotonic() + timeout
+    c: dict[str, Any] = {}
+    while time.monotonic() < deadline:
+        c = get(f"/api/v1/campaigns/{cid}").json()
+        if c["status"] in FINAL_CAMPAIGN:
+            return c
+        time.sleep(0.3)
+    raise AssertionError(f"campaign {cid} did not finish: {c}\n{logs()}")
