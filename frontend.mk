@@ -1,6 +1,7 @@
 # The operator UI (frontend/): included from the Makefile (`include frontend.mk`).
 #   make frontend-deps     npm ci (only when package-lock.json changed)
-#   make frontend-client   regenerate frontend/openapi.json and src/api/schema.d.ts from the backend
+#   make frontend-client   regenerate frontend/openapi.json and src/api/schema.ts from the backend (types, and the
+#                          values of every enum: the UI's outcome order and final statuses come from the API)
 #   make frontend-build    vite build into frontend/dist (only when sources changed); served by `uavsim serve`
 #   make frontend-test     vitest run (component tests)
 #   make e2e               browser tests (pytest + Playwright + /usr/bin/chromium) against a real `uavsim serve`
@@ -19,7 +20,7 @@ frontend-deps: $(FE_STAMP)
 
 frontend-client: $(FE_STAMP)
 	$(FE_PY) scripts/dump_openapi.py $(FE)/openapi.json
-	cd $(FE) && npx openapi-typescript openapi.json -o src/api/schema.d.ts --silent
+	cd $(FE) && npx openapi-typescript openapi.json -o src/api/schema.ts --enum-values --silent
 
 $(FE)/dist/index.html: $(FE_STAMP) $(FE_SRC)
 	cd $(FE) && npm run --silent build

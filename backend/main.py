@@ -5,7 +5,7 @@ import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
@@ -20,6 +20,7 @@ from backend.core.config import get_settings
 from backend.core.db import session_scope
 from backend.core.errors import install_error_handlers
 from backend.live.hub import reset_hub
+from backend.live.schemas import viewer_message_schemas
 from backend.viewer.service import start_viewer, stop_viewer
 
 log = logging.getLogger("uavsim.app")
@@ -81,6 +82,22 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         stop_viewer()
 
 
+def _publish_websocket_messages(app: FastAPI) -> None:
+    """Add the live WebSocket's message schemas to the OpenAPI document (FastAPI documents no WebSocket)."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            doc = generate()
+            schemas = doc.setdefault("components", {}).setdefault("schemas", {})
+            for name, schema in viewer_message_schemas().items():
+                schemas.setdefault(name, schema)
+            app.openapi_schema = doc
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
 def create_app() -> FastAPI:
     """Build the application."""
     settings = get_settings()
@@ -101,6 +118,7 @@ def create_app() -> FastAPI:
             allow_headers=["*"],
         )
     app.include_router(api_router)
+    _publish_websocket_messages(app)
 
     @app.get("/healthz", tags=["health"], response_model=Health)
     def healthz() -> Health:

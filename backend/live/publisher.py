@@ -38,7 +38,7 @@ class LivePublisher:
         self._q: queue.Queue[dict[str, Any] | None] = queue.Queue(maxsize=2000)
         self._thread = threading.Thread(target=self._loop, name=f"live-{run_id}", daemon=True)
         self._thread.start()
-        self.put(LiveStart(run_id=run_id, sent_at=time.time()))
+        self.put(LiveStart(type="start", run_id=run_id, sent_at=time.time()))
 
     def put(self, msg: LiveStart | LiveFrame | LiveEvent | LiveEnd) -> None:
         """Queue a message (dropped if the sender is far behind)."""
@@ -47,12 +47,12 @@ class LivePublisher:
 
     def frame(self, frame: TelemetryFrame) -> None:
         """A frame from the run engine: emit phase/mode changes as events, frames at most at max rate."""
-        t, rid = frame.t_s, self.run_id
+        t = frame.t_s
         if frame.phase != self._last_phase:
-            self.put(LiveEvent(run_id=rid, t_s=t, kind=EventKind.phase, name=frame.phase.value, sent_at=time.time()))
+            self.put(self._event(t, EventKind.phase, frame.phase.value))
             self._last_phase = frame.phase
         if frame.mode != self._last_mode:
-            self.put(LiveEvent(run_id=rid, t_s=t, kind=EventKind.mode, name=frame.mode.value, sent_at=time.time()))
+            self.put(self._event(t, EventKind.mode, frame.mode.value))
             self._last_mode = frame.mode
         now = time.monotonic()
         if now - self._last_sent < self.min_interval:
@@ -60,16 +60,18 @@ class LivePublisher:
         self._last_sent = now
         fields = frame.model_dump()
         fields["run_id"] = self.run_id
-        self.put(LiveFrame(**fields, sent_at=time.time()))
+        self.put(LiveFrame(type="frame", **fields, sent_at=time.time()))
+
+    def _event(self, t_s: float, kind: EventKind, name: str) -> LiveEvent:
+        return LiveEvent(type="event", run_id=self.run_id, t_s=t_s, kind=kind, name=name, sent_at=time.time())
 
     def event(self, ev: Event) -> None:
         """A run event (from the flown result)."""
-        data = ev.model_dump(mode="json")
-        self.put(LiveEvent(run_id=self.run_id, **data, sent_at=time.time()))
+        self.put(LiveEvent(type="event", run_id=self.run_id, **ev.model_dump(mode="json"), sent_at=time.time()))
 
     def close(self, status: str, *, outcome: Outcome | None = None) -> None:
         """Send `end` and flush."""
-        end = {"run_id": self.run_id, "status": status, "outcome": outcome, "sent_at": time.time()}
+        end = {"type": "end", "run_id": self.run_id, "status": status, "outcome": outcome, "sent_at": time.time()}
         self.put(LiveEnd.model_validate(end))
         self._q.put(None)
         self._thread.join(timeout=5.0)

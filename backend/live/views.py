@@ -35,7 +35,7 @@ async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
     """Frames (≥ 25 Hz) and events of a running run; a late joiner first gets the recent past.
 
     Auth: `?token=<JWT or API token>` or an `Authorization: Bearer` header. Messages are JSON objects with
-    `type` = hello | start | frame | event | end.
+    `type` = hello | start | frame | event | end (`LiveViewerMessage` in the OpenAPI document's components).
     """
     token = websocket.query_params.get("token")
     auth = websocket.headers.get("authorization", "")
@@ -49,14 +49,15 @@ async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
         await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason=f"run_id: run {run_id} not found")
         return
     await websocket.accept()
-    await websocket.send_json(LiveHello(run_id=run_id, status=RunStatus(run_status)).model_dump(mode="json"))
+    hello = LiveHello(type="hello", run_id=run_id, status=RunStatus(run_status))
+    await websocket.send_json(hello.model_dump(mode="json"))
 
     async def pump() -> None:
         async for msg in get_hub().subscribe(run_id):
             if msg.get("type") == "keepalive":
                 st = await asyncio.to_thread(_authorised, token, run_id)
                 if st[1] in FINAL_RUN:
-                    end = LiveEnd.model_validate({"run_id": run_id, "status": st[1]})
+                    end = LiveEnd.model_validate({"type": "end", "run_id": run_id, "status": st[1]})
                     await websocket.send_json(end.model_dump(mode="json"))
                     return
                 continue

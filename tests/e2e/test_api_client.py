@@ -22,11 +22,12 @@ def test_generated_schema_is_current(tmp_path: Path) -> None:
     gen = FRONTEND / "node_modules" / ".bin" / "openapi-typescript"
     if not gen.exists() or shutil.which("node") is None:
         pytest.fail("openapi-typescript is not installed: run `make frontend-deps`")
-    out = tmp_path / "schema.d.ts"
+    out = tmp_path / "schema.ts"
     subprocess.run(
-        [str(gen), str(FRONTEND / "openapi.json"), "-o", str(out)], check=True, cwd=FRONTEND, capture_output=True
+        [str(gen), str(FRONTEND / "openapi.json"), "-o", str(out), "--enum-values"],
+        check=True,
+        cwd=FRONTEND,
+        capture_output=True,
     )
-    committed = (FRONTEND / "src" / "api" / "schema.d.ts").read_text(encoding="utf-8")
-    assert out.read_text(encoding="utf-8") == committed, (
-        "frontend/src/api/schema.d.ts is stale: run `make frontend-client`"
-    )
+    committed = (FRONTEND / "src" / "api" / "schema.ts").read_text(encoding="utf-8")
+    assert out.read_text(encoding="utf-8") == committed, "frontend/src/api/schema.ts is stale: run `make frontend-client`"

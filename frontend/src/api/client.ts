@@ -1,16 +1,30 @@
-// The typed API client. `schema.d.ts` is GENERATED from the backend's OpenAPI (make frontend-client);
-// never edit it by hand. This file only wires auth and error handling around openapi-fetch.
+// The typed API client. `schema.ts` is GENERATED from the backend's OpenAPI (make frontend-client), types and
+// enum values both; never edit it by hand. This file only wires auth and error handling around openapi-fetch.
 import createClient, { type Middleware } from "openapi-fetch";
 import type { components, paths } from "./schema";
 
 export type Schemas = components["schemas"];
 export type Campaign = Schemas["CampaignOut"];
 export type CampaignDetail = Schemas["CampaignDetail"];
+export type CampaignReport = Schemas["CampaignReport"];
+export type MatrixCell = Schemas["MatrixCell"];
+export type CellRun = Schemas["CellRun"];
 export type Run = Schemas["RunOut"];
 export type RunDetail = Schemas["RunDetail"];
+export type RunEvent = Schemas["EventOut"];
 export type Worker = Schemas["WorkerOut"];
 export type User = Schemas["UserOut"];
 export type Timeseries = Schemas["TimeseriesOut"];
+export type FaultInfo = Schemas["FaultInfo"];
+export type FaultParamInfo = Schemas["FaultParamInfo"];
+export type Mission = Schemas["MissionOut"];
+export type Aircraft = Schemas["AircraftInfo"];
+export type ViewerStatus = Schemas["ViewerStatus"];
+export type Outcome = Schemas["Outcome"];
+export type RunStatus = Schemas["RunStatus"];
+export type LiveMessage = Schemas["LiveViewerMessage"];
+export type LiveFrame = Schemas["LiveFrame"];
+export type LiveEvent = Schemas["LiveEvent"];
 
 const TOKEN_KEY = "uavsim.token";
 let token: string | null = sessionStorage.getItem(TOKEN_KEY);

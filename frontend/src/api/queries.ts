@@ -1,32 +1,19 @@
 // react-query hooks over the generated client.
 import { useQuery } from "@tanstack/react-query";
-import type { CatalogFault } from "../lib/builder";
 import { api, unwrap } from "./client";
 
 export function useCatalog() {
   return useQuery({
     queryKey: ["faults"],
-    queryFn: async () => unwrap(await api.GET("/api/v1/faults")) as unknown as CatalogFault[],
+    queryFn: async () => unwrap(await api.GET("/api/v1/faults")),
     staleTime: 600_000,
   });
-}
-
-export interface Mission {
-  id: string;
-  name: string;
-  target_north_m: number;
-  target_east_m: number;
-  strike_radius_m: number;
-  cruise_alt_agl_m: number;
-  cruise_speed_mps: number;
-  max_duration_s: number;
-  [k: string]: unknown;
 }
 
 export function useMissions() {
   return useQuery({
     queryKey: ["missions"],
-    queryFn: async () => unwrap(await api.GET("/api/v1/missions")) as unknown as Mission[],
+    queryFn: async () => unwrap(await api.GET("/api/v1/missions")),
     staleTime: 600_000,
   });
 }
@@ -34,7 +21,7 @@ export function useMissions() {
 export function useAircraft() {
   return useQuery({
     queryKey: ["aircraft"],
-    queryFn: async () => unwrap(await api.GET("/api/v1/aircraft")) as unknown as { id: string; name: string; servo_channels: string[] }[],
+    queryFn: async () => unwrap(await api.GET("/api/v1/aircraft")),
     staleTime: 600_000,
   });
 }

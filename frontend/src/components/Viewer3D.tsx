@@ -1,27 +1,19 @@
 // The viser 3D view of a run (aircraft pose and path), served by the backend's viewer on its own port and
 // embedded here. Degrades to a message when the viewer is not running.
 import { useEffect, useState } from "react";
-import { getToken } from "../api/client";
+import { type ViewerStatus, api } from "../api/client";
 
-interface ViewerStatus {
-  running: boolean;
-  port: number | null;
-  url?: string | null;
-  run_id?: number | null;
-}
-
-async function viewerCall(path: string, method = "GET"): Promise<ViewerStatus | null> {
-  // `/api/v1/viewer` belongs to backend/viewer; it is optional (the UI works without it).
-  const res = await fetch(path, { method, headers: { Authorization: `Bearer ${getToken() ?? ""}` } });
-  if (!res.ok) return null;
-  return (await res.json()) as ViewerStatus;
+// `/api/v1/viewer` belongs to backend/viewer; it is optional (the UI works without it).
+async function showRun(runId: number): Promise<ViewerStatus | null> {
+  const res = await api.POST("/api/v1/viewer/runs/{run_id}", { params: { path: { run_id: runId } } });
+  return res.data ?? null;
 }
 
 export default function Viewer3D({ runId }: { runId: number }) {
   const [st, setSt] = useState<ViewerStatus | null | "loading">("loading");
   useEffect(() => {
     let alive = true;
-    viewerCall(`/api/v1/viewer/runs/${runId}`, "POST")
+    showRun(runId)
       .catch(() => null)
       .then((s) => alive && setSt(s));
     return () => {

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
+import type { FaultInfo } from "../api/client";
 import {
-  type CatalogFault,
   checkParam,
   countRuns,
   emptyState,
@@ -11,11 +11,15 @@ import {
   validate,
 } from "./builder";
 
-const catalog: CatalogFault[] = [
+const catalog: FaultInfo[] = [
   {
     id: "imu.multiplicative",
     location: "sensor",
+    sensor: "imu",
     description: "",
+    reference: "",
+    formula: "",
+    applied: "",
     channels: { allowed: ["x", "y", "z"], default: ["x", "z"] },
     params: [
       { name: "gain_x", unit: "1", default: 1.2, min: 0, max: 3, choices: null, type: "float", description: "" },
@@ -26,7 +30,11 @@ const catalog: CatalogFault[] = [
   {
     id: "gps.weak_signal",
     location: "sensor",
+    sensor: "gps",
     description: "",
+    reference: "",
+    formula: "",
+    applied: "",
     channels: { allowed: ["satellites"], default: ["satellites"] },
     params: [{ name: "satellites", unit: "count", default: 12, min: 0, max: 30, choices: null, type: "int", description: "" }],
     default_duration_s: null,

@@ -2,29 +2,10 @@
 // validation against the fault catalog as the operator types, and the run-count preview
 // (mirrors sim_worker/campaign/expand.py count_runs). Tested in builder.test.ts.
 
-export interface CatalogParam {
-  name: string;
-  unit: string;
-  default: number | string | null;
-  min: number | null;
-  max: number | null;
-  choices: string[] | null;
-  type: string; // float | int | choice
-  description: string;
-}
-export interface CatalogFault {
-  id: string;
-  location: string;
-  sensor?: string;
-  description: string;
-  reference?: string;
-  formula?: string;
-  channels: { allowed: string[]; default: string[] };
-  params: CatalogParam[];
-  default_duration_s: number | null;
-}
+import type { FaultInfo, FaultParamInfo } from "../api/client";
+import { phaseValues } from "../api/schema";
 
-export const PHASES = ["launch", "climb", "level", "glide", "terminal"] as const;
+export const PHASES = phaseValues;
 
 export type OnsetKind = "campaign" | "offset" | "offset_random" | "time" | "time_random";
 
@@ -110,8 +91,8 @@ export function newFaultLine(id: string): FaultLine {
   };
 }
 
-/** The reference campaign (SPEC): every catalog fault at its reference injection, level and glide, baselines. */
-export function referenceState(catalog: CatalogFault[]): BuilderState {
+/** The reference campaign: every catalog fault at its reference injection, level and glide, baselines. */
+export function referenceState(catalog: FaultInfo[]): BuilderState {
   return {
     ...emptyState(),
     name: "reference",
@@ -132,7 +113,7 @@ export function parseNum(text: string): number | null {
 }
 
 /** Check one parameter value against its catalog entry; returns an error message or null. */
-export function checkParam(p: CatalogParam, text: string): string | null {
+export function checkParam(p: FaultParamInfo, text: string): string | null {
   const t = text.trim();
   if (t === "") return null; // the catalog default applies
   if (p.type === "choice") {
@@ -153,7 +134,7 @@ export function parseList(text: string): string[] {
     .filter(Boolean);
 }
 
-function paramValue(p: CatalogParam, text: string): number | string {
+function paramValue(p: FaultParamInfo, text: string): number | string {
   return p.type === "choice" ? text.trim() : Number(text.trim());
 }
 
@@ -179,12 +160,12 @@ export function countRuns(s: BuilderState): number {
   return reps * (n + (s.baselines ? 1 : 0));
 }
 
-function catalogOf(catalog: CatalogFault[]): Map<string, CatalogFault> {
+function catalogOf(catalog: FaultInfo[]): Map<string, FaultInfo> {
   return new Map(catalog.map((f) => [f.id, f]));
 }
 
 /** Validate the whole form; keys are spec paths (`faults[0].params.gain_x`) as the backend names them. */
-export function validate(s: BuilderState, catalog: CatalogFault[]): Errors {
+export function validate(s: BuilderState, catalog: FaultInfo[]): Errors {
   const e: Errors = {};
   const cat = catalogOf(catalog);
   if (!s.name.trim()) e.name = "a campaign needs a name";
@@ -250,7 +231,7 @@ function onsetValue(random: boolean, v: string, lo: string, hi: string): number 
 }
 
 /** The campaign spec (JSON) of a valid form. */
-export function toSpec(s: BuilderState, catalog: CatalogFault[]): Record<string, unknown> {
+export function toSpec(s: BuilderState, catalog: FaultInfo[]): Record<string, unknown> {
   const cat = catalogOf(catalog);
   const spec: Record<string, unknown> = {
     name: s.name.trim(),

@@ -1,14 +1,14 @@
 import { describe, expect, it } from "vitest";
 import { appendFrames, modeBands, newBuffers, noteEvent } from "./live";
-import type { LiveFrame } from "./stream";
+import type { LiveFrame } from "../api/client";
 
-const f = (t: number, extra: Partial<LiveFrame> = {}): LiveFrame =>
-  ({
-    t_s: t, phase: "level", mode: "nominal", north_m: t, east_m: 0, alt_m: 100, alt_agl_m: 100,
-    roll_rad: Math.PI / 18, pitch_rad: 0, yaw_rad: 0, p_radps: 0, q_radps: 0, r_radps: 0,
-    airspeed_mps: 40, groundspeed_mps: 40, climb_rate_mps: 0, throttle_norm: 0.5,
-    servo_pos_rad: { front_left_aileron: 0.1 }, gps_satellites: 15, gps_fix_type: 3, active_faults: [], ...extra,
-  }) as LiveFrame;
+const f = (t: number, extra: Partial<LiveFrame> = {}): LiveFrame => ({
+  type: "frame", run_id: 1, sent_at: 0, lat_deg: 47, lon_deg: 8,
+  t_s: t, phase: "level", mode: "nominal", north_m: t, east_m: 0, alt_m: 100, alt_agl_m: 100,
+  roll_rad: Math.PI / 18, pitch_rad: 0, yaw_rad: 0, p_radps: 0, q_radps: 0, r_radps: 0,
+  airspeed_mps: 40, groundspeed_mps: 40, climb_rate_mps: 0, throttle_norm: 0.5,
+  servo_pos_rad: { front_left_aileron: 0.1 }, gps_satellites: 15, gps_fix_type: 3, active_faults: [], ...extra,
+});
 
 describe("live buffers", () => {
   it("converts to display units and notes fault onsets and mode changes", () => {
@@ -18,7 +18,7 @@ describe("live buffers", () => {
     expect(b.cols.roll[0]).toBeCloseTo(10);
     expect(b.cols.throttle[0]).toBe(50);
     expect(b.faultMarks).toEqual([{ t: 2, label: "imu.bias" }]);
-    noteEvent(b, { t_s: 2.1, kind: "fault_onset", name: "imu.bias" });
+    noteEvent(b, { type: "event", run_id: 1, sent_at: 0, t_s: 2.1, kind: "fault_onset", name: "imu.bias", reason: "" });
     expect(b.faultMarks).toHaveLength(1);
     expect(modeBands(b.modeChanges, 10)).toEqual([{ t0: 3, t1: 10, color: expect.any(String), label: "imu_hold" }]);
   });

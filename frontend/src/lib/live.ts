@@ -1,6 +1,6 @@
 // Live buffers: columnar arrays filled from stream frames, plus derived fault markers and mode bands.
 import { RAD2DEG } from "./format";
-import type { LiveEvent, LiveFrame } from "./stream";
+import type { LiveEvent, LiveFrame } from "../api/client";
 
 export const SERVOS = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator"] as const;
 

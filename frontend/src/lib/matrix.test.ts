@@ -1,19 +1,23 @@
 import { describe, expect, it } from "vitest";
-import { type CampaignReport, matrixRows, outcomeTotals } from "./matrix";
+import type { CampaignReport } from "../api/client";
+import { matrixRows, outcomeTotals } from "./matrix";
+
+const progress = { total: 5, pending: 0, queued: 0, running: 0, completed: 5, failed: 0, cancelled: 0, done: 5, outcomes: {} };
 
 const rep: CampaignReport = {
   campaign_id: 1,
   name: "x",
   status: "completed",
+  progress,
   faults: ["gps.spoofing", "servo.damage"],
   phases: ["level", "glide"],
   matrix: { "gps.spoofing": { level: "mission_failed", glide: "degraded" }, "servo.damage": { level: "nominal" } },
   cells: {
     "gps.spoofing": {
-      level: { outcome: "mission_failed", outcomes: { mission_failed: 1, nominal: 1 }, runs: [{ run_id: 2, status: "completed", outcome: "mission_failed" }, { run_id: 3, status: "completed", outcome: "nominal" }], figures: {} },
-      glide: { outcome: "degraded", outcomes: { degraded: 1 }, runs: [{ run_id: 4, status: "completed", outcome: "degraded" }], figures: {} },
+      level: { outcome: "mission_failed", outcomes: { mission_failed: 1, nominal: 1 }, runs: [{ run_id: 2, status: "completed", outcome: "mission_failed", params: null }, { run_id: 3, status: "completed", outcome: "nominal", params: null }], figures: {} },
+      glide: { outcome: "degraded", outcomes: { degraded: 1 }, runs: [{ run_id: 4, status: "completed", outcome: "degraded", params: null }], figures: {} },
     },
-    "servo.damage": { level: { outcome: "nominal", outcomes: { nominal: 1 }, runs: [{ run_id: 5, status: "completed", outcome: "nominal" }], figures: {} } },
+    "servo.damage": { level: { outcome: "nominal", outcomes: { nominal: 1 }, runs: [{ run_id: 5, status: "completed", outcome: "nominal", params: null }], figures: {} } },
   },
   baselines: [],
 };

@@ -1,6 +1,9 @@
-// Outcome classes of the damage assessment (sim_worker/specs/common.py Outcome), worst last.
-export const OUTCOMES = ["nominal", "degraded", "mission_failed", "lost_control", "error"] as const;
-export type Outcome = (typeof OUTCOMES)[number];
+// Outcome classes of the damage assessment, from the API (the enum is listed from best to worst: its order
+// is the severity).
+import type { Outcome } from "../api/client";
+import { outcomeValues } from "../api/schema";
+
+export const OUTCOMES = outcomeValues;
 
 export const OUTCOME_LABEL: Record<string, string> = {
   nominal: "nominal",
@@ -21,7 +24,7 @@ export const OUTCOME_COLOR: Record<string, { bg: string; fg: string }> = {
 const PENDING = { bg: "#37474f", fg: "#cfd8dc" };
 
 export function severity(o: string | null | undefined): number {
-  const i = OUTCOMES.indexOf((o ?? "") as Outcome);
+  const i = OUTCOMES.findIndex((x: Outcome) => x === o);
   return i < 0 ? -1 : i;
 }
 

@@ -1,10 +1,8 @@
 // Time-series helpers for the analysis panels: per-channel decimated series joined onto one time base.
 import type uPlot from "uplot";
+import type { Schemas } from "../api/client";
 
-export interface Series {
-  t_s: number[];
-  values: (number | null)[];
-}
+export type Series = Schemas["SeriesOut"];
 
 /**
  * Outer-join several (t, v) series onto the union of their time stamps; a series has null where it has no
@@ -27,5 +25,6 @@ export function joinSeries(list: (Series | undefined)[], scale: number[] = []): 
     }
     return col;
   });
-  return [Array.from(xs), ...ys] as unknown as uPlot.AlignedData;
+  const data: uPlot.AlignedData = [Array.from(xs), ...ys];
+  return data;
 }

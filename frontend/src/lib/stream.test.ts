@@ -1,5 +1,6 @@
 import { describe, expect, it } from "vitest";
-import { backoffDelay, type LiveFrame, RunStream, type WsLike } from "./stream";
+import type { LiveFrame } from "../api/client";
+import { backoffDelay, parseMessage, RunStream, type StreamHandlers, type WsLike } from "./stream";
 
 class FakeSocket implements WsLike {
   onopen: ((ev: unknown) => void) | null = null;
@@ -22,7 +23,7 @@ class FakeSocket implements WsLike {
   }
 }
 
-function setup() {
+function setup(more: StreamHandlers = {}) {
   const sockets: FakeSocket[] = [];
   const timers: { fn: () => void; ms: number }[] = [];
   const frames: LiveFrame[] = [];
@@ -34,6 +35,7 @@ function setup() {
       onFrames: (f) => frames.push(...f),
       onEvent: (e) => events.push(`${e.kind}:${e.name}`),
       onState: (st) => states.push(st),
+      ...more,
     },
     {
       makeSocket: (u) => {
@@ -51,6 +53,13 @@ function setup() {
 const frame = (t: number) => ({ type: "frame", t_s: t, roll_rad: t / 10 });
 
 describe("reconnecting live stream", () => {
+  it("reads only the stream's messages", () => {
+    expect(parseMessage('{"type": "frame", "t_s": 1}')?.type).toBe("frame");
+    expect(parseMessage({ type: "end", status: "completed" })?.type).toBe("end");
+    expect(parseMessage('{"type": "keepalive"}')).toBeNull();
+    expect(parseMessage("not json")).toBeNull();
+    expect(parseMessage(42)).toBeNull();
+  });
   it("backs off exponentially with a cap", () => {
     expect(backoffDelay(0)).toBe(500);
     expect(backoffDelay(3)).toBe(4000);
@@ -99,9 +108,8 @@ describe("reconnecting live stream", () => {
     expect(b.timers).toHaveLength(0);
   });
   it("a retried run (new start) restarts the time base", () => {
-    const { s, sockets, frames } = setup();
     let restarted = 0;
-    (s as unknown as { h: { onRestart: () => void } }).h.onRestart = () => restarted++;
+    const { s, sockets, frames } = setup({ onRestart: () => restarted++ });
     s.start();
     sockets[0].open();
     sockets[0].send({ type: "start", sent_at: 100 });

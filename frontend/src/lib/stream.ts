@@ -1,38 +1,27 @@
 // The live stream of a run over WebSocket, reconnecting and resuming (tested in stream.test.ts).
 //
-// The backend sends `hello`, `start`, `frame`, `event`, `end` messages; a (re)joining viewer first gets the
-// recent past again, so frames at or before the last time seen are dropped and events are de-duplicated.
+// The backend sends `hello`, `start`, `frame`, `event`, `end` messages (their types are the API's
+// `LiveViewerMessage`); a (re)joining viewer first gets the recent past again, so frames at or before the last
+// time seen are dropped and events are de-duplicated.
+import type { LiveEvent, LiveFrame, LiveMessage } from "../api/client";
 
-export interface LiveFrame {
-  t_s: number;
-  phase: string;
-  mode: string;
-  north_m: number;
-  east_m: number;
-  alt_m: number;
-  alt_agl_m: number;
-  roll_rad: number;
-  pitch_rad: number;
-  yaw_rad: number;
-  p_radps: number;
-  q_radps: number;
-  r_radps: number;
-  airspeed_mps: number;
-  groundspeed_mps: number;
-  climb_rate_mps: number;
-  throttle_norm: number;
-  servo_pos_rad: Record<string, number>;
-  gps_satellites: number;
-  gps_fix_type: number;
-  active_faults: string[];
-  [k: string]: unknown;
+const MESSAGE_TYPES: ReadonlySet<string> = new Set<LiveMessage["type"]>(["hello", "start", "frame", "event", "end"]);
+
+/** A message of the stream (`LiveViewerMessage` of the API), or null for anything else. */
+export function parseMessage(raw: unknown): LiveMessage | null {
+  let value: unknown = raw;
+  if (typeof raw === "string") {
+    try {
+      value = JSON.parse(raw);
+    } catch {
+      return null;
+    }
+  }
+  return isMessage(value) ? value : null;
 }
 
-export interface LiveEvent {
-  t_s: number;
-  kind: string;
-  name: string;
-  reason?: string;
+function isMessage(v: unknown): v is LiveMessage {
+  return typeof v === "object" && v !== null && "type" in v && typeof v.type === "string" && MESSAGE_TYPES.has(v.type);
 }
 
 export type StreamState = "connecting" | "open" | "reconnecting" | "ended" | "error" | "closed";
@@ -51,6 +40,17 @@ export interface WsLike {
   onclose: ((ev: { code: number; reason: string }) => void) | null;
   onerror: ((ev: unknown) => void) | null;
   close(): void;
+}
+
+/** The browser's WebSocket behind the small interface the stream needs (tests give a fake one). */
+export function browserSocket(url: string): WsLike {
+  const ws = new WebSocket(url);
+  const like: WsLike = { onopen: null, onmessage: null, onclose: null, onerror: null, close: () => ws.close() };
+  ws.onopen = (ev) => like.onopen?.(ev);
+  ws.onmessage = (ev) => like.onmessage?.({ data: ev.data });
+  ws.onclose = (ev) => like.onclose?.({ code: ev.code, reason: ev.reason });
+  ws.onerror = (ev) => like.onerror?.(ev);
+  return like;
 }
 
 export interface StreamOptions {
@@ -86,7 +86,7 @@ export class RunStream {
     this.url = url;
     this.h = handlers;
     this.o = {
-      makeSocket: opts.makeSocket ?? ((u) => new WebSocket(u) as unknown as WsLike),
+      makeSocket: opts.makeSocket ?? browserSocket,
       baseDelayMs: opts.baseDelayMs ?? 500,
       maxDelayMs: opts.maxDelayMs ?? 10_000,
       setTimer: opts.setTimer ?? ((fn, ms) => setTimeout(fn, ms)),
@@ -151,12 +151,8 @@ export class RunStream {
 
   /** Handle one raw message (public for tests). */
   handle(raw: unknown): void {
-    let msg: Record<string, unknown>;
-    try {
-      msg = typeof raw === "string" ? JSON.parse(raw) : (raw as Record<string, unknown>);
-    } catch {
-      return;
-    }
+    const msg = parseMessage(raw);
+    if (msg === null) return;
     switch (msg.type) {
       case "start": {
         // A new attempt of the run (retried on another worker): its time starts again. The same `start`
@@ -173,19 +169,17 @@ export class RunStream {
         break;
       }
       case "frame": {
-        const f = msg as unknown as LiveFrame;
-        if (typeof f.t_s !== "number" || f.t_s <= this.lastT) return;
-        this.lastT = f.t_s;
-        this.pending.push(f);
+        if (typeof msg.t_s !== "number" || msg.t_s <= this.lastT) return;
+        this.lastT = msg.t_s;
+        this.pending.push(msg);
         this.scheduleFlush();
         break;
       }
       case "event": {
-        const e = msg as unknown as LiveEvent;
-        const key = `${e.kind}|${e.name}|${e.t_s}`;
+        const key = `${msg.kind}|${msg.name}|${msg.t_s}`;
         if (this.seenEvents.has(key)) return;
         this.seenEvents.add(key);
-        this.h.onEvent?.(e);
+        this.h.onEvent?.(msg);
         break;
       }
       case "end":

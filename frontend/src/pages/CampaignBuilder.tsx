@@ -1,14 +1,12 @@
 import { useMutation } from "@tanstack/react-query";
 import { useEffect, useMemo, useState } from "react";
 import { Link, useNavigate, useSearchParams } from "react-router-dom";
-import { api, errorMessage, unwrap } from "../api/client";
+import { type FaultInfo, type FaultParamInfo, api, errorMessage, unwrap } from "../api/client";
 import { useAircraft, useCampaign, useCatalog, useMissions } from "../api/queries";
 import { useAuth } from "../auth";
 import { ErrorBox, Loading, Section } from "../components/ui";
 import {
   type BuilderState,
-  type CatalogFault,
-  type CatalogParam,
   type Errors,
   type FaultLine,
   PHASES,
@@ -54,7 +52,7 @@ function PhasePicker({ value, onChange, label }: { value: string[]; onChange: (v
   );
 }
 
-function paramRange(p: CatalogParam): string {
+function paramRange(p: FaultParamInfo): string {
   if (p.type === "choice") return (p.choices ?? []).join(" | ");
   const lo = p.min ?? "−∞";
   const hi = p.max ?? "∞";
@@ -64,7 +62,7 @@ function paramRange(p: CatalogParam): string {
 function FaultEditor(props: {
   line: FaultLine;
   index: number;
-  catalog: CatalogFault[];
+  catalog: FaultInfo[];
   errors: Errors;
   onChange: (l: FaultLine) => void;
   onRemove: () => void;

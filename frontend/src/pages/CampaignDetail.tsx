@@ -2,6 +2,7 @@ import { keepPreviousData, useMutation, useQuery, useQueryClient } from "@tansta
 import { useState } from "react";
 import { Link, useNavigate, useParams } from "react-router-dom";
 import { api, download, errorMessage, unwrap } from "../api/client";
+import { exportFormatValues } from "../api/schema";
 import { useCampaign } from "../api/queries";
 import { useAuth } from "../auth";
 import RunTable from "../components/RunTable";
@@ -9,7 +10,7 @@ import { Empty, ErrorBox, Loading, OutcomeBadge, Progress, Section, StatusBadge 
 import { fmtTime } from "../lib/format";
 import { Pager } from "./Campaigns";
 
-const FORMATS = ["csv", "parquet", "hdf5", "mat"] as const;
+const FORMATS = exportFormatValues;
 const PAGE = 50;
 
 export default function CampaignDetail() {

@@ -2,20 +2,21 @@ import { useQuery } from "@tanstack/react-query";
 import { useState } from "react";
 import { Link, useParams } from "react-router-dom";
 import { api, download, errorMessage, unwrap } from "../api/client";
+import { exportFormatValues } from "../api/schema";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { metricDisplay } from "../lib/format";
-import { type CampaignReport as Rep, type MatrixCell, matrixRows, outcomeTotals } from "../lib/matrix";
+import { type MatrixEntry, matrixRows, outcomeTotals } from "../lib/matrix";
 import { OUTCOMES, outcomeColors, outcomeLabel } from "../lib/outcome";
 
-const FORMATS = ["csv", "parquet", "hdf5", "mat"] as const;
+const FORMATS = exportFormatValues;
 
 export default function CampaignReport() {
   const id = Number(useParams().id);
-  const [sel, setSel] = useState<MatrixCell | null>(null);
+  const [sel, setSel] = useState<MatrixEntry | null>(null);
   const [msg, setMsg] = useState<string | null>(null);
   const rep = useQuery({
     queryKey: ["campaign-report", id],
-    queryFn: async () => unwrap(await api.GET("/api/v1/campaigns/{campaign_id}/report", { params: { path: { campaign_id: id } } })) as unknown as Rep,
+    queryFn: async () => unwrap(await api.GET("/api/v1/campaigns/{campaign_id}/report", { params: { path: { campaign_id: id } } })),
     refetchInterval: (q) => (q.state.data && ["running", "queued"].includes(q.state.data.status) ? 3000 : false),
   });
   if (rep.isLoading) return <Loading what="loading report" />;
@@ -164,7 +165,7 @@ export default function CampaignReport() {
           <tbody>
             {rows.flatMap((row) =>
               row.cells
-                .filter((c): c is MatrixCell => !!c)
+                .filter((c): c is MatrixEntry => !!c)
                 .map((c) => {
                   const f = c.cell?.figures ?? {};
                   const v = (k: string) => (f[k] ? metricDisplay(k, f[k].mean).value : "—");

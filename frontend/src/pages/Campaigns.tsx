@@ -1,13 +1,14 @@
 import { keepPreviousData, useQuery } from "@tanstack/react-query";
 import { useState } from "react";
 import { Link } from "react-router-dom";
-import { api, unwrap } from "../api/client";
+import { api, type Schemas, unwrap } from "../api/client";
+import { campaignStatusValues } from "../api/schema";
 import { useAuth } from "../auth";
 import { Empty, ErrorBox, Loading, Progress, Section, StatusBadge } from "../components/ui";
 import { fmtTime } from "../lib/format";
 
-const STATUSES = ["", "draft", "queued", "running", "completed", "failed", "cancelled"] as const;
-type CStatus = Exclude<(typeof STATUSES)[number], "">;
+const STATUSES = ["", ...campaignStatusValues] as const;
+type CStatus = Schemas["CampaignStatus"];
 const PAGE = 25;
 
 export default function Campaigns() {

@@ -2,7 +2,8 @@ import { useQuery } from "@tanstack/react-query";
 import { useCallback, useEffect, useMemo, useRef, useState } from "react";
 import { Link, useParams } from "react-router-dom";
 import type uPlot from "uplot";
-import { api, getToken, unwrap, wsUrl } from "../api/client";
+import { type LiveEvent, type LiveFrame, api, getToken, unwrap, wsUrl } from "../api/client";
+import { finalRunStatusValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import Pfd, { type PfdState } from "../components/Pfd";
 import TimeChart, { type SeriesDef } from "../components/TimeChart";
@@ -10,7 +11,7 @@ import Trajectory from "../components/Trajectory";
 import Viewer3D from "../components/Viewer3D";
 import { ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { type LiveCol, SERVOS, appendFrames, modeBands, newBuffers, noteEvent } from "../lib/live";
-import { type LiveEvent, type LiveFrame, RunStream, type StreamState } from "../lib/stream";
+import { RunStream, type StreamState } from "../lib/stream";
 
 const WINDOW_S = 90;
 
@@ -37,11 +38,13 @@ const PANELS: { title: string; cols: LiveCol[]; series: SeriesDef[] }[] = [
 ];
 
 function windowed(t: number[], cols: number[][], windowS: number): uPlot.AlignedData {
-  if (!t.length) return [[], ...cols.map(() => [])] as unknown as uPlot.AlignedData;
-  const tEnd = t[t.length - 1];
   let i = t.length - 1;
-  while (i > 0 && t[i - 1] >= tEnd - windowS) i--;
-  return [t.slice(i), ...cols.map((c) => c.slice(i))] as unknown as uPlot.AlignedData;
+  if (t.length) {
+    const tEnd = t[t.length - 1];
+    while (i > 0 && t[i - 1] >= tEnd - windowS) i--;
+  } else i = 0;
+  const data: uPlot.AlignedData = [t.slice(i), ...cols.map((c) => c.slice(i))];
+  return data;
 }
 
 export default function LiveRun() {
@@ -127,7 +130,7 @@ export default function LiveRun() {
 
   if (run.isLoading) return <Loading what="loading run" />;
   if (run.error) return <ErrorBox error={run.error} retry={() => run.refetch()} />;
-  const finished = r && ["completed", "failed", "cancelled"].includes(r.status);
+  const finished = r && finalRunStatusValues.some((s) => s === r.status);
   return (
     <div className="page live">
       <div className="titlebar">

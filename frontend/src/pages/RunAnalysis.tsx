@@ -1,14 +1,15 @@
 import { useQuery } from "@tanstack/react-query";
 import { useMemo, useState } from "react";
 import { Link, useParams } from "react-router-dom";
-import { api, download, errorMessage, unwrap } from "../api/client";
+import { type RunEvent, api, download, errorMessage, unwrap } from "../api/client";
+import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import TimeChart, { type Band, type Marker, type SeriesDef } from "../components/TimeChart";
 import Trajectory from "../components/Trajectory";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { RAD2DEG, fmtDuration, fmtTime, metricDisplay } from "../lib/format";
 import { MODE_COLORS } from "../lib/live";
-import { joinSeries, type Series } from "../lib/series";
+import { joinSeries } from "../lib/series";
 import { interp } from "./LiveRun";
 
 const D = RAD2DEG;
@@ -28,20 +29,13 @@ const PANELS: { title: string; ch: string[]; labels: string[]; scale: number[]; 
   },
 ];
 const CHANNELS = [...new Set([...PANELS.flatMap((p) => p.ch), "north_m", "east_m"])].join(",");
-const FORMATS = ["csv", "parquet", "hdf5", "mat"] as const;
+const FORMATS = exportFormatValues;
 const EVENT_COLOR: Record<string, string> = { fault_onset: "#ff5252", fault_end: "#ff8a80", detection: "#ffd54f", mode: "#4dd0e1", phase: "#90a4ae", end: "#e0e0e0" };
 
 async function loadSeries(runId: number) {
   return unwrap(
     await api.GET("/api/v1/runs/{run_id}/timeseries", { params: { path: { run_id: runId }, query: { channels: CHANNELS, max_points: 2000 } } }),
-  ).channels as Record<string, Series>;
-}
-
-interface Ev {
-  t_s: number;
-  kind: string;
-  name: string;
-  reason: string;
+  ).channels;
 }
 
 export default function RunAnalysis() {
@@ -59,7 +53,7 @@ export default function RunAnalysis() {
   const bid = r?.baseline_run_id ?? null;
   const base = useQuery({ queryKey: ["series", bid], queryFn: () => loadSeries(bid!), enabled: !!bid, staleTime: 600_000 });
 
-  const events: Ev[] = useMemo(() => (r?.events ?? []) as Ev[], [r]);
+  const events: RunEvent[] = useMemo(() => r?.events ?? [], [r]);
   const tEnd = events.find((e) => e.kind === "end")?.t_s ?? (series.data?.roll_rad?.t_s.at(-1) ?? 0);
   const markers: Marker[] = useMemo(
     () =>
@@ -262,7 +256,7 @@ export default function RunAnalysis() {
   );
 }
 
-function Timeline({ events, tEnd }: { events: Ev[]; tEnd: number }) {
+function Timeline({ events, tEnd }: { events: RunEvent[]; tEnd: number }) {
   const W = 1000;
   const H = 54;
   const x = (t: number) => 10 + ((W - 20) * t) / Math.max(1, tEnd);

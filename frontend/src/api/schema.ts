@@ -327,7 +327,7 @@ export interface paths {
         put?: never;
         /**
          * Ingest
-         * @description Workers push a batch of live messages (JSON list) of a running run.
+         * @description Workers push a batch of live messages of a running run (what viewers then get on the WebSocket).
          */
         post: operations["ingest_api_v1_ingest_runs__run_id__live_post"];
         delete?: never;
@@ -625,6 +625,36 @@ export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
         /**
+         * AircraftInfo
+         * @description An aircraft model runs can fly.
+         */
+        AircraftInfo: {
+            /** Cruise Speed Mps */
+            cruise_speed_mps: number;
+            /** Endurance Min */
+            endurance_min: number;
+            /** Id */
+            id: string;
+            /** Length M */
+            length_m: number;
+            /** Mac M */
+            mac_m: number;
+            /** Name */
+            name: string;
+            /** Servo Channels */
+            servo_channels: components["schemas"]["ServoChannel"][];
+            /** Takeoff Mass Kg */
+            takeoff_mass_kg: number;
+            /** Wing Area Front M2 */
+            wing_area_front_m2: number;
+            /** Wing Area Rear M2 */
+            wing_area_rear_m2: number;
+            /** Wingspan Front M */
+            wingspan_front_m: number;
+            /** Wingspan Rear M */
+            wingspan_rear_m: number;
+        };
+        /**
          * ApiTokenCreate
          * @description A new API token.
          */
@@ -658,6 +688,29 @@ export interface components {
             revoked: boolean;
             /** Token */
             token?: string | null;
+        };
+        /**
+         * BaselineFigures
+         * @description The baseline a run was judged against.
+         */
+        BaselineFigures: {
+            metrics: components["schemas"]["Metrics"] | null;
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Run Id */
+            run_id: number;
+        };
+        /**
+         * BaselineRun
+         * @description A baseline run of the campaign.
+         */
+        BaselineRun: {
+            /** Key */
+            key: string;
+            metrics: components["schemas"]["Metrics"] | null;
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Run Id */
+            run_id: number;
+            status: components["schemas"]["RunStatus"];
         };
         /** Body_login_api_v1_auth_token_post */
         Body_login_api_v1_auth_token_post: {
@@ -729,8 +782,53 @@ export interface components {
             };
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["CampaignStatus"];
+        };
+        /**
+         * CampaignFault
+         * @description One line of a campaign: a fault (or a random choice of faults) and how to vary it.
+         */
+        CampaignFault: {
+            /**
+             * Channels
+             * @description channels hit; 'random': one allowed channel drawn per run
+             */
+            channels?: string[] | "random" | null;
+            /** Duration S */
+            duration_s?: number | null;
+            /**
+             * Id
+             * @description catalog id
+             */
+            id?: string | null;
+            /** Onset Offset S */
+            onset_offset_s?: number | components["schemas"]["UniformRange"] | null;
+            /**
+             * Onset Time S
+             * @description absolute onset instead of a phase
+             */
+            onset_time_s?: number | components["schemas"]["UniformRange"] | null;
+            /** Params */
+            params?: {
+                [key: string]: number | string;
+            };
+            /**
+             * Phases
+             * @description overrides the campaign's phases
+             */
+            phases?: components["schemas"]["Phase"][] | null;
+            /**
+             * Random Of
+             * @description random mode: one of these ids per run
+             */
+            random_of?: string[] | null;
+            /**
+             * Sweep
+             * @description magnitudes: one run per combination of these parameter values
+             */
+            sweep?: {
+                [key: string]: (number | string)[];
+            };
         };
         /**
          * CampaignOut
@@ -774,8 +872,7 @@ export interface components {
             queue: string;
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["CampaignStatus"];
         };
         /**
          * CampaignPage
@@ -790,6 +887,95 @@ export interface components {
             offset: number;
             /** Total */
             total: number;
+        };
+        /**
+         * CampaignReport
+         * @description The fault x phase -> outcome matrix of a campaign, with the figures behind every cell.
+         */
+        CampaignReport: {
+            /** Baselines */
+            baselines: components["schemas"]["BaselineRun"][];
+            /** Campaign Id */
+            campaign_id: number;
+            /** Cells */
+            cells: {
+                [key: string]: {
+                    [key: string]: components["schemas"]["MatrixCell"];
+                };
+            };
+            /**
+             * Faults
+             * @description matrix rows, by fault id
+             */
+            faults: string[];
+            /** Matrix */
+            matrix: {
+                [key: string]: {
+                    [key: string]: components["schemas"]["Outcome"] | null;
+                };
+            };
+            /** Name */
+            name: string;
+            /**
+             * Phases
+             * @description matrix columns, in flight order
+             */
+            phases: string[];
+            progress: components["schemas"]["Progress"];
+            status: components["schemas"]["CampaignStatus"];
+        };
+        /**
+         * CampaignSpec
+         * @description A whole campaign as written in YAML/JSON by an operator or a CI pipeline.
+         */
+        CampaignSpec: {
+            /**
+             * Aircraft
+             * @default coyote
+             */
+            aircraft: string;
+            /**
+             * Baselines
+             * @default true
+             */
+            baselines: boolean;
+            /**
+             * Bench
+             * @description hardware-in-the-loop bench to fly on (queue hil.<bench>); None: software workers
+             */
+            bench?: string | null;
+            /**
+             * Description
+             * @default
+             */
+            description: string;
+            execution?: components["schemas"]["ExecutionSpec"];
+            /** Faults */
+            faults?: components["schemas"]["CampaignFault"][];
+            /**
+             * Mission
+             * @default reference
+             */
+            mission: string | components["schemas"]["MissionSpec"];
+            /** Name */
+            name: string;
+            /**
+             * Onset Offset S
+             * @default 10
+             */
+            onset_offset_s: number | components["schemas"]["UniformRange"];
+            /** Phases */
+            phases?: components["schemas"]["Phase"][];
+            /**
+             * Repetitions
+             * @default 1
+             */
+            repetitions: number;
+            /**
+             * Seed
+             * @default 0
+             */
+            seed: number;
         };
         /**
          * CampaignStatus
@@ -809,6 +995,46 @@ export interface components {
             reason: string;
         };
         /**
+         * CellRun
+         * @description A run of a matrix cell.
+         */
+        CellRun: {
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Params */
+            params: {
+                [key: string]: unknown;
+            } | null;
+            /** Run Id */
+            run_id: number;
+            status: components["schemas"]["RunStatus"];
+        };
+        /**
+         * ChannelStats
+         * @description A stored channel: its length and range.
+         */
+        ChannelStats: {
+            /** Channel */
+            channel: string;
+            /** Max */
+            max: number | null;
+            /** Min */
+            min: number | null;
+            /** N */
+            n: number;
+        };
+        /**
+         * EndReason
+         * @description Why a flight ended.
+         * @enum {string}
+         */
+        EndReason: "impact" | "timeout" | "cancelled" | "link_lost";
+        /**
+         * EventKind
+         * @description What an event records. The first group comes from the flight, the last from the platform.
+         * @enum {string}
+         */
+        EventKind: "phase" | "fault_onset" | "fault_end" | "mode" | "detection" | "link" | "fc_text" | "end" | "retry" | "cancel" | "error";
+        /**
          * EventOut
          * @description A run event.
          */
@@ -817,8 +1043,7 @@ export interface components {
             data: {
                 [key: string]: unknown;
             };
-            /** Kind */
-            kind: string;
+            kind: components["schemas"]["EventKind"];
             /** Name */
             name: string;
             /** Reason */
@@ -827,15 +1052,598 @@ export interface components {
             t_s: number;
         };
         /**
+         * ExecutionSpec
+         * @description Rates and pacing. The FDM rate must be a multiple of the flight-computer and recording rates.
+         */
+        ExecutionSpec: {
+            /**
+             * Fc Rate Hz
+             * @default 50
+             */
+            fc_rate_hz: number;
+            /**
+             * Fdm Rate Hz
+             * @default 150
+             */
+            fdm_rate_hz: number;
+            /**
+             * Pacing
+             * @default fast
+             * @enum {string}
+             */
+            pacing: "fast" | "realtime";
+            /**
+             * Record Rate Hz
+             * @default 50
+             */
+            record_rate_hz: number;
+        };
+        /**
          * ExportFormat
          * @description Export file formats.
          * @enum {string}
          */
         ExportFormat: "csv" | "parquet" | "hdf5" | "mat";
+        /**
+         * FaultChannels
+         * @description The channels/axes a fault may hit, and those it hits by default.
+         */
+        FaultChannels: {
+            /** Allowed */
+            allowed: string[];
+            /** Default */
+            default: string[];
+        };
+        /**
+         * FaultInfo
+         * @description A catalog entry, as published: where it acts, its k(t), d(t), its channels and parameters.
+         */
+        FaultInfo: {
+            /**
+             * Applied
+             * @description where in the signal path it acts
+             */
+            applied: string;
+            channels: components["schemas"]["FaultChannels"];
+            /** Default Duration S */
+            default_duration_s: number | null;
+            /** Description */
+            description: string;
+            /** Formula */
+            formula: string;
+            /** Id */
+            id: string;
+            /**
+             * Location
+             * @enum {string}
+             */
+            location: "sensor" | "servo";
+            /** Params */
+            params: components["schemas"]["FaultParamInfo"][];
+            /**
+             * Reference
+             * @description the reference injection (the defaults)
+             */
+            reference: string;
+            /** Sensor */
+            sensor: string | null;
+        };
+        /**
+         * FaultParamInfo
+         * @description One parameter of a catalog entry, as published (`uavsim faults --json`, `GET /api/v1/faults`).
+         */
+        FaultParamInfo: {
+            /** Choices */
+            choices: string[] | null;
+            /** Default */
+            default: number | string;
+            /** Description */
+            description: string;
+            /** Max */
+            max: number | null;
+            /** Min */
+            min: number | null;
+            /** Name */
+            name: string;
+            /**
+             * Type
+             * @enum {string}
+             */
+            type: "choice" | "int" | "float";
+            unit: components["schemas"]["ParamUnit"];
+        };
+        /**
+         * FigureRange
+         * @description A metric over the runs of a matrix cell.
+         */
+        FigureRange: {
+            /** Max */
+            max: number;
+            /** Mean */
+            mean: number;
+            /** Min */
+            min: number;
+        };
+        /**
+         * FinalRunStatus
+         * @description The statuses a run ends in (published in the API, so the UI's copy comes from here).
+         * @enum {string}
+         */
+        FinalRunStatus: "completed" | "failed" | "cancelled";
+        /**
+         * FlightMode
+         * @description Flight-computer modes (SPEC §7).
+         * @enum {string}
+         */
+        FlightMode: "nominal" | "inertial" | "level_flight" | "imu_hold";
         /** HTTPValidationError */
         HTTPValidationError: {
             /** Detail */
             detail?: components["schemas"]["ValidationError"][];
+        };
+        /**
+         * Health
+         * @description The liveness probe's answer.
+         */
+        Health: {
+            /**
+             * Status
+             * @constant
+             */
+            status: "ok";
+        };
+        /**
+         * LiveEnd
+         * @description The run ended (`superseded`: the run was given to another worker meanwhile).
+         */
+        LiveEnd: {
+            outcome?: components["schemas"]["Outcome"] | null;
+            /** Run Id */
+            run_id: number;
+            /** Sent At */
+            sent_at?: number | null;
+            /** Status */
+            status: components["schemas"]["FinalRunStatus"] | "superseded";
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "end";
+        };
+        /**
+         * LiveEvent
+         * @description A run event, as it happens (phase and mode changes at once, the others when the flight ends).
+         */
+        LiveEvent: {
+            /** Data */
+            data?: {
+                [key: string]: unknown;
+            };
+            kind: components["schemas"]["EventKind"];
+            /** Name */
+            name: string;
+            /**
+             * Reason
+             * @default
+             */
+            reason: string;
+            /** Run Id */
+            run_id: number;
+            /** Sent At */
+            sent_at: number;
+            /** T S */
+            t_s: number;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "event";
+        };
+        /**
+         * LiveFrame
+         * @description A telemetry frame of a running run.
+         */
+        LiveFrame: {
+            /**
+             * Active Faults
+             * @description ids of the faults active now
+             */
+            active_faults?: string[];
+            /** Airspeed Mps */
+            airspeed_mps: number;
+            /** Alt Agl M */
+            alt_agl_m: number;
+            /** Alt M */
+            alt_m: number;
+            /** Climb Rate Mps */
+            climb_rate_mps: number;
+            /** East M */
+            east_m: number;
+            /**
+             * Gps Fix Type
+             * @default 0
+             */
+            gps_fix_type: number;
+            /**
+             * Gps Satellites
+             * @default 0
+             */
+            gps_satellites: number;
+            /** Groundspeed Mps */
+            groundspeed_mps: number;
+            /** Lat Deg */
+            lat_deg: number;
+            /** Lon Deg */
+            lon_deg: number;
+            mode: components["schemas"]["FlightMode"];
+            /** North M */
+            north_m: number;
+            /** P Radps */
+            p_radps: number;
+            phase: components["schemas"]["Phase"];
+            /** Pitch Rad */
+            pitch_rad: number;
+            /** Q Radps */
+            q_radps: number;
+            /** R Radps */
+            r_radps: number;
+            /** Roll Rad */
+            roll_rad: number;
+            /** Run Id */
+            run_id: number;
+            /** Sent At */
+            sent_at: number;
+            /**
+             * Servo Pos Rad
+             * @description surface servos' actual positions
+             */
+            servo_pos_rad?: {
+                [key: string]: number;
+            };
+            /** T S */
+            t_s: number;
+            /** Throttle Norm */
+            throttle_norm: number;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "frame";
+            /** Yaw Rad */
+            yaw_rad: number;
+        };
+        /**
+         * LiveHello
+         * @description The first message a viewer gets: the run's status when it joined.
+         */
+        LiveHello: {
+            /** Run Id */
+            run_id: number;
+            status: components["schemas"]["RunStatus"];
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "hello";
+        };
+        /**
+         * LiveStart
+         * @description An attempt of the run starts flying (a retried run starts again: its time restarts).
+         */
+        LiveStart: {
+            /** Run Id */
+            run_id: number;
+            /**
+             * Sent At
+             * @description worker's wall clock (Unix seconds); identifies the attempt
+             */
+            sent_at: number;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "start";
+        };
+        LiveViewerMessage: components["schemas"]["LiveHello"] | components["schemas"]["LiveStart"] | components["schemas"]["LiveFrame"] | components["schemas"]["LiveEvent"] | components["schemas"]["LiveEnd"];
+        /**
+         * MatrixCell
+         * @description One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures.
+         */
+        MatrixCell: {
+            /** Figures */
+            figures: {
+                [key: string]: components["schemas"]["FigureRange"];
+            };
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Outcomes */
+            outcomes: {
+                [key: string]: number;
+            };
+            /** Runs */
+            runs: components["schemas"]["CellRun"][];
+        };
+        /**
+         * Metrics
+         * @description Figures behind an outcome (docs/domain.md §8). Distances in m, angles in rad, times in s.
+         */
+        Metrics: {
+            /** Altitude Lost M */
+            altitude_lost_m?: number | null;
+            /** Detection Time S */
+            detection_time_s?: number | null;
+            /** Distance After Fault M */
+            distance_after_fault_m?: number | null;
+            /**
+             * End Reason
+             * @default
+             */
+            end_reason: components["schemas"]["EndReason"] | "";
+            /**
+             * Flight Time S
+             * @default 0
+             */
+            flight_time_s: number;
+            /**
+             * Impact
+             * @default false
+             */
+            impact: boolean;
+            /**
+             * Max Abs Pitch Rad
+             * @default 0
+             */
+            max_abs_pitch_rad: number;
+            /**
+             * Max Abs Roll Rad
+             * @default 0
+             */
+            max_abs_roll_rad: number;
+            /** Miss Distance M */
+            miss_distance_m?: number | null;
+            /**
+             * Mode Changes
+             * @default 0
+             */
+            mode_changes: number;
+            /** Peak Pitch Dev Rad */
+            peak_pitch_dev_rad?: number | null;
+            /**
+             * Peak Rate Radps
+             * @default 0
+             */
+            peak_rate_radps: number;
+            /** Peak Roll Dev Rad */
+            peak_roll_dev_rad?: number | null;
+            /** Peak Yaw Dev Rad */
+            peak_yaw_dev_rad?: number | null;
+            /** Surface Dev Rms Rad */
+            surface_dev_rms_rad?: number | null;
+        };
+        /**
+         * MissionOut
+         * @description A built-in mission (what a campaign's `mission: <id>` flies).
+         */
+        MissionOut: {
+            /**
+             * Climb Speed Mps
+             * @default 32
+             */
+            climb_speed_mps: number;
+            /**
+             * Cruise Alt Agl M
+             * @default 400
+             */
+            cruise_alt_agl_m: number;
+            /**
+             * Cruise Speed Mps
+             * @default 40
+             */
+            cruise_speed_mps: number;
+            /**
+             * Glide Slope Deg
+             * @default 5
+             */
+            glide_slope_deg: number;
+            /**
+             * Glide Speed Mps
+             * @default 40
+             */
+            glide_speed_mps: number;
+            /**
+             * Ground Elev M
+             * @default 0
+             */
+            ground_elev_m: number;
+            /** Id */
+            id: string;
+            /**
+             * Launch Alt Agl M
+             * @default 3
+             */
+            launch_alt_agl_m: number;
+            /**
+             * Launch Duration S
+             * @default 3
+             */
+            launch_duration_s: number;
+            /**
+             * Launch Heading Deg
+             * @default 0
+             */
+            launch_heading_deg: number;
+            /**
+             * Launch Lat Deg
+             * @default 47
+             */
+            launch_lat_deg: number;
+            /**
+             * Launch Lon Deg
+             * @default 8
+             */
+            launch_lon_deg: number;
+            /**
+             * Launch Pitch Deg
+             * @default 15
+             */
+            launch_pitch_deg: number;
+            /**
+             * Launch Speed Mps
+             * @default 28
+             */
+            launch_speed_mps: number;
+            /**
+             * Max Duration S
+             * @default 600
+             */
+            max_duration_s: number;
+            /**
+             * Name
+             * @default reference
+             */
+            name: string;
+            /**
+             * Strike Radius M
+             * @description impact within this of the target: hit
+             * @default 30
+             */
+            strike_radius_m: number;
+            /**
+             * Target East M
+             * @default 0
+             */
+            target_east_m: number;
+            /**
+             * Target North M
+             * @default 12000
+             */
+            target_north_m: number;
+            /**
+             * Terminal Alt Agl M
+             * @default 40
+             */
+            terminal_alt_agl_m: number;
+            /**
+             * Wind East Mps
+             * @default 0
+             */
+            wind_east_mps: number;
+            /**
+             * Wind North Mps
+             * @default 0
+             */
+            wind_north_mps: number;
+        };
+        /**
+         * MissionSpec
+         * @description A mission is data. Positions are geodetic; the target may also be given in metres from launch.
+         */
+        MissionSpec: {
+            /**
+             * Climb Speed Mps
+             * @default 32
+             */
+            climb_speed_mps: number;
+            /**
+             * Cruise Alt Agl M
+             * @default 400
+             */
+            cruise_alt_agl_m: number;
+            /**
+             * Cruise Speed Mps
+             * @default 40
+             */
+            cruise_speed_mps: number;
+            /**
+             * Glide Slope Deg
+             * @default 5
+             */
+            glide_slope_deg: number;
+            /**
+             * Glide Speed Mps
+             * @default 40
+             */
+            glide_speed_mps: number;
+            /**
+             * Ground Elev M
+             * @default 0
+             */
+            ground_elev_m: number;
+            /**
+             * Launch Alt Agl M
+             * @default 3
+             */
+            launch_alt_agl_m: number;
+            /**
+             * Launch Duration S
+             * @default 3
+             */
+            launch_duration_s: number;
+            /**
+             * Launch Heading Deg
+             * @default 0
+             */
+            launch_heading_deg: number;
+            /**
+             * Launch Lat Deg
+             * @default 47
+             */
+            launch_lat_deg: number;
+            /**
+             * Launch Lon Deg
+             * @default 8
+             */
+            launch_lon_deg: number;
+            /**
+             * Launch Pitch Deg
+             * @default 15
+             */
+            launch_pitch_deg: number;
+            /**
+             * Launch Speed Mps
+             * @default 28
+             */
+            launch_speed_mps: number;
+            /**
+             * Max Duration S
+             * @default 600
+             */
+            max_duration_s: number;
+            /**
+             * Name
+             * @default reference
+             */
+            name: string;
+            /**
+             * Strike Radius M
+             * @description impact within this of the target: hit
+             * @default 30
+             */
+            strike_radius_m: number;
+            /**
+             * Target East M
+             * @default 0
+             */
+            target_east_m: number;
+            /**
+             * Target North M
+             * @default 12000
+             */
+            target_north_m: number;
+            /**
+             * Terminal Alt Agl M
+             * @default 40
+             */
+            terminal_alt_agl_m: number;
+            /**
+             * Wind East Mps
+             * @default 0
+             */
+            wind_east_mps: number;
+            /**
+             * Wind North Mps
+             * @default 0
+             */
+            wind_north_mps: number;
         };
         /**
          * Outcome
@@ -843,6 +1651,12 @@ export interface components {
          * @enum {string}
          */
         Outcome: "nominal" | "degraded" | "mission_failed" | "lost_control" | "error";
+        /**
+         * ParamUnit
+         * @description The units a fault parameter may be given in (what an operator thinks in; the injector converts).
+         * @enum {string}
+         */
+        ParamUnit: "" | "1" | "count" | "s" | "deg" | "m" | "m/s" | "gauss" | "deg | deg/s | m/s² (by signal)" | "deg | deg/s | m/s² (by signal) per s";
         /**
          * Phase
          * @description Mission phases, in flight order (SPEC §3).
@@ -903,6 +1717,19 @@ export interface components {
             total: number;
         };
         /**
+         * ReportEvent
+         * @description An event as a run report lists it.
+         */
+        ReportEvent: {
+            kind: components["schemas"]["EventKind"];
+            /** Name */
+            name: string;
+            /** Reason */
+            reason: string;
+            /** T S */
+            t_s: number;
+        };
+        /**
          * Role
          * @description What a user may do: admin everything, operator campaigns and runs, viewer read only.
          * @enum {string}
@@ -921,8 +1748,7 @@ export interface components {
             campaign_id: number;
             /** Channels */
             channels: string[];
-            /** End Reason */
-            end_reason: string | null;
+            end_reason: components["schemas"]["EndReason"] | null;
             /** Error */
             error: string | null;
             /** Events */
@@ -945,14 +1771,10 @@ export interface components {
             is_baseline: boolean;
             /** Key */
             key: string;
-            /** Metrics */
-            metrics: {
-                [key: string]: unknown;
-            } | null;
+            metrics: components["schemas"]["Metrics"] | null;
             /** N Samples */
             n_samples: number;
-            /** Outcome */
-            outcome: string | null;
+            outcome: components["schemas"]["Outcome"] | null;
             /** Phase */
             phase: string | null;
             /** Queued At */
@@ -967,8 +1789,7 @@ export interface components {
             };
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["RunStatus"];
             /** Tlog Bytes */
             tlog_bytes?: number | null;
             /** Wall Time S */
@@ -987,8 +1808,7 @@ export interface components {
             baseline_run_id: number | null;
             /** Campaign Id */
             campaign_id: number;
-            /** End Reason */
-            end_reason: string | null;
+            end_reason: components["schemas"]["EndReason"] | null;
             /** Error */
             error: string | null;
             /** Fault */
@@ -1005,14 +1825,10 @@ export interface components {
             is_baseline: boolean;
             /** Key */
             key: string;
-            /** Metrics */
-            metrics: {
-                [key: string]: unknown;
-            } | null;
+            metrics: components["schemas"]["Metrics"] | null;
             /** N Samples */
             n_samples: number;
-            /** Outcome */
-            outcome: string | null;
+            outcome: components["schemas"]["Outcome"] | null;
             /** Phase */
             phase: string | null;
             /** Queued At */
@@ -1023,8 +1839,7 @@ export interface components {
             seed: number;
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["RunStatus"];
             /** Wall Time S */
             wall_time_s: number | null;
             /** Worker Name */
@@ -1045,6 +1860,41 @@ export interface components {
             total: number;
         };
         /**
+         * RunReport
+         * @description A run's damage report: identity, fault, outcome, metrics, the baseline's figures, events, channels.
+         */
+        RunReport: {
+            baseline: components["schemas"]["BaselineFigures"] | null;
+            /** Campaign Id */
+            campaign_id: number;
+            /** Channels */
+            channels: components["schemas"]["ChannelStats"][];
+            end_reason: components["schemas"]["EndReason"] | null;
+            /** Error */
+            error: string | null;
+            /** Events */
+            events: components["schemas"]["ReportEvent"][];
+            /** Fault */
+            fault: {
+                [key: string]: unknown;
+            } | null;
+            /** Key */
+            key: string;
+            metrics: components["schemas"]["Metrics"] | null;
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Phase */
+            phase: string | null;
+            /** Repetition */
+            repetition: number;
+            /** Run Id */
+            run_id: number;
+            /** Seed */
+            seed: number;
+            status: components["schemas"]["RunStatus"];
+            /** Wall Time S */
+            wall_time_s: number | null;
+        };
+        /**
          * RunStatus
          * @description Life cycle of a run.
          * @enum {string}
@@ -1059,6 +1909,21 @@ export interface components {
             t_s: number[];
             /** Values */
             values: (number | null)[];
+        };
+        /**
+         * ServoChannel
+         * @description Actuator channels, each its own servo (SPEC §2). Surfaces in rad, trailing edge down positive.
+         * @enum {string}
+         */
+        ServoChannel: "front_left_aileron" | "front_right_aileron" | "left_ruddervator" | "right_ruddervator" | "throttle";
+        /**
+         * SpecCheck
+         * @description A campaign spec that passed validation, as the platform reads it (defaults filled).
+         */
+        SpecCheck: {
+            spec: components["schemas"]["CampaignSpec"];
+            /** Valid */
+            valid: boolean;
         };
         /**
          * TimeseriesOut
@@ -1094,6 +1959,16 @@ export interface components {
              * @default bearer
              */
             token_type: string;
+        };
+        /**
+         * UniformRange
+         * @description A value drawn uniformly in [min, max] from the run's seed.
+         */
+        UniformRange: {
+            /** Max */
+            max: number;
+            /** Min */
+            min: number;
         };
         /**
          * UserCreate
@@ -1218,9 +2093,14 @@ export interface components {
              * Format: date-time
              */
             started_at: string;
-            /** Status */
-            status: string;
+            status: components["schemas"]["WorkerStatus"];
         };
+        /**
+         * WorkerStatus
+         * @description What a registered worker is doing.
+         * @enum {string}
+         */
+        WorkerStatus: "idle" | "busy" | "offline";
     };
     responses: never;
     parameters: never;
@@ -1245,9 +2125,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["AircraftInfo"][];
                 };
             };
         };
@@ -1482,9 +2360,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SpecCheck"];
                 };
             };
             /** @description Validation Error */
@@ -1674,9 +2550,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["CampaignReport"];
                 };
             };
             /** @description Validation Error */
@@ -1736,9 +2610,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["FaultInfo"][];
                 };
             };
         };
@@ -1760,9 +2632,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["FaultInfo"];
                 };
             };
             /** @description Validation Error */
@@ -1785,7 +2655,11 @@ export interface operations {
             };
             cookie?: never;
         };
-        requestBody?: never;
+        requestBody: {
+            content: {
+                "application/json": (components["schemas"]["LiveStart"] | components["schemas"]["LiveFrame"] | components["schemas"]["LiveEvent"] | components["schemas"]["LiveEnd"])[];
+            };
+        };
         responses: {
             /** @description Successful Response */
             204: {
@@ -1820,9 +2694,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["MissionOut"][];
                 };
             };
         };
@@ -1844,9 +2716,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["MissionOut"];
                 };
             };
             /** @description Validation Error */
@@ -1979,9 +2849,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["RunReport"];
                 };
             };
             /** @description Validation Error */
@@ -2238,11 +3106,39 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: string;
-                    };
+                    "application/json": components["schemas"]["Health"];
                 };
             };
         };
     };
 }
+type FlattenedDeepRequired<T> = {
+    [K in keyof T]-?: FlattenedDeepRequired<T[K] extends unknown[] | undefined | null ? Extract<T[K], unknown[]>[number] : T[K]>;
+};
+type ReadonlyArray<T> = [
+    Exclude<T, undefined>
+] extends [
+    unknown[]
+] ? Readonly<Exclude<T, undefined>> : Readonly<Exclude<T, undefined>[]>;
+export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
+export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
+export const endReasonValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EndReason"]> = ["impact", "timeout", "cancelled", "link_lost"];
+export const eventKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EventKind"]> = ["phase", "fault_onset", "fault_end", "mode", "detection", "link", "fc_text", "end", "retry", "cancel", "error"];
+export const executionSpecPacingValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExecutionSpec"]["pacing"]> = ["fast", "realtime"];
+export const exportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExportFormat"]> = ["csv", "parquet", "hdf5", "mat"];
+export const faultInfoLocationValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FaultInfo"]["location"]> = ["sensor", "servo"];
+export const faultParamInfoTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FaultParamInfo"]["type"]> = ["choice", "int", "float"];
+export const finalRunStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FinalRunStatus"]> = ["completed", "failed", "cancelled"];
+export const flightModeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FlightMode"]> = ["nominal", "inertial", "level_flight", "imu_hold"];
+export const liveEndTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveEnd"]["type"]> = ["end"];
+export const liveEventTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveEvent"]["type"]> = ["event"];
+export const liveFrameTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveFrame"]["type"]> = ["frame"];
+export const liveHelloTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveHello"]["type"]> = ["hello"];
+export const liveStartTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveStart"]["type"]> = ["start"];
+export const outcomeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Outcome"]> = ["nominal", "degraded", "mission_failed", "lost_control", "error"];
+export const paramUnitValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ParamUnit"]> = ["", "1", "count", "s", "deg", "m", "m/s", "gauss", "deg | deg/s | m/s\u00B2 (by signal)", "deg | deg/s | m/s\u00B2 (by signal) per s"];
+export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Phase"]> = ["launch", "climb", "level", "glide", "terminal"];
+export const roleValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Role"]> = ["admin", "operator", "viewer"];
+export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
+export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];
+export const workerStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WorkerStatus"]> = ["idle", "busy", "offline"];
