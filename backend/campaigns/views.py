@@ -13,7 +13,7 @@ from backend.campaigns.models import Campaign, CampaignStatus
 from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CampaignReport, CancelBody, SpecCheck
 from backend.core.db import new_session
 from backend.runs import service as runs_service
-from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
+from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import Run
 from backend.timeseries import service as ts
 
@@ -111,7 +111,7 @@ def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) ->
     )
 
 
-@router.get("/{campaign_id}/export")
+@router.get("/{campaign_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)
 def export_campaign(
     session: SessionDep, _: CurrentUser, campaign_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:

@@ -31,6 +31,10 @@ MEDIA = {
     ExportFormat.hdf5: "application/x-hdf5",
     ExportFormat.mat: "application/x-matlab-data",
 }
+# the 200 response of an export route in the OpenAPI document: a file in one of the formats
+EXPORT_RESPONSES: dict[int | str, dict[str, object]] = {
+    200: {"content": {media: {} for media in MEDIA.values()}, "description": "the time series as a file"}
+}
 SUFFIX = {
     ExportFormat.csv: "csv",
     ExportFormat.parquet: "parquet",

@@ -10,7 +10,7 @@ from fastapi.responses import Response, StreamingResponse
 from backend.api.deps import MAX_ID, CurrentUser, IdPath, OffsetQuery, SessionDep
 from backend.core.errors import APIError, BadRequest
 from backend.runs import service
-from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
+from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import RunStatus
 from backend.runs.schemas import EventOut, RunDetail, RunOut, RunPage, RunReport, TimeseriesOut
 from backend.timeseries import service as ts
@@ -134,7 +134,7 @@ def get_report(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunReport
     return service.run_report(session=session, run=run)
 
 
-@router.get("/{run_id}/export")
+@router.get("/{run_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)
 def export_run(
     session: SessionDep, _: CurrentUser, run_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:

@@ -11,6 +11,7 @@ from scipy.io import loadmat
 from support.services import SMALL_SPEC, fake_columns
 
 from backend.core.db import session_scope
+from backend.main import create_app
 from backend.runs import service as run_service
 from backend.runs.models import Run
 from sim_worker.engine.result import RunResult
@@ -287,3 +288,27 @@ def test_validate_endpoint(client: Any, viewer: dict[str, str]) -> None:
     assert client.post("/api/v1/campaigns/validate", json=SMALL_SPEC, headers=viewer).json()["valid"]
     r = client.post("/api/v1/campaigns/validate", json={**SMALL_SPEC, "seed": -1}, headers=viewer)
     assert r.status_code == 422 and r.json()["field"] == "seed"
+
+
+def test_every_route_declares_its_response() -> None:
+    """The generated client is only as typed as the OpenAPI document: no route answers untyped JSON."""
+    doc = create_app().openapi()
+    files = {"application/octet-stream", "text/csv", "application/vnd.apache.parquet", "application/x-hdf5"}
+    seen = 0
+    for path, ops in doc["paths"].items():
+        for method, op in ops.items():
+            for code, resp in op["responses"].items():
+                if not code.startswith("2"):
+                    continue
+                for media, body in resp.get("content", {}).items():
+                    seen += 1
+                    if media != "application/json":
+                        assert media in files | {"application/x-matlab-data"}, (method, path, media)
+                        continue
+                    schema = body["schema"]
+                    typed = "$ref" in schema or (schema.get("type") == "array" and "$ref" in schema["items"])
+                    assert typed, (method, path, schema)
+    assert seen > 30
+    schemas = doc["components"]["schemas"]
+    assert {"LiveViewerMessage", "LiveHello", "LiveFrame", "Outcome", "FinalRunStatus"} <= set(schemas)
+    assert schemas["Outcome"]["enum"] == ["nominal", "degraded", "mission_failed", "lost_control", "error"]

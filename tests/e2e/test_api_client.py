@@ -30,4 +30,5 @@ def test_generated_schema_is_current(tmp_path: Path) -> None:
         capture_output=True,
     )
     committed = (FRONTEND / "src" / "api" / "schema.ts").read_text(encoding="utf-8")
-    assert out.read_text(encoding="utf-8") == committed, "frontend/src/api/schema.ts is stale: run `make frontend-client`"
+    stale = "frontend/src/api/schema.ts is stale: run `make frontend-client`"
+    assert out.read_text(encoding="utf-8") == committed, stale

@@ -2513,13 +2513,16 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description the time series as a file */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": unknown;
+                    "application/vnd.apache.parquet": unknown;
+                    "application/x-hdf5": unknown;
+                    "application/x-matlab-data": unknown;
+                    "text/csv": unknown;
                 };
             };
             /** @description Validation Error */
@@ -2812,13 +2815,16 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description the time series as a file */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": unknown;
+                    "application/vnd.apache.parquet": unknown;
+                    "application/x-hdf5": unknown;
+                    "application/x-matlab-data": unknown;
+                    "text/csv": unknown;
                 };
             };
             /** @description Validation Error */
