@@ -53,16 +53,6 @@ ISA_RHO0_KGPM3 = ISA_P0_PA / (ISA_R * ISA_T0_K)  # sea-level density: the indica
 EARTH_RADIUS_M = 6_371_000.0
 
 
-def deg(x_rad: float) -> float:
-    """Radians to degrees."""
-    return x_rad * RAD_TO_DEG
-
-
-def rad(x_deg: float) -> float:
-    """Degrees to radians."""
-    return x_deg * DEG_TO_RAD
-
-
 def pressure_pa_from_alt_m(alt_m: float) -> float:
     """ISA static pressure at a pressure altitude (troposphere)."""
     return ISA_P0_PA * (1.0 - ISA_LAPSE_KPM * alt_m / ISA_T0_K) ** ISA_EXP

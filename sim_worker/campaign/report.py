@@ -113,10 +113,6 @@ class CampaignReport:
         """Runs whose outcome is `error`."""
         return sum(1 for r in self.runs if r.outcome == Outcome.error)
 
-    def worst(self) -> Outcome | None:
-        """The worst outcome of all runs (baselines included), None for an empty campaign."""
-        return worst_outcome(r.outcome for r in self.runs)
-
     def runs_at_or_worse(self, threshold: Outcome) -> list[RunSummary]:
         """Runs whose outcome is at least as severe as `threshold`."""
         level = OUTCOME_SEVERITY[threshold]

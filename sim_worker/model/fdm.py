@@ -173,14 +173,3 @@ def zero_norm_commands(fdm: jsbsim.FGFDMExec) -> None:
         fdm[prop] = 0.0
 
 
-def hand_over_trim(fdm: jsbsim.FGFDMExec) -> dict[str, float]:
-    """After a JSBSim trim: move the trim deflections into the per-servo rad commands.
-
-    The normalised commands the trim left set are zeroed and each servo's rad command is set to its
-    current position, so the actual deflections are unchanged. Returns the servo commands by name.
-    """
-    cmds = {s: float(fdm[servo_pos_prop(s)]) for s in SERVOS}
-    zero_norm_commands(fdm)
-    for s, v in cmds.items():
-        fdm[servo_cmd_prop(s)] = v
-    return cmds
