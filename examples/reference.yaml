@@ -1,4 +1,4 @@
-# Reference campaign (SPEC §4-§6): every catalog fault at its reference injection (the catalog defaults),
+# Reference campaign (docs/domain.md §4-§6): every catalog fault at its reference injection (the catalog defaults),
 # injected 10 s into the level phase and 10 s into the glide phase, against fault-free baselines.
 #   uavsim campaign run examples/reference.yaml --out data/reference
 # `tests/test_campaign.py` checks that this file lists every id of `uavsim faults`.

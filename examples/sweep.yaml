@@ -1,4 +1,4 @@
-# Amplitude sweep: how the effect grows with the fault's magnitude (SPEC §6, "magnitudes").
+# Amplitude sweep: how the effect grows with the fault's magnitude (docs/domain.md §6, "magnitudes").
 # One run per swept value and phase; the matrix cell shows the worst, summary.json keeps every run.
 name: amplitude-sweep
 description: IMU roll-attitude bias and servo damage at growing magnitudes

@@ -1,4 +1,4 @@
-"""Damage classes and metrics against the baseline (SPEC §8), on the flown reference runs."""
+"""Damage classes and metrics against the baseline (docs/domain.md §8), on the flown reference runs."""
 
 import math
 

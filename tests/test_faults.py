@@ -522,7 +522,7 @@ def test_catalog_json_complete() -> None:
 
 
 def test_reference_defaults() -> None:
-    """Defaults are the SPEC's reference injections."""
+    """Defaults are the reference injections (docs/domain.md §4-§5)."""
     r = {fid: fault(fid) for fid in CATALOG}
     assert r["gps.spoofing"].params["lat_offset_deg"] == 0.05 == r["gps.spoofing"].params["lon_offset_deg"]
     assert (

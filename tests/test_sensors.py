@@ -123,7 +123,7 @@ def test_imu_noise_statistics() -> None:
 
 
 def test_reference_accuracies() -> None:
-    """Defaults are SPEC's reference accuracy: attitude 0.1 deg, heading 0.2 deg."""
+    """Defaults are the reference accuracy (docs/domain.md §4): attitude 0.1 deg, heading 0.2 deg."""
     c = SensorConfig()
     assert c.attitude_noise_deg == 0.1 and c.heading_noise_deg == 0.2
 

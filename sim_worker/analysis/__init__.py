@@ -1,1 +1,1 @@
-"""Damage analysis (SPEC §8): outcome classes and the figures behind them."""
+"""Damage analysis (docs/domain.md §8): outcome classes and the figures behind them."""

@@ -1,4 +1,4 @@
-"""Step-response figures of merit (SPEC §2, model credibility: longitudinal step on commanded altitude).
+"""Step-response figures of merit (docs/domain.md §2, model credibility: longitudinal step on commanded altitude).
 
 Definitions, for a step of the command from `y0` to `y_final_cmd` at `t_step_s` (Δ = y_final_cmd - y0):
 
@@ -27,7 +27,7 @@ REFERENCE_STEP: dict[str, float] = {
     "settling_time_s": 55.382,
     "steady_state_error": 0.0,
 }
-"""What the reference bench reported: 250 s run, 1 ms sample time (SPEC §2)."""
+"""What the reference bench reported: 250 s run, 1 ms sample time (docs/domain.md §2)."""
 
 STEADY_STATE_FRACTION = 0.05
 

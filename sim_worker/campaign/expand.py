@@ -1,4 +1,4 @@
-"""Expand a campaign into planned runs: faults x phases x magnitudes x repetitions, plus baselines (SPEC §6).
+"""Expand a campaign into planned runs: faults x phases x magnitudes x repetitions, plus baselines (docs/domain.md §6).
 
 Seeds and draws, all derived from the campaign seed so the same spec always gives the same list:
 

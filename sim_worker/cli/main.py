@@ -72,7 +72,7 @@ app = UavsimApp(
     add_completion=False,
 )
 campaign_app = typer.Typer(help="Expand and run fault campaigns.", no_args_is_help=True)
-validate_app = typer.Typer(help="Model credibility checks (SPEC §2).", no_args_is_help=True)
+validate_app = typer.Typer(help="Model credibility checks (docs/domain.md §2).", no_args_is_help=True)
 app.add_typer(campaign_app, name="campaign")
 app.add_typer(validate_app, name="validate")
 from sim_worker.cli.hil import fcc_cmd, hil_app  # noqa: E402  (hardware in the loop, docs/hil.md)

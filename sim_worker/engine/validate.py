@@ -1,4 +1,4 @@
-"""Model credibility checks the bench reports (SPEC §2): the longitudinal step response.
+"""Model credibility checks the bench reports (docs/domain.md §2): the longitudinal step response.
 
 A commanded-altitude step in level flight, flown by the built-in flight computer on the real model; the
 response is the true altitude. The reference bench reported 23.15 % overshoot, 55.382 s settling, zero

@@ -1,1 +1,1 @@
-"""The built-in flight computer: navigation, guidance, control laws, degraded modes (SPEC §3, §7)."""
+"""The built-in flight computer: navigation, guidance, control laws, degraded modes (docs/domain.md §3, §7)."""

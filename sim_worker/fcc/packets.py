@@ -1,7 +1,7 @@
 """The boundary between simulation and flight computer.
 
 These packets carry what MAVLink's HIL_SENSOR, HIL_GPS and HIL_ACTUATOR_CONTROLS carry (in SI units;
-the MAVLink link scales them), plus the AHRS attitude the reference IMU reports (SPEC §4). Anything that
+the MAVLink link scales them), plus the AHRS attitude the reference IMU reports (docs/domain.md §4). Anything that
 can fill and read them, the built-in flight computer or a MAVLink bridge to an external one, can fly.
 Plain slotted dataclasses: they are filled 50+ times a second on the hot path.
 """

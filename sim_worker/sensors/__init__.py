@@ -1,1 +1,1 @@
-"""Sensor models (SPEC §4): IMU, GPS, airspeed, baro, magnetometer."""
+"""Sensor models (docs/domain.md §4): IMU, GPS, airspeed, baro, magnetometer."""

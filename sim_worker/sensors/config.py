@@ -21,7 +21,7 @@ class SensorConfig(BaseModel):
     gps_rate_hz: Pos = 5.0
     gps_latency_s: NonNeg = Field(default=0.1, description="the fix delivered is of the state this long ago")
 
-    # IMU / AHRS (SPEC §4 reference accuracy: attitude 0.1 deg, heading 0.2 deg)
+    # IMU / AHRS (docs/domain.md §4 reference accuracy: attitude 0.1 deg, heading 0.2 deg)
     gyro_noise_dps: NonNeg = Field(default=0.05, description="white noise per sample, deg/s")
     gyro_bias_dps: NonNeg = Field(default=0.01, description="bias instability (Gauss-Markov sigma), deg/s")
     gyro_bias_tau_s: Pos = 300.0

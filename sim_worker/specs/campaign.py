@@ -1,4 +1,4 @@
-"""Campaign specification: faults x phases x magnitudes x repetitions, with baselines (SPEC §6)."""
+"""Campaign specification: faults x phases x magnitudes x repetitions, with baselines (docs/domain.md §6)."""
 
 from typing import Annotated, Literal
 

@@ -4,7 +4,7 @@ from enum import StrEnum
 
 
 class Phase(StrEnum):
-    """Mission phases, in flight order (SPEC §3)."""
+    """Mission phases, in flight order (docs/domain.md §3)."""
 
     launch = "launch"
     climb = "climb"
@@ -18,7 +18,7 @@ PHASE_CODE: dict[Phase, int] = {p: i for i, p in enumerate(PHASE_ORDER)}
 
 
 class ServoChannel(StrEnum):
-    """Actuator channels, each its own servo (SPEC §2). Surfaces in rad, trailing edge down positive."""
+    """Actuator channels, each its own servo (docs/domain.md §2). Surfaces in rad, trailing edge down positive."""
 
     front_left_aileron = "front_left_aileron"
     front_right_aileron = "front_right_aileron"
@@ -37,7 +37,7 @@ SERVO_CHANNELS: tuple[ServoChannel, ...] = (*SURFACE_CHANNELS, ServoChannel.thro
 
 
 class FlightMode(StrEnum):
-    """Flight-computer modes (SPEC §7)."""
+    """Flight-computer modes (docs/domain.md §7)."""
 
     nominal = "nominal"  # GPS/INS navigation, full mission guidance
     inertial = "inertial"  # GPS judged invalid: inertial dead reckoning
@@ -50,7 +50,7 @@ MODE_CODE: dict[FlightMode, int] = {m: i for i, m in enumerate(MODE_ORDER)}
 
 
 class Outcome(StrEnum):
-    """Damage classes of a run against its baseline, from best to worst (SPEC §8)."""
+    """Damage classes of a run against its baseline, from best to worst (docs/domain.md §8)."""
 
     nominal = "nominal"
     degraded = "degraded"

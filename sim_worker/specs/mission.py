@@ -1,4 +1,4 @@
-"""Mission specification: launch, target and the altitudes/speeds of each phase (SPEC §3)."""
+"""Mission specification: launch, target and the altitudes/speeds of each phase (docs/domain.md §3)."""
 
 from typing import Annotated
 

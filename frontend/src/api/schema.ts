@@ -1172,7 +1172,7 @@ export interface components {
         FinalRunStatus: "completed" | "failed" | "cancelled";
         /**
          * FlightMode
-         * @description Flight-computer modes (SPEC §7).
+         * @description Flight-computer modes (docs/domain.md §7).
          * @enum {string}
          */
         FlightMode: "nominal" | "inertial" | "level_flight" | "imu_hold";
@@ -1647,7 +1647,7 @@ export interface components {
         };
         /**
          * Outcome
-         * @description Damage classes of a run against its baseline, from best to worst (SPEC §8).
+         * @description Damage classes of a run against its baseline, from best to worst (docs/domain.md §8).
          * @enum {string}
          */
         Outcome: "nominal" | "degraded" | "mission_failed" | "lost_control" | "error";
@@ -1659,7 +1659,7 @@ export interface components {
         ParamUnit: "" | "1" | "count" | "s" | "deg" | "m" | "m/s" | "gauss" | "deg | deg/s | m/s² (by signal)" | "deg | deg/s | m/s² (by signal) per s";
         /**
          * Phase
-         * @description Mission phases, in flight order (SPEC §3).
+         * @description Mission phases, in flight order (docs/domain.md §3).
          * @enum {string}
          */
         Phase: "launch" | "climb" | "level" | "glide" | "terminal";
@@ -1912,7 +1912,7 @@ export interface components {
         };
         /**
          * ServoChannel
-         * @description Actuator channels, each its own servo (SPEC §2). Surfaces in rad, trailing edge down positive.
+         * @description Actuator channels, each its own servo (docs/domain.md §2). Surfaces in rad, trailing edge down positive.
          * @enum {string}
          */
         ServoChannel: "front_left_aileron" | "front_right_aileron" | "left_ruddervator" | "right_ruddervator" | "throttle";
