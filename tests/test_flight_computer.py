@@ -136,13 +136,17 @@ def test_a_drifting_attitude_is_caught_and_the_deflections_held(baseline_run: Ru
     assert "gyros do not explain" in det[0].reason or "gravity direction" in det[0].reason
     mode = next(e for e in run.events if e.kind == "mode")
     assert mode.name == "imu_hold" and mode.t_s == t_det and "diverging" in mode.reason
-    c = run.columns
-    i0 = _at(run, t_det + 0.05)
-    for ch in ("front_left_aileron_rad", "front_right_aileron_rad", "left_ruddervator_rad", "right_ruddervator_rad"):
-        assert np.ptp(c[f"cmd_{ch}"][i0:]) == 0.0, ch  # held exactly, as for a lost IMU
-    assert np.ptp(c["cmd_throttle_norm"][i0:]) > 0.01  # speed control kept
-    # the drift was real when it was caught: the AHRS roll was off the true roll by about the limit
+    # the drift ends, the AHRS snaps back (a jump): the cross-checks start afresh and trust it again
+    back = [e for e in det if e.name == Detection.imu_valid]
     cfg = FlightComputerConfig()
+    assert back and end < back[0].t_s <= end + cfg.attitude_recover_s + 0.1, (back, end)
+    c = run.columns
+    i0, i1 = _at(run, t_det + 0.05), _at(run, back[0].t_s)
+    for ch in ("front_left_aileron_rad", "front_right_aileron_rad", "left_ruddervator_rad", "right_ruddervator_rad"):
+        assert np.ptp(c[f"cmd_{ch}"][i0:i1]) == 0.0, ch  # held exactly, as for a lost IMU
+        assert np.ptp(c[f"cmd_{ch}"][i1:]) > 0.0, ch  # flown again afterwards
+    assert np.ptp(c["cmd_throttle_norm"][i0:i1]) > 0.01  # speed control kept
+    # the drift was real when it was caught: the AHRS roll was off the true roll by about the limit
     off = abs(c["imu_roll_rad"][i0] - c["roll_rad"][i0])
     assert 0.5 * cfg.attitude_rate_limit_rad < off < 3.0 * cfg.attitude_rate_limit_rad
     _, m = assess_run(run=run, baseline=baseline_run, mission=REFERENCE_MISSION)

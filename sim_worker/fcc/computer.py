@@ -217,7 +217,12 @@ class FlightComputer:
         diverging = self.attitude_check.update(
             s, g, airspeed_mps=airspeed, gps_trusted=self.gps_valid, launched=launched
         )
-        if not self._imu_diverged:
+        if self._imu_diverged and imu_reason:
+            # the diverged source jumped (e.g. it re-aligned): the cross-checks start afresh, and it is trusted
+            # again once they agree for `attitude_recover_s` without a further jump
+            self.attitude_check.reset()
+            self._agree_timer.update(condition=False, t_s=t)
+        elif not self._imu_diverged:
             if self._diverged_timer.update(condition=bool(diverging), t_s=t):
                 if not (self._imu_suspect or self._imu_bad):
                     self._held = self._last_surfaces

@@ -21,8 +21,8 @@ import redis
 import uvicorn
 from sqlalchemy import select
 from support.net import free_port
+from support.services import ADMIN_PASSWORD, configure, create_pg_database, drop_pg_database, pg_available
 from support.services import REDIS_URL as REDIS
-from support.services import create_pg_database, drop_pg_database, pg_available
 from websockets.sync.client import connect
 
 from backend import flows
@@ -31,7 +31,6 @@ from backend.campaigns.models import FINAL_CAMPAIGN, Campaign
 from backend.core.config import get_settings
 from backend.core.db import reset_caches, session_scope
 from backend.core.migrate import upgrade
-from backend.live.hub import reset_hub
 from backend.live.publisher import LivePublisher
 from backend.main import create_app
 from backend.runs.models import Run
@@ -67,18 +66,6 @@ def pg_url() -> Any:
     drop_pg_database(url)
 
 
-def _env(monkeypatch: pytest.MonkeyPatch, url: str, **extra: str) -> None:
-    monkeypatch.setenv("UAVSIM_DATABASE_URL", url)
-    monkeypatch.setenv("UAVSIM_ADMIN_PASSWORD", "bench-admin-pass")
-    monkeypatch.setenv("UAVSIM_SECRET_KEY", "bench-secret-key-0123456789-abcdefghij")
-    monkeypatch.setenv("UAVSIM_REAPER_INTERVAL_S", "0")
-    monkeypatch.setenv("UAVSIM_VISER_PORT", "0")
-    for k, v in extra.items():
-        monkeypatch.setenv(f"UAVSIM_{k}", v)
-    reset_caches()
-    reset_hub()
-
-
 def _make_runs(n: int) -> list[int]:
     with session_scope() as s:
         c = Campaign(name="bench", spec={}, n_runs=n)
@@ -91,7 +78,7 @@ def _make_runs(n: int) -> list[int]:
 
 
 def test_timeseries_ingest_read_decimate(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    _env(monkeypatch, pg_url)
+    configure(monkeypatch, pg_url)
     n_runs = 8
     run_ids = _make_runs(n_runs)
     data = [_columns(i) for i in range(n_runs)]
@@ -154,7 +141,7 @@ def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> Non
     except Exception:
         pytest.fail("Redis not running: the tests need the real service (scripts/services.sh starts it)")
     port = free_port()
-    _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/14", API_URL=f"http://127.0.0.1:{port}")
+    configure(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/14", API_URL=f"http://127.0.0.1:{port}")
     redis.Redis.from_url(f"{REDIS}/14").flushdb()
     run_id = _make_runs(1)[0]
     server = uvicorn.Server(uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning"))
@@ -163,7 +150,7 @@ def test_live_frame_latency(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> Non
     while not server.started:
         time.sleep(0.05)
     tok = httpx.post(
-        f"http://127.0.0.1:{port}/api/v1/auth/token", data={"username": "admin", "password": "bench-admin-pass"}
+        f"http://127.0.0.1:{port}/api/v1/auth/token", data={"username": "admin", "password": ADMIN_PASSWORD}
     ).json()["access_token"]
     lat: list[list[float]] = [[] for _ in range(10)]
     ready = threading.Barrier(11)
@@ -268,7 +255,7 @@ def test_platform_campaign_throughput_1_vs_2_workers(
         redis.Redis.from_url(REDIS).ping()
     except Exception:
         pytest.fail("Redis not running: the tests need the real service (scripts/services.sh starts it)")
-    _env(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/13", HEARTBEAT_INTERVAL_S="1")
+    configure(monkeypatch, pg_url, REDIS_URL=f"{REDIS}/13", HEARTBEAT_INTERVAL_S="1")
     env = {k: v for k, v in os.environ.items()}
     tag = uuid.uuid4().hex[:6]
     procs: list[subprocess.Popen[bytes]] = []

@@ -36,6 +36,7 @@ def test_reference_campaign_same_outcomes_over_hil(tmp_path) -> None:
     doc = run_bench_campaign(campaign, bench, out_dir=tmp_path, spawn_fcc=True)
     hil_wall = time.perf_counter() - t0
     hil = {r["id"]: r["outcome"] for r in doc["runs"]}
+    hil_fc = {r["id"]: _fc_events(r["events"]) for r in doc["runs"]}
     # the same runs with the built-in flight computer in process
     t0 = time.perf_counter()
     planned = sorted(expand_campaign(campaign), key=lambda r: not r.is_baseline)
@@ -46,13 +47,44 @@ def test_reference_campaign_same_outcomes_over_hil(tmp_path) -> None:
         base = results.get(pr.baseline_id) if pr.baseline_id else None
         ref[pr.id] = assess_run(run=res, baseline=base, mission=pr.run.mission)[0].value
     ref_wall = time.perf_counter() - t0
-    diff = {k: (ref[k], hil.get(k)) for k in ref if ref[k] != hil.get(k)}
+    # Where the flight computer flew open loop (IMU hold: deflections frozen), the aircraft amplifies the tiny
+    # differences of the two paths (float32 on the link) and the outcome class may differ: there the flight
+    # computer's own behaviour (what it detected, which modes, when) must be the same instead.
+    open_loop = {k for k, r in results.items() if any(e.kind == "mode" and e.name == "imu_hold" for e in r.events)}
+    diff = {k: (ref[k], hil.get(k)) for k in ref if ref[k] != hil.get(k) and k not in open_loop}
+    fc_diff = {}
+    for k in open_loop:
+        a, b = _fc_events([e.model_dump(mode="json") for e in results[k].events]), hil_fc.get(k, [])
+        same = [n for n, _ in a] == [n for n, _ in b] and all(
+            abs(x - y) < 0.1 for (_, x), (_, y) in zip(a, b, strict=True)
+        )
+        if not same:
+            fc_diff[k] = (a, b)
     print(
         f"\n[bench hil] reference campaign, {len(ref)} runs, virtual FC over TCP lockstep at 50 Hz:"
         f" {hil_wall:.1f} s wall (in-process, one core: {ref_wall:.1f} s);"
-        f" outcome classes equal for {len(ref) - len(diff)}/{len(ref)} runs {diff or ''}"
+        f" outcome classes equal for {len(ref) - len(diff) - len(open_loop)}/{len(ref) - len(open_loop)} closed-loop"
+        f" runs {diff or ''}; flight-computer events equal for"
+        f" {len(open_loop) - len(fc_diff)}/{len(open_loop)} open-loop (IMU hold) runs"
+        f" (outcomes {sum(ref[k] == hil.get(k) for k in open_loop)}/{len(open_loop)} equal) {fc_diff or ''}"
     )
-    assert not diff
+    assert not diff and not fc_diff
+
+
+def _fc_events(events: list[dict]) -> list[tuple[str, float]]:
+    """The flight computer's detections and mode changes, (kind:name, time), up to the end of its first IMU hold
+    (what follows an open-loop stretch depends on where the aircraft went)."""
+    out: list[tuple[str, float]] = []
+    held = False
+    for e in events:
+        if e["kind"] not in ("detection", "mode"):
+            continue
+        out.append((f"{e['kind']}:{e['name']}", float(e["t_s"])))
+        if e["kind"] == "mode":
+            if held and e["name"] != "imu_hold":
+                break
+            held = held or e["name"] == "imu_hold"
+    return out
 
 
 @pytest.mark.parametrize("how", ["builtin", "hil"])
