@@ -104,7 +104,7 @@ class BenchHost:
                 if on_frame is not None:
                     on_frame(f)
                 if pub is not None:
-                    pub.on_frame(f.model_dump(mode="json"))
+                    pub.on_frame(f)
 
             if pub is not None:
                 pub.start_run(spec.id)

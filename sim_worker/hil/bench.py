@@ -157,9 +157,7 @@ def _bench_fly(bench: Bench, pub: MavlinkOut | None, run_id: str, tlog: Path) ->
         if pub is None:
             return run_flight(flown, link=bench.link(flown, tlog_path=tlog))
         pub.start_run(run_id)
-        result = run_flight(
-            flown, link=bench.link(flown, tlog_path=tlog), on_frame=lambda f: pub.on_frame(f.model_dump(mode="json"))
-        )
+        result = run_flight(flown, link=bench.link(flown, tlog_path=tlog), on_frame=pub.on_frame)
         pub.text(f"run {run_id} ended: {result.end_reason}")
         return result
 

@@ -18,6 +18,7 @@ from typing import Any
 from sim_worker.hil import protocol as p
 from sim_worker.hil.tlog import TlogWriter
 from sim_worker.hil.transport import parse_endpoint
+from sim_worker.specs.telemetry import TelemetryFrame
 from sim_worker.units import DEGE7, M_TO_CM, M_TO_MM, RAD_TO_CDEG, RAD_TO_DEG, S_TO_MS, S_TO_US, wrap_2pi
 
 MAV = p.MAV
@@ -74,8 +75,9 @@ class MavlinkOut:
         self._reset()
         self.text(f"run {run_id} started", severity=MAV.MAV_SEVERITY_INFO)
 
-    def on_frame(self, f: dict[str, Any]) -> None:
+    def on_frame(self, frame: TelemetryFrame) -> None:
         """One telemetry frame -> the vehicle's messages."""
+        f = frame.model_dump(mode="json")
         mav = self.mav
         t = float(f["t_s"])
         ms = int(t * S_TO_MS) & 0xFFFFFFFF
