@@ -312,3 +312,26 @@ def test_every_route_declares_its_response() -> None:
     schemas = doc["components"]["schemas"]
     assert {"LiveViewerMessage", "LiveHello", "LiveFrame", "Outcome", "FinalRunStatus"} <= set(schemas)
     assert schemas["Outcome"]["enum"] == ["nominal", "degraded", "mission_failed", "lost_control", "error"]
+
+
+def test_event_sequence_numbers_come_from_the_run_counter(client: Any, operator: dict[str, str]) -> None:
+    """Platform events around a flight and the flight's events (stored twice: a retried attempt) stay
+    uniquely numbered and in order."""
+    c = _create(client, operator)
+    run_id = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=operator).json()["items"][0]["id"]
+    with session_scope() as s:
+        run_service.add_event(session=s, run_id=run_id, t_s=0.0, kind=EventKind.retry, name="requeued")
+    _store_fake(run_id)
+    _store_fake(run_id)  # the second attempt replaces the flight's events, not the retry
+    with session_scope() as s:
+        run_service.add_event(session=s, run_id=run_id, t_s=0.0, kind=EventKind.cancel, name="running")
+        events = run_service.events_of(session=s, run_id=run_id)
+        seqs = [e.seq for e in events]
+        assert len(set(seqs)) == len(seqs)
+        assert [(e.kind, e.name) for e in events] == [
+            ("retry", "requeued"),
+            ("cancel", "running"),
+            ("phase", "climb"),
+            ("mode", "inertial"),
+        ]
+        assert s.get(Run, run_id).event_seq == max(seqs) + 1  # type: ignore[union-attr]
