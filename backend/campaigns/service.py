@@ -21,7 +21,7 @@ from backend.campaigns.schemas import (
 from backend.core.db import utcnow
 from backend.core.errors import BadRequest, Conflict, NotFound
 from backend.runs import service as run_service
-from backend.runs.models import FINAL_RUN, Run, RunStatus
+from backend.runs.models import FINAL_RUN, METRIC_COLUMNS, Run, RunStatus
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.campaign.load import SpecError, campaign_from_data
 from sim_worker.campaign.report import fault_phase_matrix
@@ -173,16 +173,8 @@ def delete_campaign(*, session: Session, campaign: Campaign) -> None:
     session.delete(campaign)
 
 
-_REPORT_METRICS = (
-    "miss_distance_m",
-    "altitude_lost_m",
-    "distance_after_fault_m",
-    "peak_roll_dev_rad",
-    "peak_pitch_dev_rad",
-    "peak_rate_radps",
-    "detection_time_s",
-    "mode_changes",
-)
+# the figures a matrix cell summarises: the indexed metrics but the flags and the flight time
+_REPORT_METRICS = tuple(m for m in METRIC_COLUMNS if m not in ("impact", "flight_time_s"))
 
 
 def _outcome(value: str | None) -> Outcome | None:
