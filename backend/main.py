@@ -5,21 +5,34 @@ import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Any, Literal
 
 from fastapi import FastAPI
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel
 
+from backend import flows
 from backend.api.main import api_router
 from backend.auth import service as auth_service
+from backend.auth.throttle import forget_stale
 from backend.core.config import get_settings
 from backend.core.db import session_scope
 from backend.core.errors import install_error_handlers
 from backend.core.headers import SecurityHeaders, install_cors
 from backend.core.limits import LimitBody
 from backend.live.hub import reset_hub
+from backend.live.schemas import viewer_message_schemas
+from backend.viewer.service import start_viewer, stop_viewer
 
 log = logging.getLogger("uavsim.app")
+
+
+class Health(BaseModel):
+    """The liveness probe's answer."""
+
+    status: Literal["ok"]
+
 ROOT = Path(__file__).resolve().parents[1]
 UI_DIST = ROOT / "frontend" / "dist"
 
@@ -32,13 +45,10 @@ see the <a href="/docs">interactive API documentation</a> or <a href="/openapi.j
 
 
 def _reaper_loop(stop: threading.Event, interval: float) -> None:
-    from backend.auth.throttle import forget_stale
-    from backend.workers.service import reap
-
     while not stop.wait(interval):
         try:
             with session_scope() as s:
-                reap(session=s)
+                flows.reap(session=s)
                 forget_stale(session=s)  # sign-in failure counts older than the window
         except Exception:
             log.exception("reaper failed")
@@ -62,8 +72,6 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         thread.start()
     viewer = False
     if settings.VISER_PORT > 0:
-        from backend.viewer.service import start_viewer
-
         try:
             start_viewer(port=settings.VISER_PORT)
             viewer = True
@@ -74,9 +82,23 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     if thread is not None:
         thread.join(timeout=5)
     if viewer:
-        from backend.viewer.service import stop_viewer
-
         stop_viewer()
+
+
+def _publish_websocket_messages(app: FastAPI) -> None:
+    """Add the live WebSocket's message schemas to the OpenAPI document (FastAPI documents no WebSocket)."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            doc = generate()
+            schemas = doc.setdefault("components", {}).setdefault("schemas", {})
+            for name, schema in viewer_message_schemas().items():
+                schemas.setdefault(name, schema)
+            app.openapi_schema = doc
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 def create_app() -> FastAPI:
@@ -94,11 +116,12 @@ def create_app() -> FastAPI:
     install_cors(app, settings)
     app.add_middleware(SecurityHeaders, hsts_max_age_s=settings.HSTS_MAX_AGE_S)
     app.include_router(api_router)
+    _publish_websocket_messages(app)
 
-    @app.get("/healthz", tags=["health"])
-    def healthz() -> dict[str, str]:
+    @app.get("/healthz", tags=["health"], response_model=Health)
+    def healthz() -> Health:
         """Liveness probe."""
-        return {"status": "ok"}
+        return Health(status="ok")
 
     if (UI_DIST / "index.html").exists():
         app.mount("/", StaticFiles(directory=UI_DIST, html=True), name="ui")

@@ -1,10 +1,10 @@
-"""Damage classes and metrics against the baseline (SPEC §8), on the flown reference runs."""
+"""Damage classes and metrics against the baseline (docs/domain.md §8), on the flown reference runs."""
 
 import math
 
 import numpy as np
 import pytest
-from flights import fly
+from support.flights import fly
 
 from sim_worker.analysis import assess as A
 from sim_worker.analysis.assess import assess_run

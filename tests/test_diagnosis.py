@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from flights import fly
+from support.flights import fly
 
 from sim_worker.diagnosis.calibration import calibrate
 from sim_worker.diagnosis.judge import diagnose

@@ -7,6 +7,7 @@ from fastapi import Depends, HTTPException, Path, Query, Request, status
 from fastapi.security import OAuth2PasswordBearer
 from sqlalchemy.orm import Session
 
+from backend.audit import service as audit_service
 from backend.auth import service as auth_service
 from backend.auth.models import Role, User
 from backend.core import security
@@ -41,11 +42,7 @@ _UNAUTHORIZED = HTTPException(
 
 def user_from_token(*, session: Session, token: str | None) -> User | None:
     """The user a bearer token (JWT or API token) belongs to."""
-    if not token:
-        return None
-    if token.startswith(security.API_TOKEN_PREFIX):
-        return auth_service.user_for_api_token(session=session, token=token)
-    return auth_service.user_for_jwt(session=session, token=token)
+    return auth_service.user_for_token(session=session, token=token)
 
 
 def get_current_user(session: SessionDep, token: TokenDep) -> User:
@@ -99,8 +96,6 @@ class Audit:
 
     def __call__(self, action: str, *, target_type: str = "", target_id: int | None = None, **detail: Any) -> None:
         """Record `action` on (target_type, target_id) with `detail`."""
-        from backend.audit import service as audit_service
-
         audit_service.record(
             session=self.session,
             action=action,

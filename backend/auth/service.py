@@ -132,3 +132,12 @@ def revoke_api_token(*, session: Session, user: User, token_id: int) -> None:
     if tok is None or (tok.user_id != user.id and user.role != Role.admin.value):
         raise NotFound("api token", token_id)
     tok.revoked = True
+
+
+def user_for_token(*, session: Session, token: str | None) -> User | None:
+    """The user a bearer token (JWT or API token) belongs to, or None."""
+    if not token:
+        return None
+    if token.startswith(security.API_TOKEN_PREFIX):
+        return user_for_api_token(session=session, token=token)
+    return user_for_jwt(session=session, token=token)

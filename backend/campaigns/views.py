@@ -6,13 +6,14 @@ from fastapi import APIRouter, Body, Query
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
+from backend import flows
 from backend.api.deps import AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
-from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CancelBody, Progress
+from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CampaignReport, CancelBody, SpecCheck
 from backend.core.db import new_session
 from backend.runs import service as runs_service
-from backend.runs.export import MEDIA, SUFFIX, ExportFormat, stream_export
+from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import Run
 from backend.timeseries import service as ts
 
@@ -23,7 +24,7 @@ QUEUE_PATTERN = r"^(sitl|hil\.[A-Za-z0-9_-]+)$"
 
 def _out(session: Any, c: Campaign, detail: bool = False) -> CampaignOut:
     base = CampaignOut.model_validate(c)
-    base.progress = Progress(**service.progress(session=session, campaign_id=c.id))
+    base.progress = service.progress(session=session, campaign_id=c.id)
     if detail:
         return CampaignDetail(**base.model_dump(), description=c.description, spec=c.spec)
     return base
@@ -39,20 +40,17 @@ def create_campaign(
     start: bool = False,
 ) -> CampaignOut:
     """Create a campaign from a spec (validated against the catalog); `start=true` queues it at once."""
-    campaign = service.create_campaign(session=session, data=spec, queue=queue, user=user)
+    campaign = flows.create_campaign(session=session, data=spec, queue=queue, user=user, start=start)
     audit("campaign.create", target_type="campaign", target_id=campaign.id, name=campaign.name, runs=campaign.n_runs)
-    session.commit()
     if start:
         audit("campaign.start", target_type="campaign", target_id=campaign.id)
-        service.start_campaign(session=session, campaign=campaign)
     return _out(session, campaign, detail=True)
 
 
-@router.post("/validate")
-def validate_campaign(_: CurrentUser, spec: Annotated[dict[str, Any], Body()]) -> dict[str, Any]:
+@router.post("/validate", response_model=SpecCheck)
+def validate_campaign(_: CurrentUser, spec: Annotated[dict[str, Any], Body()]) -> SpecCheck:
     """Validate a spec without storing it."""
-    parsed = service.validate_spec(data=spec)
-    return {"valid": True, "spec": parsed.model_dump(mode="json")}
+    return SpecCheck(valid=True, spec=service.validate_spec(data=spec))
 
 
 @router.get("", response_model=CampaignPage)
@@ -82,7 +80,7 @@ def start_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath, au
     """Queue a draft campaign's runs."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
     audit("campaign.start", target_type="campaign", target_id=c.id)
-    c = service.start_campaign(session=session, campaign=c)
+    c = flows.start_campaign(session=session, campaign=c)
     return _out(session, c)
 
 
@@ -94,18 +92,17 @@ def cancel_campaign(
     c = service.get_campaign(session=session, campaign_id=campaign_id)
     reason = (body or CancelBody()).reason
     audit("campaign.cancel", target_type="campaign", target_id=c.id, reason=reason)
-    c = service.cancel_campaign(session=session, campaign=c, reason=reason)
+    c = flows.cancel_campaign(session=session, campaign=c, reason=reason)
     return _out(session, c)
 
 
 @router.post("/{campaign_id}/clone", response_model=CampaignDetail, status_code=201)
 def clone_campaign(session: SessionDep, user: OperatorUser, campaign_id: IdPath, audit: AuditDep) -> CampaignOut:
     """A new draft from the same spec."""
-    c = service.clone_campaign(
+    c = flows.clone_campaign(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id), user=user
     )
     audit("campaign.clone", target_type="campaign", target_id=c.id, cloned_from=campaign_id)
-    session.commit()
     return _out(session, c, detail=True)
 
 
@@ -117,15 +114,15 @@ def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath, a
     audit("campaign.delete", target_type="campaign", target_id=c.id, name=c.name)
 
 
-@router.get("/{campaign_id}/report")
-def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> dict[str, Any]:
+@router.get("/{campaign_id}/report", response_model=CampaignReport)
+def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> CampaignReport:
     """The fault x phase -> outcome matrix, with the figures behind every cell."""
     return service.campaign_report(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id)
     )
 
 
-@router.get("/{campaign_id}/export")
+@router.get("/{campaign_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)
 def export_campaign(
     session: SessionDep, _: CurrentUser, campaign_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:

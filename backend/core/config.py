@@ -5,6 +5,7 @@ from typing import Literal
 
 from pydantic import model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+from sqlalchemy.engine import make_url
 
 from backend.core.secrets import GENERATED, MIN_SECRET_BYTES, is_placeholder, kept_secret
 
@@ -95,8 +96,6 @@ class Settings(BaseSettings):
 
 
 def _url_password(url: str) -> str:
-    from sqlalchemy.engine import make_url
-
     try:
         return make_url(url).password or "-"
     except Exception:

@@ -5,12 +5,13 @@ import json
 from datetime import timedelta
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Header, Request, WebSocket, WebSocketDisconnect, status
+from fastapi import APIRouter, Body, Header, WebSocket, WebSocketDisconnect, status
 
 from backend.api.deps import IdPath, WorkerAuth, user_from_token
 from backend.core.db import new_session, utcnow
-from backend.core.errors import APIError, BadRequest
+from backend.core.errors import APIError
 from backend.live.hub import get_hub
+from backend.live.schemas import LiveEnd, LiveHello, LiveMessage
 from backend.runs.models import FINAL_RUN, Run, RunStatus
 
 FINAL_STATUSES = {s.value for s in FINAL_RUN}
@@ -40,22 +41,14 @@ def _claim_error(run_id: int, task_id: str | None) -> str | None:
 @router.post("/ingest/runs/{run_id}/live", dependencies=[WorkerAuth], status_code=204)
 async def ingest(
     run_id: IdPath,
-    request: Request,
+    batch: Annotated[list[LiveMessage], Body(max_length=MAX_BATCH)],
     x_uavsim_task: Annotated[str | None, Header(max_length=100, description="the task id that claimed the run")] = None,
 ) -> None:
-    """Workers push a batch of live messages (JSON list) of the run their task claimed, while it runs."""
+    """Workers push a batch of live messages of the run their task claimed, while it runs."""
     refused = await asyncio.to_thread(_claim_error, run_id, x_uavsim_task)
     if refused is not None:
         raise APIError(409, refused, field="run_id")
-    try:
-        batch = json.loads(await request.body())
-    except ValueError:
-        raise BadRequest("body", "expected a JSON list of messages") from None
-    if not isinstance(batch, list) or not all(isinstance(m, dict) for m in batch):
-        raise BadRequest("body", "expected a JSON list of objects")
-    if len(batch) > MAX_BATCH:
-        raise BadRequest("body", f"at most {MAX_BATCH} messages per batch")
-    await get_hub().publish(run_id, batch)
+    await get_hub().publish(run_id, [m.model_dump(mode="json") for m in batch])
 
 
 def _authorised(token: str | None, run_id: int) -> tuple[bool, str | None]:
@@ -72,7 +65,7 @@ async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
     """Frames (≥ 25 Hz) and events of a running run; a late joiner first gets the recent past.
 
     Auth: `?token=<JWT or API token>` or an `Authorization: Bearer` header. Messages are JSON objects with
-    `type` = hello | start | frame | event | end.
+    `type` = hello | start | frame | event | end (`LiveViewerMessage` in the OpenAPI document's components).
     """
     token = websocket.query_params.get("token")
     auth = websocket.headers.get("authorization", "")
@@ -86,14 +79,16 @@ async def run_stream(websocket: WebSocket, run_id: IdPath) -> None:
         await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason=f"run_id: run {run_id} not found")
         return
     await websocket.accept()
-    await websocket.send_json({"type": "hello", "run_id": run_id, "status": run_status})
+    hello = LiveHello(type="hello", run_id=run_id, status=RunStatus(run_status))
+    await websocket.send_json(hello.model_dump(mode="json"))
 
     async def pump() -> None:
         async for msg in get_hub().subscribe(run_id):
             if msg.get("type") == "keepalive":
                 st = await asyncio.to_thread(_authorised, token, run_id)
-                if st[1] in FINAL_STATUSES:
-                    await websocket.send_json({"type": "end", "run_id": run_id, "status": st[1]})
+                if st[1] in FINAL_RUN:
+                    end = LiveEnd.model_validate({"type": "end", "run_id": run_id, "status": st[1]})
+                    await websocket.send_json(end.model_dump(mode="json"))
                     return
                 continue
             await websocket.send_text(json.dumps(msg))

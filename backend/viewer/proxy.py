@@ -11,10 +11,11 @@ import contextlib
 from typing import Any
 
 import httpx
+import websockets
 from fastapi import WebSocket
 from sqlalchemy.orm import Session
+from websockets.asyncio.client import connect
 
-from backend.api.deps import user_from_token
 from backend.auth import service as auth_service
 from backend.auth.models import User
 from backend.core.db import new_session
@@ -36,7 +37,7 @@ def viewer_cookie(*, user: User) -> str:
 def viewer_user(*, session: Session, bearer: str | None, cookie: str | None) -> User | None:
     """The user a 3D-view request belongs to: a bearer token (JWT or API token), else the viewer cookie."""
     if bearer:
-        return user_from_token(session=session, token=bearer)
+        return auth_service.user_for_token(session=session, token=bearer)
     if cookie:
         return auth_service.user_for_jwt(session=session, token=cookie, kind="viewer")
     return None
@@ -70,9 +71,6 @@ async def fetch_page(*, port: int, path: str, accept_encoding: str) -> tuple[int
 async def relay(websocket: WebSocket, *, port: int) -> None:
     """Accept `websocket` if its credentials are valid, then relay it to the viser server until either side
     closes or the credentials stop being valid."""
-    import websockets
-    from websockets.asyncio.client import connect
-
     bearer, cookie = credentials(websocket.headers, websocket.cookies, websocket.query_params)
     if not await asyncio.to_thread(allowed, bearer, cookie):
         await websocket.close(code=1008, reason="authorization: sign in to see the 3D view")

@@ -1,4 +1,4 @@
-"""Expand a campaign into planned runs: faults x phases x magnitudes x repetitions, plus baselines (SPEC §6).
+"""Expand a campaign into planned runs: faults x phases x magnitudes x repetitions, plus baselines (docs/domain.md §6).
 
 Seeds and draws, all derived from the campaign seed so the same spec always gives the same list:
 
@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict
 
 from sim_worker.campaign.load import count_runs as count_runs  # re-exported: callers count from here
 from sim_worker.campaign.load import sweep_count
+from sim_worker.faults import catalog
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.common import Phase
 from sim_worker.specs.faults import FaultSpec, Onset, UniformRange
@@ -182,8 +183,6 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
     (phases, or 1 for an absolute onset) x (sweep combinations) x repetitions; with `sample`, each
     repetition keeps `sample` of its fault runs (a draw of the campaign seed).
     """
-    from sim_worker.faults import catalog
-
     out: list[PlannedRun] = []
     seeds = [repetition_seed(spec.seed, r) for r in range(spec.repetitions)]
     missions = [repetition_mission(spec, r) for r in range(spec.repetitions)]

@@ -45,9 +45,9 @@ def run_cmd(
     ] = False,
 ) -> None:
     """Judge one run from its observables: detected?, component, mode, channel, evidence, prediction."""
-    from sim_worker.campaign.runner import read_run_parquet
     from sim_worker.diagnosis.judge import diagnose
     from sim_worker.diagnosis.observables import from_run
+    from sim_worker.engine.parquet import read_run_parquet
 
     if not run.is_file():
         raise _bad(f"{run}: no such file")

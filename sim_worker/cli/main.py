@@ -72,7 +72,7 @@ app = UavsimApp(
     add_completion=False,
 )
 campaign_app = typer.Typer(help="Expand and run fault campaigns.", no_args_is_help=True)
-validate_app = typer.Typer(help="Model credibility checks (SPEC §2).", no_args_is_help=True)
+validate_app = typer.Typer(help="Model credibility checks (docs/domain.md §2).", no_args_is_help=True)
 app.add_typer(campaign_app, name="campaign")
 app.add_typer(validate_app, name="validate")
 from sim_worker.cli.hil import fcc_cmd, hil_app  # noqa: E402  (hardware in the loop, docs/hil.md)
@@ -239,7 +239,7 @@ def run_cmd(
 ) -> None:
     """Fly one run spec and write its time series (Parquet); prints the events and end reason as JSON."""
     from sim_worker.campaign.load import SpecError, parse_model, read_spec_file
-    from sim_worker.campaign.runner import write_run_parquet
+    from sim_worker.engine.parquet import write_run_parquet
     from sim_worker.specs.run import RunSpec
 
     try:

@@ -23,6 +23,7 @@ from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.diagnosis.observables import Observables
 from sim_worker.diagnosis.rules import component_of
 from sim_worker.diagnosis.train import LabelledRun, campaign_runs, load_observables
+from sim_worker.engine.parquet import read_run_parquet
 from sim_worker.specs.diagnosis import Diagnosis
 
 SIGNATURE_SIGMAS = 3.0
@@ -94,8 +95,6 @@ def _pct(values: list[float], q: float) -> float | None:
 
 def _impact_truth(run: LabelledRun) -> tuple[float, float, float] | None:
     """(north, east, distance flown after the onset) of the run's truth, for scoring the prediction."""
-    from sim_worker.campaign.runner import read_run_parquet
-
     res = read_run_parquet(run.path)
     c = res.columns
     if res.end_reason != "impact" or run.onset_s is None:

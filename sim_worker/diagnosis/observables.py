@@ -23,6 +23,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from sim_worker.engine.columns import SERVO_NAMES
+from sim_worker.sensors.config import SensorConfig
+from sim_worker.sensors.mag import earth_field_ned
 from sim_worker.specs.results import Event
 
 if TYPE_CHECKING:
@@ -112,7 +114,9 @@ OBSERVABLE_NAMES: frozenset[str] = frozenset(o.name for o in OBSERVABLES)
 OBSERVABLE_BY_NAME: dict[str, ObservableDef] = {o.name: o for o in OBSERVABLES}
 POSITION_CHANNELS: tuple[str, ...] = tuple(o.name for o in OBSERVABLES if o.group is Group.position)
 # Event kinds a flight computer reports; fault onsets/ends are the simulator's knowledge, never observed.
-OBSERVED_EVENT_KINDS: frozenset[str] = frozenset({"phase", "mode", "detection", "link"})
+OBSERVED_EVENT_KINDS: frozenset[str] = frozenset(
+    {"phase", "mode", "detection", "link", "fc_text", "fc_mode", "fc_arming", "fc_ekf", "fc_mission"}
+)
 # Resolution of the bench's servo position feedback (12-bit over +-25 deg is 0.012 deg; we assume 0.02 deg).
 POSITION_RESOLUTION_RAD = math.radians(0.02)
 THROTTLE_RESOLUTION = 1.0 / 1024.0
@@ -147,9 +151,6 @@ class Site:
     @classmethod
     def from_mission(cls, mission: MissionSpec, sensors: SensorConfig | None = None) -> Site:
         """The site of a mission (and the field of the sensor set-up)."""
-        from sim_worker.sensors.config import SensorConfig
-        from sim_worker.sensors.mag import earth_field_ned
-
         return cls(
             launch_lat_deg=mission.launch_lat_deg,
             launch_lon_deg=mission.launch_lon_deg,

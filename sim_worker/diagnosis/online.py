@@ -15,7 +15,7 @@ import numpy as np
 from sim_worker.diagnosis.detect import Detector, OnlineDetection
 from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.diagnosis.observables import Site, observable_columns
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import Event, EventKind
 from sim_worker.specs.run import RunSpec
 
 CHUNK_S = 10.0  # of flight between two pushes at fast pacing
@@ -45,7 +45,7 @@ class OnlineMonitor:
         first = next(iter(found.triggers), "")
         return Event(
             t_s=round(found.t_s, 6),
-            kind="diagnosis",
+            kind=EventKind.diagnosis,
             name="fault_detected",
             reason=f"{first} left its fault-free range" if first else "a residual left its fault-free range",
             data={

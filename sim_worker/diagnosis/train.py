@@ -22,6 +22,7 @@ from sim_worker.diagnosis.detect import analyse
 from sim_worker.diagnosis.features import FEATURE_NAMES, segment_features
 from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.diagnosis.observables import Observables, from_run
+from sim_worker.engine.parquet import read_run_parquet
 
 HORIZONS_S = (3.0, 8.0)  # truncated copies of each training segment (plus the whole log)
 N_TREES = 300
@@ -71,8 +72,6 @@ def campaign_runs(directory: str | Path) -> list[LabelledRun]:
 
 def load_observables(run: LabelledRun) -> Observables:
     """The run's observables (never its truth)."""
-    from sim_worker.campaign.runner import read_run_parquet
-
     return from_run(read_run_parquet(run.path))
 
 

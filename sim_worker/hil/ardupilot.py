@@ -61,7 +61,7 @@ from sim_worker.hil.transport import parse_endpoint
 from sim_worker.sensors.config import SensorConfig
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import PHASE_CODE, FlightMode, Phase
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import Event, EventKind
 from sim_worker.specs.run import RunSpec
 from sim_worker.units import G0_MPS2, PA_TO_HPA, ias_mps_from_diff_pressure
 
@@ -335,7 +335,7 @@ class ArduPilotJsonLink:
 
     def _set_phase(self, ph: Phase, t_s: float, reason: str) -> None:
         self._phase = ph
-        self.events.append(Event(t_s=round(t_s, 6), kind="phase", name=ph.value, reason=reason))
+        self.events.append(Event(t_s=round(t_s, 6), kind=EventKind.phase, name=ph.value, reason=reason))
 
     @property
     def mode(self) -> FlightMode:
@@ -360,11 +360,11 @@ class ArduPilotJsonLink:
         self._stroke()
         self._t0 = srv.clock_s + self._dt
         srv.instance_used = True
-        self.events.append(Event(t_s=0.0, kind="phase", name=Phase.launch.value, reason="left the tube"))
+        self.events.append(Event(t_s=0.0, kind=EventKind.phase, name=Phase.launch.value, reason="left the tube"))
         self.events.append(
             Event(
                 t_s=0.0,
-                kind="fc_launch",
+                kind=EventKind.fc_launch,
                 name="launch",
                 reason=f"ArduPilot armed in AUTO after {rest_s:.1f} s in the tube; stroke {self._t0 - rest_s:.2f} s",
                 data={
@@ -501,26 +501,26 @@ class ArduPilotJsonLink:
         while self._texts_seen < len(mav.texts):
             text = mav.texts[self._texts_seen]
             self._texts_seen += 1
-            self.events.append(Event(t_s=ts, kind="fc_text", name="statustext", reason=text, data=dict(data)))
+            self.events.append(Event(t_s=ts, kind=EventKind.fc_text, name="statustext", reason=text, data=dict(data)))
         if mav.custom_mode is not None and mav.custom_mode != self._ap_mode:
             from pymavlink import mavutil
 
             self._ap_mode = mav.custom_mode
             name = mavutil.mode_mapping_apm.get(mav.custom_mode, f"MODE{mav.custom_mode}")
-            self.events.append(Event(t_s=ts, kind="fc_mode", name=name, data=dict(data)))
+            self.events.append(Event(t_s=ts, kind=EventKind.fc_mode, name=name, data=dict(data)))
         if mav.heartbeat_wall is not None and mav.armed != self._ap_armed:
             self._ap_armed = mav.armed
             self.events.append(
-                Event(t_s=ts, kind="fc_arming", name="armed" if mav.armed else "disarmed", data=dict(data))
+                Event(t_s=ts, kind=EventKind.fc_arming, name="armed" if mav.armed else "disarmed", data=dict(data))
             )
         if mav.ekf_flags and mav.ekf_flags != self._ekf:
             self._ekf = mav.ekf_flags
             self.events.append(
-                Event(t_s=ts, kind="fc_ekf", name="ekf_flags", reason=f"0x{mav.ekf_flags:04x}", data=dict(data))
+                Event(t_s=ts, kind=EventKind.fc_ekf, name="ekf_flags", reason=f"0x{mav.ekf_flags:04x}", data=dict(data))
             )
         if not before_launch and mav.mission_current is not None and mav.mission_current != self._mission_seq:
             self._mission_seq = mav.mission_current
-            self.events.append(Event(t_s=ts, kind="fc_mission", name=f"item {mav.mission_current}"))
+            self.events.append(Event(t_s=ts, kind=EventKind.fc_mission, name=f"item {mav.mission_current}"))
 
     def _drive_params(self, t: float) -> None:
         """SIM_* parameters at the values the active faults call for; confirmed by ArduPilot's PARAM_VALUE."""
@@ -549,7 +549,7 @@ class ArduPilotJsonLink:
             got = mav.params.get(name)
             if got is not None and math.isclose(got, value, rel_tol=1e-6, abs_tol=1e-6):
                 del self._params_pending[name]
-                self.events.append(Event(t_s=round(t, 6), kind="fc_param", name=name, reason=f"{value:g}"))
+                self.events.append(Event(t_s=round(t, 6), kind=EventKind.fc_param, name=name, reason=f"{value:g}"))
             elif now - sent > self.server.cfg.param_timeout_s:
                 if tries >= 3:
                     faults = ", ".join(ids) or "fault end"
@@ -562,9 +562,9 @@ class ArduPilotJsonLink:
 
     def _lose(self, t_s: float, reason: str) -> bool:
         self.lost_at_s = t_s
-        self.events.append(
-            Event(t_s=round(t_s, 6), kind="link", name="link_lost", reason=reason, data={"wall_time": time.time()})
-        )
+        lost = Event(t_s=round(t_s, 6), kind=EventKind.link, name="link_lost", reason=reason)
+        lost.data["wall_time"] = time.time()
+        self.events.append(lost)
         return False
 
 

@@ -51,12 +51,14 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from sim_worker import __version__
 from sim_worker.hil import protocol as p
 from sim_worker.hil.mission_items import ITEM_OF_PHASE, encode_item, home_alt_msl_m, mission_items
 from sim_worker.hil.tlog import TlogWriter
 from sim_worker.hil.transport import parse_endpoint
 from sim_worker.specs.common import FlightMode, Phase
 from sim_worker.specs.run import RunSpec
+from sim_worker.specs.telemetry import TelemetryFrame
 from sim_worker.units import (
     DEGE7,
     M_TO_CM,
@@ -272,8 +274,9 @@ class MavlinkOut:
             self._run_id = None
             self._close_run_tlog()
 
-    def on_frame(self, f: dict[str, Any]) -> None:
+    def on_frame(self, frame: TelemetryFrame) -> None:
         """One telemetry frame -> the messages due at its simulated time."""
+        f = frame.model_dump(mode="json")
         with self._lock:
             self._on_frame(f)
 
@@ -434,8 +437,6 @@ class MavlinkOut:
         )
 
     def _autopilot_version(self) -> Any:
-        from sim_worker import __version__
-
         parts = [int(x) if x.isdigit() else 0 for x in [*__version__.split("."), "0", "0"][:3]]
         major, minor, patch = parts
         sw = (major << 24) | (minor << 16) | (patch << 8) | 0xFF  # FIRMWARE_VERSION_TYPE_OFFICIAL

@@ -1,10 +1,61 @@
 """What a run produces besides its time series: events, metrics, outcome."""
 
-from typing import Any
+from enum import StrEnum
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from sim_worker.specs.common import Outcome
+from sim_worker.specs.diagnosis import Diagnosis
+
+
+class EndReason(StrEnum):
+    """Why a flight ended."""
+
+    impact = "impact"  # the aircraft reached the ground
+    timeout = "timeout"  # the mission's time limit
+    cancelled = "cancelled"  # the run was cancelled while flying
+    link_lost = "link_lost"  # an external flight computer went silent (hardware in the loop)
+
+
+class EventKind(StrEnum):
+    """What an event records. The first group comes from the flight, the last from the platform."""
+
+    phase = "phase"  # a new mission phase (name: the phase)
+    fault_onset = "fault_onset"  # a fault became active (name: the fault id)
+    fault_end = "fault_end"  # a fault window ended
+    mode = "mode"  # a flight-computer mode change (name: the new mode)
+    detection = "detection"  # a monitor judged a sensor invalid or valid again (name: e.g. imu_invalid)
+    link = "link"  # the external flight computer's link (name: e.g. link_lost)
+    fc_text = "fc_text"  # a text the external flight computer sent (STATUSTEXT)
+    fc_mode = "fc_mode"  # ... its own mode name (e.g. ArduPlane's AUTO)
+    fc_arming = "fc_arming"  # ... armed or disarmed
+    fc_ekf = "fc_ekf"  # ... its navigation filter's status flags changed
+    fc_mission = "fc_mission"  # ... the mission item it flies changed
+    fc_param = "fc_param"  # ... a parameter the bench set for the run's faults (SIM_*)
+    fc_launch = "fc_launch"  # the bench's launcher stage (tube stroke) for an external flight computer
+    diagnosis = "diagnosis"  # the damage analysis's online detector saw a fault (docs/diagnosis.md)
+    end = "end"  # the end of the flight (name: the end reason)
+    retry = "retry"  # platform: the run was queued again (its worker was lost)
+    cancel = "cancel"  # platform: the run was cancelled
+    error = "error"  # platform: the run was failed by the platform (name: failed)
+
+
+class Detection(StrEnum):
+    """What a flight computer's monitor judged (the name of a `detection` event; its reason says why)."""
+
+    gps_invalid = "gps_invalid"
+    gps_valid = "gps_valid"
+    imu_invalid = "imu_invalid"  # IMU data lost or implausible (dead outputs, jumps the gyros do not see)
+    imu_diverged = "imu_diverged"  # the attitude source diverges from its cross-checks
+    imu_valid = "imu_valid"
+
+
+# Detections that report a fault (the assessment's time to detection counts from the onset to the first).
+FAULT_DETECTIONS: frozenset[str] = frozenset({Detection.gps_invalid, Detection.imu_invalid, Detection.imu_diverged})
+
+# Events the platform adds around a flight; a stored run's flight events are the others.
+PLATFORM_EVENT_KINDS: frozenset[EventKind] = frozenset({EventKind.retry, EventKind.cancel, EventKind.error})
 
 
 class Event(BaseModel):
@@ -12,14 +63,14 @@ class Event(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     t_s: float
-    kind: str  # phase | fault_onset | fault_end | mode | detection | end
+    kind: EventKind
     name: str  # new phase / fault id / new mode / end reason
     reason: str = ""
     data: dict[str, Any] = Field(default_factory=dict)
 
 
 class Metrics(BaseModel):
-    """Figures behind an outcome (SPEC §8). Distances in m, angles in rad, times in s."""
+    """Figures behind an outcome (docs/domain.md §8). Distances in m, angles in rad, times in s."""
 
     model_config = ConfigDict(extra="forbid")
     miss_distance_m: float | None = None
@@ -36,7 +87,20 @@ class Metrics(BaseModel):
     max_abs_pitch_rad: float = 0.0
     detection_time_s: float | None = None
     mode_changes: int = 0
-    end_reason: str = ""
+    end_reason: EndReason | Literal[""] = ""  # "" for a run that was never assessed
+
+
+class RunAnalysis(BaseModel):
+    """What the pipeline's analysis step found in one run beyond its outcome class (`sim_worker.pipeline.analyse`)."""
+
+    model_config = ConfigDict(extra="forbid")
+    diagnosis: Diagnosis | None = Field(default=None, description="the damage analysis's judgement (docs/diagnosis.md)")
+    signature: list[str] | None = Field(
+        default=None,
+        description="observables that differ from the baseline beyond their noise after the onset (scoring only; "
+        "None without a baseline or a fault)",
+    )
+    error: str | None = Field(default=None, description="why the analysis could not judge the run (the run stands)")
 
 
 class RunSummary(BaseModel):
@@ -55,3 +119,5 @@ class RunSummary(BaseModel):
     error: str | None = None
     wall_time_s: float = 0.0
     timeseries: str | None = None  # file name of the run's Parquet, relative to the campaign folder
+    diagnosis: Diagnosis | None = None  # the damage analysis's judgement (docs/diagnosis.md)
+    signature: list[str] | None = None  # observables that differ from the baseline beyond noise (scoring)

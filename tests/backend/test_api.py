@@ -7,12 +7,17 @@ import h5py
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from backend_helpers import SMALL_SPEC, fake_columns
 from scipy.io import loadmat
+from support.services import SMALL_SPEC, fake_columns
 
 from backend.core.db import session_scope
+from backend.main import create_app
 from backend.runs import service as run_service
 from backend.runs.models import Run
+from sim_worker.engine.result import RunResult
+from sim_worker.specs.common import Outcome
+from sim_worker.specs.results import EndReason, Event, EventKind, Metrics
+from sim_worker.specs.run import RunSpec
 
 
 def _create(client: Any, headers: dict[str, str], spec: dict[str, Any] | None = None, **params: Any) -> dict:
@@ -25,21 +30,19 @@ def _store_fake(run_id: int, outcome: str = "degraded") -> None:
     with session_scope() as s:
         run = s.get(Run, run_id)
         assert run is not None
-        run_service.store_result(
-            session=s,
-            run=run,
+        events = [
+            Event(t_s=1.0, kind=EventKind.phase, name="climb"),
+            Event(t_s=9.0, kind=EventKind.mode, name="inertial"),
+        ]
+        result = RunResult(
+            spec=RunSpec.model_validate(run.spec),
             columns=fake_columns(),
-            events=[
-                {"t_s": 1.0, "kind": "phase", "name": "climb"},
-                {"t_s": 9.0, "kind": "mode", "name": "inertial"},
-            ],
+            end_reason=EndReason.impact,
+            events=events,
         )
-        run_service.set_assessment(
-            session=s,
-            run=run,
-            outcome=outcome,
-            metrics={"miss_distance_m": 12.5, "impact": True, "mode_changes": 1},
-        )
+        run_service.store_result(session=s, run=run, result=result)
+        metrics = Metrics(miss_distance_m=12.5, impact=True, mode_changes=1)
+        run_service.set_assessment(run=run, outcome=Outcome(outcome), metrics=metrics)
         run.status = "completed"
 
 
@@ -307,3 +310,50 @@ def test_bench_campaign_with_a_fault_its_link_cannot_carry_is_refused(
     assert "signal 'attitude'" in r.json()["detail"]
     spec["faults"][1] = {"id": "imu.bias", "params": {"signal": "rate"}}
     assert client.post("/api/v1/campaigns", json=spec, headers=operator).status_code == 201
+
+
+def test_every_route_declares_its_response() -> None:
+    """The generated client is only as typed as the OpenAPI document: no route answers untyped JSON."""
+    doc = create_app().openapi()
+    files = {"application/octet-stream", "text/csv", "application/vnd.apache.parquet", "application/x-hdf5"}
+    seen = 0
+    for path, ops in doc["paths"].items():
+        for method, op in ops.items():
+            for code, resp in op["responses"].items():
+                if not code.startswith("2"):
+                    continue
+                for media, body in resp.get("content", {}).items():
+                    seen += 1
+                    if media != "application/json":
+                        assert media in files | {"application/x-matlab-data"}, (method, path, media)
+                        continue
+                    schema = body["schema"]
+                    typed = "$ref" in schema or (schema.get("type") == "array" and "$ref" in schema["items"])
+                    assert typed, (method, path, schema)
+    assert seen > 30
+    schemas = doc["components"]["schemas"]
+    assert {"LiveViewerMessage", "LiveHello", "LiveFrame", "Outcome", "FinalRunStatus"} <= set(schemas)
+    assert schemas["Outcome"]["enum"] == ["nominal", "degraded", "mission_failed", "lost_control", "error"]
+
+
+def test_event_sequence_numbers_come_from_the_run_counter(client: Any, operator: dict[str, str]) -> None:
+    """Platform events around a flight and the flight's events (stored twice: a retried attempt) stay
+    uniquely numbered and in order."""
+    c = _create(client, operator)
+    run_id = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=operator).json()["items"][0]["id"]
+    with session_scope() as s:
+        run_service.add_event(session=s, run_id=run_id, t_s=0.0, kind=EventKind.retry, name="requeued")
+    _store_fake(run_id)
+    _store_fake(run_id)  # the second attempt replaces the flight's events, not the retry
+    with session_scope() as s:
+        run_service.add_event(session=s, run_id=run_id, t_s=0.0, kind=EventKind.cancel, name="running")
+        events = run_service.events_of(session=s, run_id=run_id)
+        seqs = [e.seq for e in events]
+        assert len(set(seqs)) == len(seqs)
+        assert [(e.kind, e.name) for e in events] == [
+            ("retry", "requeued"),
+            ("cancel", "running"),
+            ("phase", "climb"),
+            ("mode", "inertial"),
+        ]
+        assert s.get(Run, run_id).event_seq == max(seqs) + 1  # type: ignore[union-attr]

@@ -2,7 +2,7 @@
 
 from typing import Any
 
-from backend_helpers import SMALL_SPEC
+from support.services import SMALL_SPEC
 
 
 def test_login_and_me(client: Any, admin: dict[str, str]) -> None:
@@ -77,6 +77,9 @@ def test_user_admin(client: Any, admin: dict[str, str]) -> None:
 
 def test_worker_token_only_for_ingest(client: Any, admin: dict[str, str]) -> None:
     w = {"Authorization": "Bearer test-worker-token"}
+    # the messages are a typed contract: a frame missing its fields is refused, naming the first
+    r = client.post("/api/v1/ingest/runs/1/live", json=[{"type": "frame", "t_s": 0}], headers=w)
+    assert r.status_code == 422 and r.json()["field"].startswith("[0].frame."), r.json()
     # the worker token is not a user credential, and a user token cannot ingest
     assert client.post("/api/v1/ingest/runs/1/live", json=[], headers=admin).status_code == 401
     assert client.get("/api/v1/campaigns", headers=w).status_code == 401

@@ -10,7 +10,7 @@ from typing import Any
 
 import jwt
 import pytest
-from backend_helpers import SMALL_SPEC
+from support.services import SMALL_SPEC
 
 from backend.core.db import utcnow
 from backend.core.security import ALGORITHM
@@ -95,7 +95,7 @@ def _jwt(claims: dict[str, Any], key: str) -> str:
 @pytest.fixture
 def callers(client: Any, admin: dict[str, str], operator: dict[str, str], viewer: dict[str, str]) -> dict[str, Any]:
     """name -> (headers, role or None for 'no valid user', is_worker)."""
-    key = "test-secret-key-that-is-long-enough-0123"  # what backend_helpers.configure sets
+    key = "test-secret-key-that-is-long-enough-0123"  # what support.services.configure sets
     me = client.get("/api/v1/auth/me", headers=viewer).json()
     tok = client.post("/api/v1/auth/tokens", json={"name": "revoked"}, headers=viewer).json()
     assert client.delete(f"/api/v1/auth/tokens/{tok['id']}", headers=viewer).status_code == 204
@@ -104,7 +104,7 @@ def callers(client: Any, admin: dict[str, str], operator: dict[str, str], viewer
         "/api/v1/users", json={"username": "gone-user", "password": "password-123", "role": "admin"}, headers=admin
     )
     gone = r.json()
-    from backend_helpers import login
+    from support.services import login
 
     gone_h = login(client, "gone-user", "password-123")
     assert client.patch(f"/api/v1/users/{gone['id']}", json={"is_active": False}, headers=admin).status_code == 200

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from backend_helpers import LIVE_SPEC
+from support.services import LIVE_SPEC
 from test_worker_e2e import Stack
 
 from sim_worker.analysis.integrity import STATE_COLUMNS

@@ -12,9 +12,9 @@ from typing import Any
 
 import jwt
 import pytest
-from backend_helpers import ADMIN_PASSWORD, SMALL_SPEC, configure, fake_columns, forget_login_failures, login
 from spec_bounds import BAD_NUMBERS, all_paths, field_name, spec_with
 from starlette.websockets import WebSocketDisconnect
+from support.services import ADMIN_PASSWORD, SMALL_SPEC, configure, fake_columns, forget_login_failures, login
 
 from backend.core.config import Settings
 

@@ -7,16 +7,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from backend_helpers import configure, login
 from starlette.websockets import WebSocketDisconnect
+from support.net import free_port
+from support.services import configure, login
 
 VISER_PROTOCOL_PREFIX = "viser-v"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _listening_addresses(port: int) -> set[str]:
@@ -42,7 +37,7 @@ def _listening_addresses(port: int) -> set[str]:
 def viewer_client(db_url: str, monkeypatch: pytest.MonkeyPatch, dispatched: Any) -> Iterator[tuple[Any, int]]:
     from fastapi.testclient import TestClient
 
-    port = _free_port()
+    port = free_port()
     configure(monkeypatch, db_url, VISER_PORT=str(port))
     from backend.main import create_app
     from backend.viewer import proxy

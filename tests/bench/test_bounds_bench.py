@@ -1,16 +1,12 @@
 """Bounded inputs, measured (figures printed, no timed assertions): a 10^9-run sweep is refused by the API in
 milliseconds, against a baseline measured in the same run (validating a small, valid campaign)."""
 
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
 
 pytestmark = pytest.mark.bench
 REPEAT = 15

@@ -369,7 +369,7 @@ export interface paths {
         put?: never;
         /**
          * Ingest
-         * @description Workers push a batch of live messages (JSON list) of the run their task claimed, while it runs.
+         * @description Workers push a batch of live messages of the run their task claimed, while it runs.
          */
         post: operations["ingest_api_v1_ingest_runs__run_id__live_post"];
         delete?: never;
@@ -693,6 +693,36 @@ export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
         /**
+         * AircraftInfo
+         * @description An aircraft model runs can fly.
+         */
+        AircraftInfo: {
+            /** Cruise Speed Mps */
+            cruise_speed_mps: number;
+            /** Endurance Min */
+            endurance_min: number;
+            /** Id */
+            id: string;
+            /** Length M */
+            length_m: number;
+            /** Mac M */
+            mac_m: number;
+            /** Name */
+            name: string;
+            /** Servo Channels */
+            servo_channels: components["schemas"]["ServoChannel"][];
+            /** Takeoff Mass Kg */
+            takeoff_mass_kg: number;
+            /** Wing Area Front M2 */
+            wing_area_front_m2: number;
+            /** Wing Area Rear M2 */
+            wing_area_rear_m2: number;
+            /** Wingspan Front M */
+            wingspan_front_m: number;
+            /** Wingspan Rear M */
+            wingspan_rear_m: number;
+        };
+        /**
          * ApiTokenCreate
          * @description A new API token.
          */
@@ -778,6 +808,29 @@ export interface components {
             /** Total */
             total: number;
         };
+        /**
+         * BaselineFigures
+         * @description The baseline a run was judged against.
+         */
+        BaselineFigures: {
+            metrics: components["schemas"]["Metrics"] | null;
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Run Id */
+            run_id: number;
+        };
+        /**
+         * BaselineRun
+         * @description A baseline run of the campaign.
+         */
+        BaselineRun: {
+            /** Key */
+            key: string;
+            metrics: components["schemas"]["Metrics"] | null;
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Run Id */
+            run_id: number;
+            status: components["schemas"]["RunStatus"];
+        };
         /** Body_login_api_v1_auth_token_post */
         Body_login_api_v1_auth_token_post: {
             /** Client Id */
@@ -848,8 +901,53 @@ export interface components {
             };
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["CampaignStatus"];
+        };
+        /**
+         * CampaignFault
+         * @description One line of a campaign: a fault (or a random choice of faults) and how to vary it.
+         */
+        CampaignFault: {
+            /**
+             * Channels
+             * @description channels hit; 'random': one allowed channel drawn per run
+             */
+            channels?: (string[] | "random") | null;
+            /** Duration S */
+            duration_s?: number | null;
+            /**
+             * Id
+             * @description catalog id
+             */
+            id?: string | null;
+            /** Onset Offset S */
+            onset_offset_s?: number | components["schemas"]["UniformRange"] | null;
+            /**
+             * Onset Time S
+             * @description absolute onset instead of a phase
+             */
+            onset_time_s?: number | components["schemas"]["UniformRange"] | null;
+            /** Params */
+            params?: {
+                [key: string]: number | string;
+            };
+            /**
+             * Phases
+             * @description overrides the campaign's phases
+             */
+            phases?: components["schemas"]["Phase"][] | null;
+            /**
+             * Random Of
+             * @description random mode: one of these ids per run
+             */
+            random_of?: string[] | null;
+            /**
+             * Sweep
+             * @description magnitudes: one run per combination of these parameter values
+             */
+            sweep?: {
+                [key: string]: (number | string)[];
+            };
         };
         /**
          * CampaignOut
@@ -891,8 +989,7 @@ export interface components {
             queue: string;
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["CampaignStatus"];
         };
         /**
          * CampaignPage
@@ -907,6 +1004,102 @@ export interface components {
             offset: number;
             /** Total */
             total: number;
+        };
+        /**
+         * CampaignReport
+         * @description The fault x phase -> outcome matrix of a campaign, with the figures behind every cell.
+         */
+        CampaignReport: {
+            /** Baselines */
+            baselines: components["schemas"]["BaselineRun"][];
+            /** Campaign Id */
+            campaign_id: number;
+            /** Cells */
+            cells: {
+                [key: string]: {
+                    [key: string]: components["schemas"]["MatrixCell"];
+                };
+            };
+            /**
+             * Faults
+             * @description matrix rows, by fault id
+             */
+            faults: string[];
+            /** Matrix */
+            matrix: {
+                [key: string]: {
+                    [key: string]: components["schemas"]["Outcome"] | null;
+                };
+            };
+            /** Name */
+            name: string;
+            /**
+             * Phases
+             * @description matrix columns, in flight order
+             */
+            phases: string[];
+            progress: components["schemas"]["Progress"];
+            status: components["schemas"]["CampaignStatus"];
+        };
+        /**
+         * CampaignSpec
+         * @description A whole campaign as written in YAML/JSON by an operator or a CI pipeline.
+         */
+        CampaignSpec: {
+            /**
+             * Aircraft
+             * @default coyote
+             */
+            aircraft: string;
+            /**
+             * Baselines
+             * @default true
+             */
+            baselines: boolean;
+            /**
+             * Bench
+             * @description hardware-in-the-loop bench to fly on (queue hil.<bench>); None: software workers
+             */
+            bench?: string | null;
+            /**
+             * Description
+             * @default
+             */
+            description: string;
+            execution?: components["schemas"]["ExecutionSpec"];
+            /** Faults */
+            faults?: components["schemas"]["CampaignFault"][];
+            /**
+             * Mission
+             * @default reference
+             */
+            mission: string | components["schemas"]["MissionSpec"];
+            /** Name */
+            name: string;
+            /**
+             * Onset Offset S
+             * @default 10
+             */
+            onset_offset_s: number | components["schemas"]["UniformRange"];
+            /** Phases */
+            phases?: components["schemas"]["Phase"][];
+            /**
+             * Repetitions
+             * @default 1
+             */
+            repetitions: number;
+            /**
+             * Sample
+             * @description fly only this many of each repetition's fault runs, drawn from the campaign seed (a random design over a large fault space); None: all of them
+             */
+            sample?: number | null;
+            /**
+             * Seed
+             * @default 0
+             */
+            seed: number;
+            /** @description wind and turbulence drawn per repetition; None: the mission's own */
+            weather?: components["schemas"]["WeatherSpec"] | null;
         };
         /**
          * CampaignStatus
@@ -926,6 +1119,46 @@ export interface components {
             reason: string;
         };
         /**
+         * CellRun
+         * @description A run of a matrix cell.
+         */
+        CellRun: {
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Params */
+            params: {
+                [key: string]: unknown;
+            } | null;
+            /** Run Id */
+            run_id: number;
+            status: components["schemas"]["RunStatus"];
+        };
+        /**
+         * ChannelStats
+         * @description A stored channel: its length and range.
+         */
+        ChannelStats: {
+            /** Channel */
+            channel: string;
+            /** Max */
+            max: number | null;
+            /** Min */
+            min: number | null;
+            /** N */
+            n: number;
+        };
+        /**
+         * EndReason
+         * @description Why a flight ended.
+         * @enum {string}
+         */
+        EndReason: "impact" | "timeout" | "cancelled" | "link_lost";
+        /**
+         * EventKind
+         * @description What an event records. The first group comes from the flight, the last from the platform.
+         * @enum {string}
+         */
+        EventKind: "phase" | "fault_onset" | "fault_end" | "mode" | "detection" | "link" | "fc_text" | "fc_mode" | "fc_arming" | "fc_ekf" | "fc_mission" | "fc_param" | "fc_launch" | "diagnosis" | "end" | "retry" | "cancel" | "error";
+        /**
          * EventOut
          * @description A run event.
          */
@@ -934,8 +1167,7 @@ export interface components {
             data: {
                 [key: string]: unknown;
             };
-            /** Kind */
-            kind: string;
+            kind: components["schemas"]["EventKind"];
             /** Name */
             name: string;
             /** Reason */
@@ -944,25 +1176,693 @@ export interface components {
             t_s: number;
         };
         /**
+         * ExecutionSpec
+         * @description Rates and pacing. The FDM rate must be a multiple of the flight-computer and recording rates.
+         */
+        ExecutionSpec: {
+            /**
+             * Fc Rate Hz
+             * @default 50
+             */
+            fc_rate_hz: number;
+            /**
+             * Fdm Rate Hz
+             * @default 150
+             */
+            fdm_rate_hz: number;
+            /**
+             * Pacing
+             * @default fast
+             * @enum {string}
+             */
+            pacing: "fast" | "realtime";
+            /**
+             * Record Rate Hz
+             * @default 50
+             */
+            record_rate_hz: number;
+        };
+        /**
          * ExportFormat
          * @description Export file formats.
          * @enum {string}
          */
         ExportFormat: "csv" | "parquet" | "hdf5" | "mat";
+        /**
+         * FaultChannels
+         * @description The channels/axes a fault may hit, and those it hits by default.
+         */
+        FaultChannels: {
+            /** Allowed */
+            allowed: string[];
+            /** Default */
+            default: string[];
+        };
+        /**
+         * FaultInfo
+         * @description A catalog entry, as published: where it acts, its k(t), d(t), its channels and parameters.
+         */
+        FaultInfo: {
+            /**
+             * Applied
+             * @description where in the signal path it acts
+             */
+            applied: string;
+            channels: components["schemas"]["FaultChannels"];
+            /** Default Duration S */
+            default_duration_s: number | null;
+            /** Description */
+            description: string;
+            /** Formula */
+            formula: string;
+            /** Id */
+            id: string;
+            /**
+             * Links
+             * @description per flight-computer link: what the fault acts on there, or why it cannot
+             */
+            links?: {
+                [key: string]: string;
+            };
+            /**
+             * Location
+             * @enum {string}
+             */
+            location: "sensor" | "servo";
+            /** Params */
+            params: components["schemas"]["FaultParamInfo"][];
+            /**
+             * Reference
+             * @description the reference injection (the defaults)
+             */
+            reference: string;
+            /** Sensor */
+            sensor: string | null;
+        };
+        /**
+         * FaultParamInfo
+         * @description One parameter of a catalog entry, as published (`uavsim faults --json`, `GET /api/v1/faults`).
+         */
+        FaultParamInfo: {
+            /** Choices */
+            choices: string[] | null;
+            /** Default */
+            default: number | string;
+            /** Description */
+            description: string;
+            /** Max */
+            max: number | null;
+            /** Min */
+            min: number | null;
+            /** Name */
+            name: string;
+            /**
+             * Type
+             * @enum {string}
+             */
+            type: "choice" | "int" | "float";
+            unit: components["schemas"]["ParamUnit"];
+        };
+        /**
+         * FigureRange
+         * @description A metric over the runs of a matrix cell.
+         */
+        FigureRange: {
+            /** Max */
+            max: number;
+            /** Mean */
+            mean: number;
+            /** Min */
+            min: number;
+        };
+        /**
+         * FinalRunStatus
+         * @description The statuses a run ends in (published in the API, so the UI's copy comes from here).
+         * @enum {string}
+         */
+        FinalRunStatus: "completed" | "failed" | "cancelled";
+        /**
+         * FlightMode
+         * @description Flight-computer modes (docs/domain.md §7).
+         * @enum {string}
+         */
+        FlightMode: "nominal" | "inertial" | "level_flight" | "imu_hold";
+        /**
+         * GustSpec
+         * @description A discrete '1 - cosine' gust in the local NED frame: ramps up, holds, ramps down.
+         */
+        GustSpec: {
+            /**
+             * Decay S
+             * @default 1
+             */
+            decay_s: number;
+            /**
+             * Down Mps
+             * @default 0
+             */
+            down_mps: number;
+            /**
+             * East Mps
+             * @default 0
+             */
+            east_mps: number;
+            /**
+             * Hold S
+             * @default 2
+             */
+            hold_s: number;
+            /**
+             * North Mps
+             * @default 0
+             */
+            north_mps: number;
+            /**
+             * Rise S
+             * @default 1
+             */
+            rise_s: number;
+            /**
+             * Start S
+             * @description time the gust starts
+             */
+            start_s: number;
+        };
         /** HTTPValidationError */
         HTTPValidationError: {
             /** Detail */
             detail?: components["schemas"]["ValidationError"][];
         };
         /**
+         * Health
+         * @description The liveness probe's answer.
+         */
+        Health: {
+            /**
+             * Status
+             * @constant
+             */
+            status: "ok";
+        };
+        /**
+         * LiveEnd
+         * @description The run ended (`superseded`: the run was given to another worker meanwhile).
+         */
+        LiveEnd: {
+            outcome?: components["schemas"]["Outcome"] | null;
+            /** Run Id */
+            run_id: number;
+            /** Sent At */
+            sent_at?: number | null;
+            /** Status */
+            status: components["schemas"]["FinalRunStatus"] | "superseded";
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "end";
+        };
+        /**
+         * LiveEvent
+         * @description A run event, as it happens (phase and mode changes at once, the others when the flight ends).
+         */
+        LiveEvent: {
+            /** Data */
+            data?: {
+                [key: string]: unknown;
+            };
+            kind: components["schemas"]["EventKind"];
+            /** Name */
+            name: string;
+            /**
+             * Reason
+             * @default
+             */
+            reason: string;
+            /** Run Id */
+            run_id: number;
+            /** Sent At */
+            sent_at: number;
+            /** T S */
+            t_s: number;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "event";
+        };
+        /**
+         * LiveFrame
+         * @description A telemetry frame of a running run.
+         */
+        LiveFrame: {
+            /**
+             * Active Faults
+             * @description ids of the faults active now
+             */
+            active_faults?: string[];
+            /** Airspeed Mps */
+            airspeed_mps: number;
+            /** Alt Agl M */
+            alt_agl_m: number;
+            /** Alt M */
+            alt_m: number;
+            /** Climb Rate Mps */
+            climb_rate_mps: number;
+            /** East M */
+            east_m: number;
+            /**
+             * Gps Fix Type
+             * @default 0
+             */
+            gps_fix_type: number;
+            /**
+             * Gps Satellites
+             * @default 0
+             */
+            gps_satellites: number;
+            /** Groundspeed Mps */
+            groundspeed_mps: number;
+            /** Lat Deg */
+            lat_deg: number;
+            /** Lon Deg */
+            lon_deg: number;
+            mode: components["schemas"]["FlightMode"];
+            /** North M */
+            north_m: number;
+            /** P Radps */
+            p_radps: number;
+            phase: components["schemas"]["Phase"];
+            /** Pitch Rad */
+            pitch_rad: number;
+            /** Q Radps */
+            q_radps: number;
+            /** R Radps */
+            r_radps: number;
+            /** Roll Rad */
+            roll_rad: number;
+            /** Run Id */
+            run_id: number;
+            /** Sent At */
+            sent_at: number;
+            /**
+             * Servo Pos Rad
+             * @description surface servos' actual positions
+             */
+            servo_pos_rad?: {
+                [key: string]: number;
+            };
+            /** T S */
+            t_s: number;
+            /** Throttle Norm */
+            throttle_norm: number;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "frame";
+            /**
+             * Vd Mps
+             * @default 0
+             */
+            vd_mps: number;
+            /**
+             * Ve Mps
+             * @default 0
+             */
+            ve_mps: number;
+            /**
+             * Vn Mps
+             * @default 0
+             */
+            vn_mps: number;
+            /** Yaw Rad */
+            yaw_rad: number;
+        };
+        /**
+         * LiveHello
+         * @description The first message a viewer gets: the run's status when it joined.
+         */
+        LiveHello: {
+            /** Run Id */
+            run_id: number;
+            status: components["schemas"]["RunStatus"];
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "hello";
+        };
+        /**
+         * LiveStart
+         * @description An attempt of the run starts flying (a retried run starts again: its time restarts).
+         */
+        LiveStart: {
+            /** Run Id */
+            run_id: number;
+            /**
+             * Sent At
+             * @description worker's wall clock (Unix seconds); identifies the attempt
+             */
+            sent_at: number;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "start";
+        };
+        LiveViewerMessage: components["schemas"]["LiveHello"] | components["schemas"]["LiveStart"] | components["schemas"]["LiveFrame"] | components["schemas"]["LiveEvent"] | components["schemas"]["LiveEnd"];
+        /**
+         * MatrixCell
+         * @description One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures.
+         */
+        MatrixCell: {
+            /** Figures */
+            figures: {
+                [key: string]: components["schemas"]["FigureRange"];
+            };
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Outcomes */
+            outcomes: {
+                [key: string]: number;
+            };
+            /** Runs */
+            runs: components["schemas"]["CellRun"][];
+        };
+        /**
+         * Metrics
+         * @description Figures behind an outcome (docs/domain.md §8). Distances in m, angles in rad, times in s.
+         */
+        Metrics: {
+            /** Altitude Lost M */
+            altitude_lost_m?: number | null;
+            /** Detection Time S */
+            detection_time_s?: number | null;
+            /** Distance After Fault M */
+            distance_after_fault_m?: number | null;
+            /**
+             * End Reason
+             * @default
+             */
+            end_reason: components["schemas"]["EndReason"] | "";
+            /**
+             * Flight Time S
+             * @default 0
+             */
+            flight_time_s: number;
+            /**
+             * Impact
+             * @default false
+             */
+            impact: boolean;
+            /**
+             * Max Abs Pitch Rad
+             * @default 0
+             */
+            max_abs_pitch_rad: number;
+            /**
+             * Max Abs Roll Rad
+             * @default 0
+             */
+            max_abs_roll_rad: number;
+            /** Miss Distance M */
+            miss_distance_m?: number | null;
+            /**
+             * Mode Changes
+             * @default 0
+             */
+            mode_changes: number;
+            /** Peak Pitch Dev Rad */
+            peak_pitch_dev_rad?: number | null;
+            /**
+             * Peak Rate Radps
+             * @default 0
+             */
+            peak_rate_radps: number;
+            /** Peak Roll Dev Rad */
+            peak_roll_dev_rad?: number | null;
+            /** Peak Yaw Dev Rad */
+            peak_yaw_dev_rad?: number | null;
+            /** Surface Dev Rms Rad */
+            surface_dev_rms_rad?: number | null;
+        };
+        /**
+         * MissionOut
+         * @description A built-in mission (what a campaign's `mission: <id>` flies).
+         */
+        MissionOut: {
+            /**
+             * Climb Speed Mps
+             * @default 32
+             */
+            climb_speed_mps: number;
+            /**
+             * Cruise Alt Agl M
+             * @default 400
+             */
+            cruise_alt_agl_m: number;
+            /**
+             * Cruise Speed Mps
+             * @default 40
+             */
+            cruise_speed_mps: number;
+            /**
+             * Glide Slope Deg
+             * @default 5
+             */
+            glide_slope_deg: number;
+            /**
+             * Glide Speed Mps
+             * @default 40
+             */
+            glide_speed_mps: number;
+            /**
+             * Ground Elev M
+             * @default 0
+             */
+            ground_elev_m: number;
+            /** Gusts */
+            gusts?: components["schemas"]["GustSpec"][];
+            /** Id */
+            id: string;
+            /**
+             * Launch Alt Agl M
+             * @default 3
+             */
+            launch_alt_agl_m: number;
+            /**
+             * Launch Duration S
+             * @default 3
+             */
+            launch_duration_s: number;
+            /**
+             * Launch Heading Deg
+             * @default 0
+             */
+            launch_heading_deg: number;
+            /**
+             * Launch Lat Deg
+             * @default 47
+             */
+            launch_lat_deg: number;
+            /**
+             * Launch Lon Deg
+             * @default 8
+             */
+            launch_lon_deg: number;
+            /**
+             * Launch Pitch Deg
+             * @default 15
+             */
+            launch_pitch_deg: number;
+            /**
+             * Launch Speed Mps
+             * @default 28
+             */
+            launch_speed_mps: number;
+            /**
+             * Max Duration S
+             * @default 600
+             */
+            max_duration_s: number;
+            /**
+             * Name
+             * @default reference
+             */
+            name: string;
+            /**
+             * Strike Radius M
+             * @description impact within this of the target: hit
+             * @default 30
+             */
+            strike_radius_m: number;
+            /**
+             * Target East M
+             * @default 0
+             */
+            target_east_m: number;
+            /**
+             * Target North M
+             * @default 12000
+             */
+            target_north_m: number;
+            /**
+             * Terminal Alt Agl M
+             * @default 40
+             */
+            terminal_alt_agl_m: number;
+            /**
+             * Turbulence
+             * @default none
+             * @enum {string}
+             */
+            turbulence: "none" | "light" | "moderate" | "severe";
+            /**
+             * Wind East Mps
+             * @default 0
+             */
+            wind_east_mps: number;
+            /**
+             * Wind North Mps
+             * @default 0
+             */
+            wind_north_mps: number;
+        };
+        /**
+         * MissionSpec
+         * @description A mission is data. Positions are geodetic; the target may also be given in metres from launch.
+         */
+        MissionSpec: {
+            /**
+             * Climb Speed Mps
+             * @default 32
+             */
+            climb_speed_mps: number;
+            /**
+             * Cruise Alt Agl M
+             * @default 400
+             */
+            cruise_alt_agl_m: number;
+            /**
+             * Cruise Speed Mps
+             * @default 40
+             */
+            cruise_speed_mps: number;
+            /**
+             * Glide Slope Deg
+             * @default 5
+             */
+            glide_slope_deg: number;
+            /**
+             * Glide Speed Mps
+             * @default 40
+             */
+            glide_speed_mps: number;
+            /**
+             * Ground Elev M
+             * @default 0
+             */
+            ground_elev_m: number;
+            /** Gusts */
+            gusts?: components["schemas"]["GustSpec"][];
+            /**
+             * Launch Alt Agl M
+             * @default 3
+             */
+            launch_alt_agl_m: number;
+            /**
+             * Launch Duration S
+             * @default 3
+             */
+            launch_duration_s: number;
+            /**
+             * Launch Heading Deg
+             * @default 0
+             */
+            launch_heading_deg: number;
+            /**
+             * Launch Lat Deg
+             * @default 47
+             */
+            launch_lat_deg: number;
+            /**
+             * Launch Lon Deg
+             * @default 8
+             */
+            launch_lon_deg: number;
+            /**
+             * Launch Pitch Deg
+             * @default 15
+             */
+            launch_pitch_deg: number;
+            /**
+             * Launch Speed Mps
+             * @default 28
+             */
+            launch_speed_mps: number;
+            /**
+             * Max Duration S
+             * @default 600
+             */
+            max_duration_s: number;
+            /**
+             * Name
+             * @default reference
+             */
+            name: string;
+            /**
+             * Strike Radius M
+             * @description impact within this of the target: hit
+             * @default 30
+             */
+            strike_radius_m: number;
+            /**
+             * Target East M
+             * @default 0
+             */
+            target_east_m: number;
+            /**
+             * Target North M
+             * @default 12000
+             */
+            target_north_m: number;
+            /**
+             * Terminal Alt Agl M
+             * @default 40
+             */
+            terminal_alt_agl_m: number;
+            /**
+             * Turbulence
+             * @default none
+             * @enum {string}
+             */
+            turbulence: "none" | "light" | "moderate" | "severe";
+            /**
+             * Wind East Mps
+             * @default 0
+             */
+            wind_east_mps: number;
+            /**
+             * Wind North Mps
+             * @default 0
+             */
+            wind_north_mps: number;
+        };
+        /**
          * Outcome
-         * @description Damage classes of a run against its baseline, from best to worst (SPEC §8).
+         * @description Damage classes of a run against its baseline, from best to worst (docs/domain.md §8).
          * @enum {string}
          */
         Outcome: "nominal" | "degraded" | "mission_failed" | "lost_control" | "error";
         /**
+         * ParamUnit
+         * @description The units a fault parameter may be given in (what an operator thinks in; the injector converts).
+         * @enum {string}
+         */
+        ParamUnit: "" | "1" | "count" | "s" | "deg" | "m" | "m/s" | "gauss" | "deg | deg/s | m/s² (by signal)" | "deg | deg/s | m/s² (by signal) per s";
+        /**
          * Phase
-         * @description Mission phases, in flight order (SPEC §3).
+         * @description Mission phases, in flight order (docs/domain.md §3).
          * @enum {string}
          */
         Phase: "launch" | "climb" | "level" | "glide" | "terminal";
@@ -1020,6 +1920,19 @@ export interface components {
             total: number;
         };
         /**
+         * ReportEvent
+         * @description An event as a run report lists it.
+         */
+        ReportEvent: {
+            kind: components["schemas"]["EventKind"];
+            /** Name */
+            name: string;
+            /** Reason */
+            reason: string;
+            /** T S */
+            t_s: number;
+        };
+        /**
          * Role
          * @description What a user may do: admin everything, operator campaigns and runs, viewer read only.
          * @enum {string}
@@ -1038,8 +1951,7 @@ export interface components {
             campaign_id: number;
             /** Channels */
             channels: string[];
-            /** End Reason */
-            end_reason: string | null;
+            end_reason: components["schemas"]["EndReason"] | null;
             /** Error */
             error: string | null;
             /** Events */
@@ -1062,14 +1974,10 @@ export interface components {
             is_baseline: boolean;
             /** Key */
             key: string;
-            /** Metrics */
-            metrics: {
-                [key: string]: unknown;
-            } | null;
+            metrics: components["schemas"]["Metrics"] | null;
             /** N Samples */
             n_samples: number;
-            /** Outcome */
-            outcome: string | null;
+            outcome: components["schemas"]["Outcome"] | null;
             /** Phase */
             phase: string | null;
             /** Queued At */
@@ -1084,8 +1992,7 @@ export interface components {
             };
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["RunStatus"];
             /** Tlog Bytes */
             tlog_bytes?: number | null;
             /** Wall Time S */
@@ -1104,8 +2011,7 @@ export interface components {
             baseline_run_id: number | null;
             /** Campaign Id */
             campaign_id: number;
-            /** End Reason */
-            end_reason: string | null;
+            end_reason: components["schemas"]["EndReason"] | null;
             /** Error */
             error: string | null;
             /** Fault */
@@ -1122,14 +2028,10 @@ export interface components {
             is_baseline: boolean;
             /** Key */
             key: string;
-            /** Metrics */
-            metrics: {
-                [key: string]: unknown;
-            } | null;
+            metrics: components["schemas"]["Metrics"] | null;
             /** N Samples */
             n_samples: number;
-            /** Outcome */
-            outcome: string | null;
+            outcome: components["schemas"]["Outcome"] | null;
             /** Phase */
             phase: string | null;
             /** Queued At */
@@ -1140,8 +2042,7 @@ export interface components {
             seed: number;
             /** Started At */
             started_at: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["RunStatus"];
             /** Wall Time S */
             wall_time_s: number | null;
             /** Worker Name */
@@ -1162,6 +2063,41 @@ export interface components {
             total: number;
         };
         /**
+         * RunReport
+         * @description A run's damage report: identity, fault, outcome, metrics, the baseline's figures, events, channels.
+         */
+        RunReport: {
+            baseline: components["schemas"]["BaselineFigures"] | null;
+            /** Campaign Id */
+            campaign_id: number;
+            /** Channels */
+            channels: components["schemas"]["ChannelStats"][];
+            end_reason: components["schemas"]["EndReason"] | null;
+            /** Error */
+            error: string | null;
+            /** Events */
+            events: components["schemas"]["ReportEvent"][];
+            /** Fault */
+            fault: {
+                [key: string]: unknown;
+            } | null;
+            /** Key */
+            key: string;
+            metrics: components["schemas"]["Metrics"] | null;
+            outcome: components["schemas"]["Outcome"] | null;
+            /** Phase */
+            phase: string | null;
+            /** Repetition */
+            repetition: number;
+            /** Run Id */
+            run_id: number;
+            /** Seed */
+            seed: number;
+            status: components["schemas"]["RunStatus"];
+            /** Wall Time S */
+            wall_time_s: number | null;
+        };
+        /**
          * RunStatus
          * @description Life cycle of a run.
          * @enum {string}
@@ -1176,6 +2112,21 @@ export interface components {
             t_s: number[];
             /** Values */
             values: (number | null)[];
+        };
+        /**
+         * ServoChannel
+         * @description Actuator channels, each its own servo (docs/domain.md §2). Surfaces in rad, trailing edge down positive.
+         * @enum {string}
+         */
+        ServoChannel: "front_left_aileron" | "front_right_aileron" | "left_ruddervator" | "right_ruddervator" | "throttle";
+        /**
+         * SpecCheck
+         * @description A campaign spec that passed validation, as the platform reads it (defaults filled).
+         */
+        SpecCheck: {
+            spec: components["schemas"]["CampaignSpec"];
+            /** Valid */
+            valid: boolean;
         };
         /**
          * TimeseriesOut
@@ -1211,6 +2162,16 @@ export interface components {
              * @default bearer
              */
             token_type: string;
+        };
+        /**
+         * UniformRange
+         * @description A value drawn uniformly in [min, max] from the run's seed (times: within 0..MAX_DURATION_S).
+         */
+        UniformRange: {
+            /** Max */
+            max: number;
+            /** Min */
+            min: number;
         };
         /**
          * UserCreate
@@ -1288,6 +2249,30 @@ export interface components {
             url?: string | null;
         };
         /**
+         * WeatherSpec
+         * @description The day each repetition flies in: wind and turbulence drawn per repetition from the campaign seed.
+         *
+         *     A repetition's baseline and its fault runs share the draw, so a fault run differs from its baseline by the
+         *     fault alone. `wind_from_deg` is where the wind blows from (meteorological convention, 0 = from the north).
+         */
+        WeatherSpec: {
+            /**
+             * Turbulence
+             * @description one drawn per repetition
+             */
+            turbulence?: ("none" | "light" | "moderate" | "severe")[];
+            /**
+             * Wind From Deg
+             * @default 0
+             */
+            wind_from_deg: number | components["schemas"]["UniformRange"];
+            /**
+             * Wind Speed Mps
+             * @default 0
+             */
+            wind_speed_mps: number | components["schemas"]["UniformRange"];
+        };
+        /**
          * WorkerOut
          * @description A registered worker.
          */
@@ -1333,9 +2318,14 @@ export interface components {
              * Format: date-time
              */
             started_at: string;
-            /** Status */
-            status: string;
+            status: components["schemas"]["WorkerStatus"];
         };
+        /**
+         * WorkerStatus
+         * @description What a registered worker is doing.
+         * @enum {string}
+         */
+        WorkerStatus: "idle" | "busy" | "offline";
     };
     responses: never;
     parameters: never;
@@ -1360,9 +2350,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["AircraftInfo"][];
                 };
             };
         };
@@ -1679,9 +2667,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SpecCheck"];
                 };
             };
             /** @description Validation Error */
@@ -1834,13 +2820,16 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description the time series as a file */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": unknown;
+                    "application/vnd.apache.parquet": unknown;
+                    "application/x-hdf5": unknown;
+                    "application/x-matlab-data": unknown;
+                    "text/csv": unknown;
                 };
             };
             /** @description Validation Error */
@@ -1871,9 +2860,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["CampaignReport"];
                 };
             };
             /** @description Validation Error */
@@ -1933,9 +2920,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["FaultInfo"][];
                 };
             };
         };
@@ -1957,9 +2942,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["FaultInfo"];
                 };
             };
             /** @description Validation Error */
@@ -1985,7 +2968,11 @@ export interface operations {
             };
             cookie?: never;
         };
-        requestBody?: never;
+        requestBody: {
+            content: {
+                "application/json": (components["schemas"]["LiveStart"] | components["schemas"]["LiveFrame"] | components["schemas"]["LiveEvent"] | components["schemas"]["LiveEnd"])[];
+            };
+        };
         responses: {
             /** @description Successful Response */
             204: {
@@ -2020,9 +3007,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    }[];
+                    "application/json": components["schemas"]["MissionOut"][];
                 };
             };
         };
@@ -2044,9 +3029,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["MissionOut"];
                 };
             };
             /** @description Validation Error */
@@ -2142,13 +3125,16 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description the time series as a file */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": unknown;
+                    "application/vnd.apache.parquet": unknown;
+                    "application/x-hdf5": unknown;
+                    "application/x-matlab-data": unknown;
+                    "text/csv": unknown;
                 };
             };
             /** @description Validation Error */
@@ -2179,9 +3165,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["RunReport"];
                 };
             };
             /** @description Validation Error */
@@ -2498,11 +3482,43 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: string;
-                    };
+                    "application/json": components["schemas"]["Health"];
                 };
             };
         };
     };
 }
+type FlattenedDeepRequired<T> = {
+    [K in keyof T]-?: FlattenedDeepRequired<T[K] extends unknown[] | undefined | null ? Extract<T[K], unknown[]>[number] : T[K]>;
+};
+type ReadonlyArray<T> = [
+    Exclude<T, undefined>
+] extends [
+    unknown[]
+] ? Readonly<Exclude<T, undefined>> : Readonly<Exclude<T, undefined>[]>;
+export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
+export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
+export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
+export const endReasonValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EndReason"]> = ["impact", "timeout", "cancelled", "link_lost"];
+export const eventKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EventKind"]> = ["phase", "fault_onset", "fault_end", "mode", "detection", "link", "fc_text", "fc_mode", "fc_arming", "fc_ekf", "fc_mission", "fc_param", "fc_launch", "diagnosis", "end", "retry", "cancel", "error"];
+export const executionSpecPacingValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExecutionSpec"]["pacing"]> = ["fast", "realtime"];
+export const exportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExportFormat"]> = ["csv", "parquet", "hdf5", "mat"];
+export const faultInfoLocationValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FaultInfo"]["location"]> = ["sensor", "servo"];
+export const faultParamInfoTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FaultParamInfo"]["type"]> = ["choice", "int", "float"];
+export const finalRunStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FinalRunStatus"]> = ["completed", "failed", "cancelled"];
+export const flightModeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FlightMode"]> = ["nominal", "inertial", "level_flight", "imu_hold"];
+export const liveEndTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveEnd"]["type"]> = ["end"];
+export const liveEventTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveEvent"]["type"]> = ["event"];
+export const liveFrameTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveFrame"]["type"]> = ["frame"];
+export const liveHelloTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveHello"]["type"]> = ["hello"];
+export const liveStartTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveStart"]["type"]> = ["start"];
+export const missionOutTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MissionOut"]["turbulence"]> = ["none", "light", "moderate", "severe"];
+export const missionSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MissionSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
+export const outcomeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Outcome"]> = ["nominal", "degraded", "mission_failed", "lost_control", "error"];
+export const paramUnitValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ParamUnit"]> = ["", "1", "count", "s", "deg", "m", "m/s", "gauss", "deg | deg/s | m/s\u00B2 (by signal)", "deg | deg/s | m/s\u00B2 (by signal) per s"];
+export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Phase"]> = ["launch", "climb", "level", "glide", "terminal"];
+export const roleValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Role"]> = ["admin", "operator", "viewer"];
+export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
+export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];
+export const weatherSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WeatherSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
+export const workerStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WorkerStatus"]> = ["idle", "busy", "offline"];
