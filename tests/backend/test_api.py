@@ -118,17 +118,13 @@ def test_bad_query_parameters_name_the_field(client: Any, viewer: dict[str, str]
         r = client.get(url, headers=viewer)
         assert r.status_code == 422, (url, r.text)
         assert r.json()["field"] == field, (url, r.json())
-    r = client.post(
-        "/api/v1/campaigns", content=b"{not json", headers={**viewer, "Content-Type": "application/json"}
-    )
+    r = client.post("/api/v1/campaigns", content=b"{not json", headers={**viewer, "Content-Type": "application/json"})
     assert r.status_code in (403, 422)
     r = client.post("/api/v1/campaigns?queue=moon", json=SMALL_SPEC, headers=viewer)
     assert r.status_code in (403, 422)
 
 
-def test_campaign_lifecycle(
-    client: Any, operator: dict[str, str], viewer: dict[str, str], dispatched: Any
-) -> None:
+def test_campaign_lifecycle(client: Any, operator: dict[str, str], viewer: dict[str, str], dispatched: Any) -> None:
     c = _create(client, operator)
     assert c["status"] == "draft" and c["n_runs"] == 2 and c["progress"]["pending"] == 2
     cid = c["id"]
@@ -158,11 +154,7 @@ def test_campaign_lifecycle(
     assert client.post(f"/api/v1/campaigns/{cid}/cancel", headers=operator).status_code == 409
     # clone, then delete both
     clone = client.post(f"/api/v1/campaigns/{cid}/clone", headers=operator)
-    assert (
-        clone.status_code == 201
-        and clone.json()["cloned_from_id"] == cid
-        and clone.json()["status"] == "draft"
-    )
+    assert clone.status_code == 201 and clone.json()["cloned_from_id"] == cid and clone.json()["status"] == "draft"
     assert client.delete(f"/api/v1/campaigns/{cid}", headers=operator).status_code == 204
     assert client.get(f"/api/v1/campaigns/{cid}", headers=viewer).status_code == 404
     assert client.delete(f"/api/v1/campaigns/{clone.json()['id']}", headers=operator).status_code == 204
@@ -175,9 +167,7 @@ def test_hil_queue_and_start_flag(client: Any, operator: dict[str, str], dispatc
     client.post(f"/api/v1/campaigns/{c['id']}/cancel", headers=operator)
 
 
-def test_runs_timeseries_report_exports(
-    client: Any, operator: dict[str, str], viewer: dict[str, str]
-) -> None:
+def test_runs_timeseries_report_exports(client: Any, operator: dict[str, str], viewer: dict[str, str]) -> None:
     c = _create(client, operator)
     runs = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=viewer).json()["items"]
     fault_run = next(r for r in runs if not r["is_baseline"])
@@ -276,9 +266,7 @@ def test_workers_endpoint(client: Any, viewer: dict[str, str]) -> None:
     from backend.workers import service
 
     with session_scope() as s:
-        service.register(
-            session=s, name="sitl@test", kind="hil", bench="bench7", hostname="h", pid=1, concurrency=1
-        )
+        service.register(session=s, name="sitl@test", kind="hil", bench="bench7", hostname="h", pid=1, concurrency=1)
     got = {w["name"]: w for w in client.get("/api/v1/workers", headers=viewer).json()}
     w = got["sitl@test"]
     assert w["kind"] == "hil" and w["bench"] == "bench7" and w["queue"] == "hil.bench7" and w["alive"]
@@ -290,19 +278,26 @@ def test_validate_endpoint(client: Any, viewer: dict[str, str]) -> None:
     assert r.status_code == 422 and r.json()["field"] == "seed"
 
 
-def test_bench_campaign_with_a_fault_its_link_cannot_carry_is_refused(
-    client: Any, operator: dict[str, str]
-) -> None:
+def test_bench_campaign_with_a_fault_its_link_cannot_carry_is_refused(client: Any, operator: dict[str, str]) -> None:
     """An ArduPilot JSON bench: an attitude-signal IMU fault is refused (422 naming the fault), the gyro one not."""
     from backend.workers import service
 
     with session_scope() as s:
         service.register(
-            session=s, name="ap@test", kind="hil", bench="apbench", hostname="h", pid=1, concurrency=1,
+            session=s,
+            name="ap@test",
+            kind="hil",
+            bench="apbench",
+            hostname="h",
+            pid=1,
+            concurrency=1,
             link={"protocol": "ardupilot_json", "endpoint": "udp:0.0.0.0:9002"},
         )
     spec = {
-        "name": "ap", "mission": "short", "bench": "apbench", "phases": ["level"],
+        "name": "ap",
+        "mission": "short",
+        "bench": "apbench",
+        "phases": ["level"],
         "faults": [{"id": "servo.damage"}, {"id": "imu.bias"}],
     }
     r = client.post("/api/v1/campaigns", json=spec, headers=operator)
@@ -315,7 +310,13 @@ def test_bench_campaign_with_a_fault_its_link_cannot_carry_is_refused(
 def test_every_route_declares_its_response() -> None:
     """The generated client is only as typed as the OpenAPI document: no route answers untyped JSON."""
     doc = create_app().openapi()
-    files = {"application/octet-stream", "text/csv", "application/vnd.apache.parquet", "application/x-hdf5"}
+    files = {
+        "application/octet-stream",
+        "text/csv",
+        "application/vnd.apache.parquet",
+        "application/x-hdf5",
+        "application/x-ndjson",
+    }
     seen = 0
     for path, ops in doc["paths"].items():
         for method, op in ops.items():
@@ -325,7 +326,8 @@ def test_every_route_declares_its_response() -> None:
                 for media, body in resp.get("content", {}).items():
                     seen += 1
                     if media != "application/json":
-                        assert media in files | {"application/x-matlab-data"}, (method, path, media)
+                        relay = {"text/html"} if path.startswith("/api/v1/viewer/3d") else set()  # viser's pages
+                        assert media in files | {"application/x-matlab-data"} | relay, (method, path, media)
                         continue
                     schema = body["schema"]
                     typed = "$ref" in schema or (schema.get("type") == "array" and "$ref" in schema["items"])

@@ -397,7 +397,7 @@ def test_worker_ingests_only_into_the_run_its_task_claimed(client: Any, operator
     rid, other = runs[0]["id"], runs[1]["id"]
     w = {"Authorization": "Bearer test-worker-token"}
     url = f"/api/v1/ingest/runs/{rid}/live"
-    frame = [{"type": "frame", "t_s": 0.0}]
+    frame = [{"type": "start", "run_id": rid, "sent_at": 0.0}]  # a valid live message (their contract: live/schemas)
     r = client.post(url, json=frame, headers={**w, "X-Uavsim-Task": "task-a"})
     assert r.status_code == 409 and r.json()["field"] == "run_id"  # pending: nobody claimed it
     with session_scope() as s:
