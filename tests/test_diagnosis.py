@@ -135,3 +135,17 @@ def test_the_direct_forest_probabilities_equal_scikit_learns() -> None:
     for row in x:
         mine = np.array(list(dg.predict_proba(row).values()))
         assert np.allclose(mine, dg.classifier.predict_proba(row.reshape(1, -1))[0], rtol=0.0, atol=1e-12)
+
+
+def test_the_engine_feeds_the_online_detector_while_it_flies(rules_only: Diagnoser) -> None:
+    from sim_worker.diagnosis.online import OnlineMonitor
+    from sim_worker.engine.run import run_flight
+
+    plain = fly("gps.spoofing")
+    spec = plain.spec
+    seen: list = []
+    watched = run_flight(spec, monitor=OnlineMonitor(spec=spec, diagnoser=rules_only), on_event=seen.append)
+    # the flight itself is unchanged, bit for bit; the detection is one more event, reported once
+    assert all(np.array_equal(watched.columns[k], plain.columns[k], equal_nan=True) for k in plain.columns)
+    assert [e.kind for e in watched.events if e.kind == "diagnosis"] == ["diagnosis"] and len(seen) == 1
+    assert seen[0].t_s == diagnose(from_run(plain), rules_only).detection_time_s

@@ -35,6 +35,8 @@ class OnlineMonitor:
             fdm_rate_hz=spec.execution.fdm_rate_hz,
         )
         self.diagnoser = diagnoser.name
+        self.chunk_rows = max(1, round(CHUNK_S * spec.execution.record_rate_hz))  # the engine's RowMonitor
+        self.wall_chunk_s = WALL_CHUNK_S
 
     def push(self, columns: Mapping[str, np.ndarray]) -> Event | None:
         """New recorder rows (engine column names); the analysis's detection event when it is found."""

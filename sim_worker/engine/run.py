@@ -6,7 +6,8 @@ sensor noise is drawn once per run, packets are filled in place, rows go into a 
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from typing import Protocol
 
 import numpy as np
 
@@ -41,6 +42,17 @@ END_TEXT: dict[EndReason, str] = {
 }
 
 
+class RowMonitor(Protocol):
+    """What the engine feeds its recorded rows to while it flies (the online detector)."""
+
+    chunk_rows: int  # rows per feed in a fast run
+    wall_chunk_s: float  # ... or this much wall time between feeds in a paced one
+
+    def push(self, columns: Mapping[str, np.ndarray]) -> Event | None:
+        """The next rows (recorder column names); an event when the monitor reports one."""
+        ...
+
+
 def run_flight(
     spec: RunSpec,
     *,
@@ -50,11 +62,15 @@ def run_flight(
     link: FlightComputerLink | None = None,
     sensor_config: SensorConfig | None = None,
     stop_poll_s: float = STOP_POLL_S,
+    monitor: RowMonitor | None = None,
+    on_event: Callable[[Event], None] | None = None,
 ) -> RunResult:
     """Fly `spec` to impact or timeout and return its recorded time series and events.
 
     `link` (default: the built-in flight computer) and the plant are closed whatever happens, so a raising
-    run never leaks a HIL socket. `should_stop` is polled every `stop_poll_s` of wall time.
+    run never leaks a HIL socket. `should_stop` is polled every `stop_poll_s` of wall time. A `monitor` (the
+    damage analysis's online detector) is fed the recorded rows as they accumulate; the events it reports
+    join the run's events and go to `on_event` at once (the live view).
     """
     wall0 = time.perf_counter()
     fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=spec.execution.fc_rate_hz)
@@ -63,7 +79,19 @@ def run_flight(
             aircraft=spec.aircraft, mission=spec.mission, fdm_rate_hz=spec.execution.fdm_rate_hz, seed=spec.seed
         )
         try:
-            return _fly(spec, plant, fc, on_frame, frame_rate_hz, should_stop, stop_poll_s, sensor_config, wall0)
+            return _fly(
+                spec,
+                plant,
+                fc,
+                on_frame,
+                frame_rate_hz,
+                should_stop,
+                stop_poll_s,
+                sensor_config,
+                wall0,
+                monitor,
+                on_event,
+            )
         finally:
             plant.close()
     finally:
@@ -80,6 +108,8 @@ def _fly(
     stop_poll_s: float,
     sensor_config: SensorConfig | None,
     wall0: float,
+    monitor: RowMonitor | None = None,
+    on_event: Callable[[Event], None] | None = None,
 ) -> RunResult:
     """The loop of `run_flight` on an opened plant and flight-computer link."""
     ex = spec.execution
@@ -110,6 +140,7 @@ def _fly(
     buf = np.empty((n_rows, len(COLUMNS)), dtype=np.float64)
     row = 0
     events: list[Event] = []
+    fed, next_feed_s = 0, time.monotonic()  # rows handed to the monitor so far
     frame_every = max(1, round(ex.fc_rate_hz / frame_rate_hz)) if on_frame else 0
     pacer = Pacer(period_s=fc_dt) if ex.pacing == "realtime" else None
 
@@ -241,10 +272,17 @@ def _fly(
                 step += 1
         if frame_every and tick % frame_every == 0 and on_frame is not None:
             on_frame(_frame(spec.id, t, fc, truth, positions, gps, injector))
+        if monitor is not None and (
+            row - fed >= monitor.chunk_rows or (pacer is not None and time.monotonic() >= next_feed_s)
+        ):
+            fed = _feed(monitor, buf, fed, row, events, on_event)
+            next_feed_s = time.monotonic() + monitor.wall_chunk_s
         if pacer is not None:
             pacer.wait(t + fc_dt)
     else:
         t = n_fc_ticks * fc_dt
+    if monitor is not None and row > fed:
+        _feed(monitor, buf, fed, row, events, on_event)
 
     events.extend(fc.events)
     events.extend(injector.events)
@@ -264,6 +302,23 @@ def _fly(
         result.extra.update(pacer.stats())
         result.extra["overrun_flag"] = 1.0 if pacer.overruns else 0.0  # a run with overruns is flagged
     return result
+
+
+def _feed(
+    monitor: RowMonitor,
+    buf: np.ndarray,
+    start: int,
+    stop: int,
+    events: list[Event],
+    on_event: Callable[[Event], None] | None,
+) -> int:
+    """Hand rows [start, stop) to the monitor; keep and forward what it reports. Returns `stop`."""
+    event = monitor.push({name: buf[start:stop, i] for i, name in enumerate(COLUMNS)})
+    if event is not None:
+        events.append(event)
+        if on_event is not None:
+            on_event(event)
+    return stop
 
 
 def _frame(
