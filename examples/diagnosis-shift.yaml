@@ -20,14 +20,14 @@ faults:
   - {id: gps.interruption}
   - {id: imu.bias, channels: [x], sweep: {bias_x: [6.0, -1.2]}}
   - {id: imu.bias, channels: [z], sweep: {bias_z: [9.0]}}
-  - {id: imu.multiplicative, channels: [x, z], sweep: {gain_x: [1.55], gain_z: [1.08]}}
+  - {id: imu.multiplicative, channels: [x], sweep: {gain_x: [1.55, 0.45]}}
   - {id: imu.drift, channels: [x], sweep: {rate_x: [0.5, -0.1]}}
   - {id: imu.drift, channels: [z], sweep: {rate_z: [0.45]}}
   - {id: imu.transient, channels: [x, y, z], sweep: {amplitude_x: [19.0], amplitude_y: [-4.0], amplitude_z: [17.0], width_s: [0.04, 0.5]}}
   - {id: imu.disconnection}
   - {id: airspeed.bias, sweep: {bias_mps: [6.0, -1.2]}}
   - {id: baro.bias, sweep: {bias_m: [40.0, -8.0]}}
-  - {id: mag.bias, sweep: {bias_x: [0.2], bias_y: [-0.04], bias_z: [0.0]}}
+  - {id: mag.bias, channels: [x, y], sweep: {bias_x: [0.2], bias_y: [-0.04]}}
   - {id: servo.bias, channels: [front_left_aileron, right_ruddervator], sweep: {bias_deg: [-4.0, 0.8]}}
   - {id: servo.stuck, channels: [front_right_aileron, throttle]}
   - {id: servo.loose, channels: [front_left_aileron], sweep: {gain: [0.82], play_deg: [2.2]}}
