@@ -8,7 +8,6 @@ import pytest
 from sim_worker.diagnosis.observables import OBSERVABLES, Observables, Site
 from sim_worker.diagnosis.signals import ActuatorModel, SignalStream, default_actuators, servo_columns
 from sim_worker.diagnosis.windows import (
-    Cusum,
     Delay,
     HoldLast,
     Learnt,
@@ -43,7 +42,6 @@ def _chunked(make, x: np.ndarray, sizes: list[int], *extra: np.ndarray) -> np.nd
         lambda: WindowStd(9),
         lambda: WindowSlope(25),
         lambda: Delay(4, fill=0.0),
-        lambda: Cusum(drift=0.5),
     ],
 )
 def test_primitives_give_the_same_values_in_one_chunk_or_many(make) -> None:  # type: ignore[no-untyped-def]
@@ -52,17 +50,10 @@ def test_primitives_give_the_same_values_in_one_chunk_or_many(make) -> None:  # 
     assert np.allclose(_chunked(make, x, [1, 3, 100, 7, 250, 139]), whole, rtol=1e-10, atol=1e-10)
 
 
-def test_window_slope_of_a_line_is_its_slope_and_cusum_matches_its_recursion() -> None:
+def test_window_slope_of_a_line_is_its_slope() -> None:
     x = 0.3 * np.arange(100) + 2.0
     s = WindowSlope(10)(x)
     assert np.all(s[:9] == 0.0) and np.allclose(s[9:], 0.3)
-    z = RNG.normal(size=300) + np.where(np.arange(300) > 150, 1.0, 0.0)
-    expected, acc_up, acc_dn = [], 0.0, 0.0
-    for v in z:
-        acc_up = max(0.0, acc_up + v - 0.5)
-        acc_dn = max(0.0, acc_dn - v - 0.5)
-        expected.append(max(acc_up, acc_dn))
-    assert np.allclose(Cusum(drift=0.5)(z), expected)
 
 
 def test_hold_runlength_learnt() -> None:

@@ -10,33 +10,15 @@ position and not the velocity), not fitted numbers.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from sim_worker.diagnosis.features import Segment
+from sim_worker.faults.catalog import CATALOG
 
 # The satellite count that separates a weak signal (still usable) from a weaker one: below it a receiver's
 # solution is too poor to navigate on (docs/diagnosis.md §3.2; the reference flight computer rejects it too).
 USABLE_SATELLITES = 8
-MODES: tuple[str, ...] = (
-    "gps.spoofing",
-    "gps.weak_signal",
-    "gps.weaker_signal",
-    "gps.interruption",
-    "imu.multiplicative",
-    "imu.bias",
-    "imu.drift",
-    "imu.transient",
-    "imu.disconnection",
-    "airspeed.bias",
-    "baro.bias",
-    "mag.bias",
-    "servo.bias",
-    "servo.stuck",
-    "servo.loose",
-    "servo.damage",
-    "servo.jitter",
-)
+MODES: tuple[str, ...] = tuple(CATALOG)  # every catalog mode, in catalog order
 
 
 def component_of(mode: str | None) -> str:
@@ -241,9 +223,6 @@ def _rules(v: dict[str, float]) -> list[RuleResult]:
     r.need(_ramp(0.9 - v["servo_r2"], 0.0, 0.3), "not explained by a gain or an offset")
     out.append(r)
     return [x.result for x in out]
-
-
-RULES: Callable[[dict[str, float]], list[RuleResult]] = _rules
 
 
 def score_modes(segment: Segment) -> list[RuleResult]:

@@ -3,8 +3,7 @@
 Each primitive is a small object with state, called on consecutive chunks of samples: feeding a log in one
 chunk (offline analysis) or in many (the online detector in the worker) gives the same values, up to float
 rounding. Everything looks only backwards: the value at sample k uses samples <= k. Window sums come from a
-cumulative sum over the carried tail plus the chunk; the CUSUM recursion S_k = max(0, S_{k-1} + x_k) is the
-closed form C_k - min(0, min_{j<=k} C_j); first-order filters are `scipy.signal.lfilter` with carried state.
+cumulative sum over the carried tail plus the chunk; first-order filters are `scipy.signal.lfilter` with carried state.
 """
 
 from __future__ import annotations
@@ -233,27 +232,6 @@ class HoldLast:
         out = ext[idx][1:].astype(np.float64)
         if out.size:
             self._last = float(out[-1])
-        return out
-
-
-class Cusum:
-    """Two-sided CUSUM of a standardised signal: max of S+_k = max(0, S+ + z - k), S-_k = max(0, S- - z - k)."""
-
-    __slots__ = ("_c", "_drift", "_min")
-
-    def __init__(self, *, drift: float) -> None:
-        self._drift = drift
-        self._c = np.zeros(2)
-        self._min = np.zeros(2)
-
-    def __call__(self, z: np.ndarray) -> np.ndarray:
-        out = np.zeros(z.size)
-        for i, sign in enumerate((1.0, -1.0)):
-            c = self._c[i] + np.cumsum(sign * z - self._drift)
-            m = np.minimum(self._min[i], np.minimum.accumulate(c))
-            out = np.maximum(out, c - m)
-            if c.size:
-                self._c[i], self._min[i] = c[-1], m[-1]
         return out
 
 
