@@ -217,3 +217,68 @@ def test_every_feature_and_statistic_is_documented() -> None:
     singles = [n for n in FEATURE_DOC if not any(n.startswith(f + "_") for f in FAMILIES)]
     undocumented = [n for n in singles if f"| `{n}` |" not in doc]
     assert not undocumented, undocumented
+
+
+# ------------------------------------------------------------------------------------ segment features
+
+
+def _observables(c: dict[str, np.ndarray], positions: bool = True) -> Observables:
+    cols = {k: v for k, v in c.items() if positions or not k.startswith("pos_")}
+    return Observables(columns=cols, site=SITE, servo_positions_measured=positions, fdm_rate_hz=150.0)
+
+
+def _servo_log(gain: float = 1.0, stuck_at_s: float | None = None, n: int = 4000) -> dict[str, np.ndarray]:
+    """A steady log whose front-left aileron follows its (jittery) command through the documented actuator."""
+    model = default_actuators()["front_left_aileron"]
+    c = _steady_log(n)
+    cmd = 0.02 * np.sin(np.arange(n) * 0.07) + 0.004 * RNG.normal(size=n)
+    t = c["t_s"]
+    pos = np.zeros(n)
+    for k in range(1, n):
+        g = gain if t[k] >= 40.0 else 1.0
+        pos[k] = model.a * pos[k - 1] + g * (model.b1 * cmd[max(k - 2, 0)] + model.b0 * cmd[k - 1])
+        if stuck_at_s is not None and t[k] >= stuck_at_s:
+            pos[k] = pos[k - 1]
+    for ch in ("front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"):
+        cname, pname = servo_columns(ch)
+        c[cname] = np.zeros(n) if ch != "front_left_aileron" else cmd
+        c[pname] = np.zeros(n) if ch != "front_left_aileron" else pos
+    return c
+
+
+def test_segment_features_of_a_servo_with_a_known_gain_and_a_stuck_one() -> None:
+    from sim_worker.diagnosis.calibration import calibrate
+    from sim_worker.diagnosis.detect import analyse
+    from sim_worker.diagnosis.features import segment_features
+
+    cal = calibrate([_observables(_servo_log())])
+    damaged = _observables(_servo_log(gain=0.8))
+    seg = segment_features(damaged, analyse(damaged, cal))
+    assert seg is not None and seg.servo_channel == "front_left_aileron"
+    assert seg.values["servo_gain"] == pytest.approx(0.8, abs=0.01)  # k of u_m = k u_c
+    assert abs(seg.values["servo_offset"]) < 0.05 and seg.values["servo_frozen"] == 0.0
+    stuck = _observables(_servo_log(stuck_at_s=40.0))
+    seg = segment_features(stuck, analyse(stuck, cal))
+    assert seg is not None and seg.values["servo_frozen"] == 1.0 and seg.values["servo_moves_per_s"] == 0.0
+    assert seg.values["servo_gain"] == pytest.approx(0.0, abs=0.01)
+
+
+def test_segment_features_of_an_attitude_step_and_a_spike() -> None:
+    from sim_worker.diagnosis.calibration import calibrate
+    from sim_worker.diagnosis.detect import analyse
+    from sim_worker.diagnosis.features import segment_features
+
+    cal = calibrate([_observables(_servo_log())])
+    for width_s, returns in ((None, False), (0.1, True)):
+        c = _servo_log()
+        t = c["t_s"]
+        on = (t >= 40.0) if width_s is None else (t >= 40.0) & (t < 40.0 + width_s)
+        c["imu_roll_rad"] = c["imu_roll_rad"] + np.where(on, math.radians(3.0), 0.0)
+        obs = _observables(c)
+        seg = segment_features(obs, analyse(obs, cal))
+        assert seg is not None and seg.imu_axis == "x"
+        if returns:  # a spike: the disagreement came back to where it was
+            assert seg.values["imu_return"] > 0.95 and seg.values["imu_jump_events"] >= 1
+        else:  # a bias: a 3 deg step that stays
+            assert seg.values["imu_step_rad"] == pytest.approx(math.radians(3.0), rel=0.01)
+            assert seg.values["imu_return"] < 0.05 and seg.values["imu_growth_rad"] < math.radians(0.1)
