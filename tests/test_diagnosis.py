@@ -149,3 +149,21 @@ def test_the_engine_feeds_the_online_detector_while_it_flies(rules_only: Diagnos
     assert all(np.array_equal(watched.columns[k], plain.columns[k], equal_nan=True) for k in plain.columns)
     assert [e.kind for e in watched.events if e.kind == "diagnosis"] == ["diagnosis"] and len(seen) == 1
     assert seen[0].t_s == diagnose(from_run(plain), rules_only).detection_time_s
+
+
+@pytest.mark.parametrize(
+    ("fault", "kw"),
+    [
+        ("servo.stuck", {"channels": ["right_ruddervator"]}),
+        ("baro.bias", {}),
+        ("mag.bias", {"channels": ["x"], "params": {"bias_x": 0.1}}),
+        ("gps.interruption", {}),
+        ("imu.disconnection", {}),
+    ],
+)
+def test_rules_and_classifier_agree_on_clear_cases(fault: str, kw: dict) -> None:
+    from sim_worker.diagnosis.shipped import default_diagnoser
+
+    dx = diagnose(from_run(fly(fault, seed=5, **kw)), default_diagnoser())
+    assert dx.layers.rules == dx.layers.classifier == dx.mode == fault, dx.layers
+    assert dx.layers.agree is True and dx.probabilities[fault] == max(dx.probabilities.values())
