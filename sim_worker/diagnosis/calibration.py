@@ -36,6 +36,7 @@ FLOORS: dict[str, float] = {
     "imu_dead": 2.5,  # three consecutive exact zeros
 }
 FLOOR_DEFAULT = 1e-6
+UNKNOWN_AIR_FACTOR = 2.0  # moderate turbulence is about twice the calibration's light air
 ACTIVITY_PERCENTILE = 75.0  # the roughness of a typical calibration flight in its roughest (light) air
 # Checks the air itself disturbs (gusts move the airspeed, the gravity reference and the GPS-air comparison):
 # their thresholds scale with the air activity above the calibration's.
@@ -157,11 +158,11 @@ class Calibration:
 
 
 def activity_factor(activity: np.ndarray, ref: float) -> np.ndarray:
-    """How much rougher than the calibration's the air is (1 at or below it; inf while it is not known yet:
-    an air-disturbed check is not evidence before the roughness of the air is)."""
+    """How much rougher than the calibration's the air is (1 at or below it; UNKNOWN_AIR_FACTOR while it is not
+    known yet: the first seconds of a flight in rough air must not read as a fault)."""
     if ref <= 0:
         return np.ones_like(activity)
-    return np.where(np.isnan(activity), np.inf, np.maximum(1.0, activity / ref))
+    return np.where(np.isnan(activity), UNKNOWN_AIR_FACTOR, np.maximum(1.0, activity / ref))
 
 
 def phase_index(phase: np.ndarray) -> np.ndarray:
