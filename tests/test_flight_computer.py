@@ -174,20 +174,24 @@ def test_a_bias_step_is_left_to_the_jump_monitor() -> None:
 
 
 FAULT_FREE = [
-    ("reference", 0, None, 50.0),
-    ("reference", 1, (0.0, -15.0), 50.0),
-    ("short", 2, None, 50.0),
-    ("short", 3, (10.0, 10.0), 50.0),
-    ("short", 1, None, 250.0),
+    ("reference", 0, None, 50.0, "none"),
+    ("reference", 1, (0.0, -15.0), 50.0, "none"),
+    ("short", 2, None, 50.0, "none"),
+    ("short", 3, (10.0, 10.0), 50.0, "none"),
+    ("short", 1, None, 250.0, "none"),
+    # the shift campaign's weather: in moderate turbulence the first fix after launch put the wind estimate
+    # 10 m/s off, and a fault-free flight tripped the course check (-12 deg) and went down (docs/domain.md §7.4)
+    ("short", 7, (6.96, 3.94), 50.0, "moderate"),
+    ("reference", 4, (-1.0, -7.9), 50.0, "moderate"),
 ]
 
 
-@pytest.mark.parametrize(("mission", "seed", "wind", "fc_rate_hz"), FAULT_FREE)
+@pytest.mark.parametrize(("mission", "seed", "wind", "fc_rate_hz", "turbulence"), FAULT_FREE)
 def test_no_false_divergence_in_fault_free_flight(
-    mission: str, seed: int, wind: tuple[float, float] | None, fc_rate_hz: float
+    mission: str, seed: int, wind: tuple[float, float] | None, fc_rate_hz: float, turbulence: str
 ) -> None:
     """No trip, and every cross-check stays below half its limit (the margin turbulence will take)."""
-    m = BUILTIN_MISSIONS[mission]
+    m = BUILTIN_MISSIONS[mission].model_copy(update={"turbulence": turbulence})
     if wind is not None:
         m = m.model_copy(update={"wind_north_mps": wind[0], "wind_east_mps": wind[1]})
     ex = ExecutionSpec(fdm_rate_hz=max(150.0, fc_rate_hz), fc_rate_hz=fc_rate_hz)

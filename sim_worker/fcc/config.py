@@ -44,6 +44,7 @@ class FlightComputerConfig(BaseModel):
     # AHRS heading vs the GPS course: the ground velocity predicted from heading, airspeed and a slowly
     # estimated wind, against the GPS velocity
     heading_wind_tau_s: float = 300.0
+    heading_wind_settle_s: float = 20.0  # of fixes averaged into the wind before the course is judged
     heading_course_tau_s: float = 10.0
     heading_course_limit_rad: float = 12.0 * DEG_TO_RAD
     heading_min_groundspeed_mps: float = 10.0

@@ -132,6 +132,7 @@ class AttitudeCrossCheck:
         "rate_res",
         "speed_rate",
         "wind",
+        "wind_age_s",
     )
 
     def __init__(self, *, dt_s: float, config: FlightComputerConfig) -> None:
@@ -147,6 +148,7 @@ class AttitudeCrossCheck:
         self.grav = [0.0, 0.0]  # roll, pitch: AHRS minus the gravity direction
         self.course_res = 0.0
         self.wind: tuple[float, float] | None = None  # estimated wind, north and east (m/s)
+        self.wind_age_s = 0.0  # of fixes the wind estimate has seen
         self.last_fix_s: float | None = None
         self.prev_att: tuple[float, float, float] | None = None
         self.prev_rates = (0.0, 0.0, 0.0)
@@ -220,10 +222,15 @@ class AttitudeCrossCheck:
         an, ae = air_mps * math.cos(yaw), air_mps * math.sin(yaw)
         wn, we = g.vn_mps - an, g.ve_mps - ae
         if self.wind is None:
-            self.wind = (wn, we)
+            self.wind, self.wind_age_s = (wn, we), 0.0
         else:
-            kw = min(1.0, dt_fix / cfg.heading_wind_tau_s)
+            self.wind_age_s += dt_fix
+            # a running mean while the estimate is young (one gusty fix must not set it: in turbulence the
+            # first fix after launch can be 10 m/s off), then a fading memory of `heading_wind_tau_s`
+            kw = min(1.0, max(dt_fix / cfg.heading_wind_tau_s, dt_fix / max(self.wind_age_s, dt_fix)))
             self.wind = (self.wind[0] + (wn - self.wind[0]) * kw, self.wind[1] + (we - self.wind[1]) * kw)
+        if self.wind_age_s < cfg.heading_wind_settle_s:
+            return  # no course verdict before the wind is known
         err = wrap_pi(math.atan2(ae + self.wind[1], an + self.wind[0]) - math.atan2(g.ve_mps, g.vn_mps))
         self.course_res += (err - self.course_res) * min(1.0, dt_fix / cfg.heading_course_tau_s)
 
