@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pydantic import BaseModel, ConfigDict, Field
 
 from sim_worker.analysis.assess import assess_run
+from sim_worker.analysis.damage import damage_effect
 from sim_worker.analysis.integrity import RunRefused
 from sim_worker.diagnosis.evaluate import signature
 from sim_worker.diagnosis.judge import diagnose
@@ -115,16 +116,31 @@ def analyse(*, run: RunResult, baseline: RunResult | None, outcome: Outcome, met
     """The damage analysis of a flown, assessed run (docs/diagnosis.md): the judgement made from the run's own
     observables alone, and, for scoring only, whether its observables differ from its baseline's at all.
 
+    Beside it, the damage effect (mission and platform against the airframe's limits, from the true state:
+    it is the assessment of what happened, not part of the judgement).
+
     The analysis never fails the run: a judgement that cannot be made is the analysis's `error`."""
+    out = RunAnalysis()
+    onset = next((e.t_s for e in run.events if e.kind is EventKind.fault_onset), None)
+    errors: list[str] = []
     try:
         obs = from_run(run)
-        out = RunAnalysis(diagnosis=diagnose(obs, default_diagnoser()))
-        onset = next((e.t_s for e in run.events if e.kind is EventKind.fault_onset), None)
+        out.diagnosis = diagnose(obs, default_diagnoser())
         if baseline is not None and onset is not None:
             out.signature = signature(obs, from_run(baseline), onset)
-        return out
     except Exception as exc:  # a bug or a log the analysis cannot read: say so, keep the flight's outcome
-        return RunAnalysis(error=error_text(exc))
+        errors.append(error_text(exc))
+    detected = None
+    if onset is not None and metrics.detection_time_s is not None:
+        detected = onset + metrics.detection_time_s  # the flight computer's own detection first ...
+    elif out.diagnosis is not None and out.diagnosis.detected:
+        detected = out.diagnosis.detection_time_s  # ... else the analysis's
+    try:
+        out.damage = damage_effect(run=run, baseline=baseline, metrics=metrics, onset_s=onset, detected_at_s=detected)
+    except Exception as exc:
+        errors.append("damage effect: " + error_text(exc))
+    out.error = "; ".join(errors) or None
+    return out
 
 
 def judge(record: RunRecord, run: RunResult, baseline: BaselineSource | None) -> None:

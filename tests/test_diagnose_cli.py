@@ -53,6 +53,10 @@ def test_run_prints_the_judgement_as_json(campaign: Path) -> None:
     # the campaign's own summary carries the same judgement, made by the run pipeline
     assert stuck["diagnosis"]["mode"] == dx["mode"] and stuck["diagnosis"]["detection_time_s"] == dx["detection_time_s"]
     assert stuck["signature"]  # it differs from its baseline
+    # ... and the damage effect beside it, against the airframe's limits and its baseline's figures
+    dmg = stuck["damage"]
+    assert {lim["name"] for lim in dmg["limits"]} >= {"airspeed", "load factor, positive"}
+    assert dmg["baseline_platform"] is not None and dmg["mission"]["assessed_at"] in ("detection", "onset")
 
 
 def test_train_writes_a_diagnoser_that_evaluate_reads(campaign: Path, tmp_path: Path) -> None:

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from sim_worker.analysis.damage import V_NE_MPS
 from sim_worker.analysis.integrity import check_run
 from sim_worker.engine.columns import SERVO_NAMES
 from sim_worker.engine.result import RunResult
@@ -23,7 +24,7 @@ LOST_HOLD_S = 2.0
 # lost_control: uncontrolled descent (the glide slope sinks ~3.5 m/s) or a stall (1-g stall ~20 m/s)
 LOST_SINK_MPS = 20.0
 LOST_AIRSPEED_MPS = 17.0
-LOST_OVERSPEED_MPS = 55.0  # never-exceed speed of the airframe (docs/aircraft.md)
+LOST_OVERSPEED_MPS = V_NE_MPS  # never-exceed speed of the airframe (docs/aircraft.md §8)
 # degraded: a visible effect relative to the baseline
 DEGRADED_ATTITUDE_DEV_RAD = math.radians(5.0)
 DEGRADED_MISS_INCREASE_M = 5.0

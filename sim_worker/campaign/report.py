@@ -90,6 +90,7 @@ def summary_of(planned: PlannedRun, record: RunRecord) -> RunSummary:
         timeseries=record.timeseries,
         diagnosis=record.analysis.diagnosis if record.analysis is not None else None,
         signature=record.analysis.signature if record.analysis is not None else None,
+        damage=record.analysis.damage if record.analysis is not None else None,
     )
 
 

@@ -90,6 +90,58 @@ class Metrics(BaseModel):
     end_reason: EndReason | Literal[""] = ""  # "" for a run that was never assessed
 
 
+class LimitCheck(BaseModel):
+    """One platform figure against the airframe's limit (docs/aircraft.md §8)."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    value: float
+    limit: float
+    unit: str
+    exceeded: bool
+
+
+class MissionEffect(BaseModel):
+    """What the fault did to the mission (docs/analysis.md, "Damage effect")."""
+
+    model_config = ConfigDict(extra="forbid")
+    miss_distance_m: float
+    target_reached: bool = Field(description="impact within the mission's strike radius")
+    altitude_lost_m: float | None = None
+    time_to_impact_s: float | None = Field(default=None, description="from the onset to the impact")
+    assessed_at_s: float | None = Field(default=None, description="when reachability was judged")
+    assessed_at: Literal["detection", "onset"] | None = None
+    glide_range_m: float | None = Field(default=None, description="still-air best-glide range left then")
+    target_distance_m: float | None = Field(default=None, description="to the target then")
+    target_reachable: bool | None = Field(default=None, description="the glide range covers the target then")
+
+
+class PlatformEffect(BaseModel):
+    """What the flight did to the airframe from the onset on (the whole flight for a baseline)."""
+
+    model_config = ConfigDict(extra="forbid")
+    peak_load_factor_g: float
+    min_load_factor_g: float
+    peak_dynamic_pressure_pa: float
+    peak_airspeed_mps: float
+    overspeed_time_s: float
+    stall_time_s: float
+    surface_saturation_time_s: float
+    battery_used_norm: float = Field(description="state-of-charge used over the whole flight")
+    impact_speed_mps: float | None = None
+    impact_flight_path_rad: float | None = Field(default=None, description="at impact; negative: descending")
+
+
+class DamageEffect(BaseModel):
+    """The damage effect of a run beside its outcome class (`sim_worker.analysis.damage`)."""
+
+    model_config = ConfigDict(extra="forbid")
+    mission: MissionEffect
+    platform: PlatformEffect
+    baseline_platform: PlatformEffect | None = Field(default=None, description="the baseline over the same stretch")
+    limits: list[LimitCheck] = Field(default_factory=list)
+
+
 class RunAnalysis(BaseModel):
     """What the pipeline's analysis step found in one run beyond its outcome class (`sim_worker.pipeline.analyse`)."""
 
@@ -100,6 +152,7 @@ class RunAnalysis(BaseModel):
         description="observables that differ from the baseline beyond their noise after the onset (scoring only; "
         "None without a baseline or a fault)",
     )
+    damage: DamageEffect | None = Field(default=None, description="mission and platform effect against limits")
     error: str | None = Field(default=None, description="why the analysis could not judge the run (the run stands)")
 
 
@@ -121,3 +174,4 @@ class RunSummary(BaseModel):
     timeseries: str | None = None  # file name of the run's Parquet, relative to the campaign folder
     diagnosis: Diagnosis | None = None  # the damage analysis's judgement (docs/diagnosis.md)
     signature: list[str] | None = None  # observables that differ from the baseline beyond noise (scoring)
+    damage: DamageEffect | None = None  # mission and platform effect against the airframe's limits
