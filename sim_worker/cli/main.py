@@ -82,6 +82,9 @@ app.add_typer(hil_app, name="hil")
 from sim_worker.cli.diagnose import diagnose_app  # noqa: E402  (damage analysis, docs/diagnosis.md)
 
 app.add_typer(diagnose_app, name="diagnose")
+from sim_worker.cli.dataset import dataset_app  # noqa: E402  (labelled data sets, docs/datasets.md)
+
+app.add_typer(dataset_app, name="dataset")
 
 
 class FailOn(StrEnum):
