@@ -6,7 +6,8 @@ service's worker (`backend.taskqueue.service`) all call `run_pipeline`. They dif
 - `fly`: how the run flies (the built-in flight computer, a bench's link with MAVLink out, live frames);
 - `baseline`: where the fault-free baseline comes from (a Parquet file, a run kept in memory, the
   database); it may say `BaselineNotReady`, and the run is judged later by `judge_stored`;
-- `store`: where the record and the time series go (Parquet, Parquet + tlog, the database).
+- `store`: where the record and the time series go (Parquet, Parquet + tlog, the database);
+- `diagnoser`: which diagnoser the analysis judges with (the shipped one, or the service's default).
 
 What comes out is a typed `RunRecord`. Queueing the runs that wait on a finished one is the caller's
 scheduler: the local pool's `RunScheduler`, the service's `backend.flows.after_run`; a bench flies its
@@ -26,6 +27,7 @@ from sim_worker.analysis.assess import assess_run
 from sim_worker.analysis.integrity import RunRefused
 from sim_worker.diagnosis.evaluate import signature
 from sim_worker.diagnosis.judge import diagnose
+from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.diagnosis.observables import from_run
 from sim_worker.diagnosis.shipped import default_diagnoser
 from sim_worker.engine.result import RunResult
@@ -45,6 +47,9 @@ class BaselineNotReady(Exception):
 
 
 BaselineSource = Callable[[], RunResult | None]  # None: no baseline, the run is judged against its mission
+# Where the analysis's diagnoser comes from, asked once the run is flown (the service's default may change
+# meanwhile, and a diagnoser that cannot be loaded is the analysis's error, not the run's).
+DiagnoserSource = Callable[[], Diagnoser]
 
 
 class RunRecord(BaseModel):
@@ -111,14 +116,21 @@ def assess(*, run: RunResult, baseline: RunResult | None) -> tuple[Outcome, Metr
     return assess_run(run=run, baseline=baseline, mission=run.spec.mission)
 
 
-def analyse(*, run: RunResult, baseline: RunResult | None, outcome: Outcome, metrics: Metrics) -> RunAnalysis | None:
+def analyse(
+    *,
+    run: RunResult,
+    baseline: RunResult | None,
+    outcome: Outcome,
+    metrics: Metrics,
+    diagnoser: DiagnoserSource = default_diagnoser,
+) -> RunAnalysis | None:
     """The damage analysis of a flown, assessed run (docs/diagnosis.md): the judgement made from the run's own
     observables alone, and, for scoring only, whether its observables differ from its baseline's at all.
 
     The analysis never fails the run: a judgement that cannot be made is the analysis's `error`."""
     try:
         obs = from_run(run)
-        out = RunAnalysis(diagnosis=diagnose(obs, default_diagnoser()))
+        out = RunAnalysis(diagnosis=diagnose(obs, diagnoser()))
         onset = next((e.t_s for e in run.events if e.kind is EventKind.fault_onset), None)
         if baseline is not None and onset is not None:
             out.signature = signature(obs, from_run(baseline), onset)
@@ -127,7 +139,12 @@ def analyse(*, run: RunResult, baseline: RunResult | None, outcome: Outcome, met
         return RunAnalysis(error=error_text(exc))
 
 
-def judge(record: RunRecord, run: RunResult, baseline: BaselineSource | None) -> None:
+def judge(
+    record: RunRecord,
+    run: RunResult,
+    baseline: BaselineSource | None,
+    diagnoser: DiagnoserSource = default_diagnoser,
+) -> None:
     """Assess and analyse a flown run into `record`, unless it is an error, cancelled, or waits for its baseline."""
     lost = link_lost_error(run)
     if lost is not None:
@@ -149,7 +166,7 @@ def judge(record: RunRecord, run: RunResult, baseline: BaselineSource | None) ->
     except Exception as exc:
         record.fail("assessment failed: " + error_text(exc), exc)
         return
-    analysis = analyse(run=run, baseline=base, outcome=outcome, metrics=metrics)
+    analysis = analyse(run=run, baseline=base, outcome=outcome, metrics=metrics, diagnoser=diagnoser)
     record.outcome, record.metrics, record.analysis = outcome, metrics, analysis
 
 
@@ -162,6 +179,7 @@ def run_pipeline(
     fly: Fly = fly_builtin,
     baseline: BaselineSource | None = None,
     store: Store | None = None,
+    diagnoser: DiagnoserSource = default_diagnoser,
 ) -> RunRecord:
     """Fly `spec`, judge it against its baseline, store it; never raises for a failing run."""
     t0 = time.perf_counter()
@@ -177,7 +195,7 @@ def run_pipeline(
         record.end_reason = result.end_reason
         record.end_time_s = result.end_time_s
         record.extra = dict(result.extra)
-        judge(record, result, baseline)
+        judge(record, result, baseline, diagnoser)
     record.wall_time_s = time.perf_counter() - t0
     if store is not None:
         try:
