@@ -4,6 +4,7 @@ from backend.audit.models import AuditEvent
 from backend.auth.models import ApiToken, LoginFailure, User
 from backend.campaigns.models import Campaign
 from backend.core.db import Base
+from backend.diagnosers.models import DiagnoserRow
 from backend.runs.models import Run, RunEvent, RunSeries, RunTlog
 from backend.workers.models import Worker
 
@@ -12,6 +13,7 @@ __all__ = [
     "AuditEvent",
     "Base",
     "Campaign",
+    "DiagnoserRow",
     "LoginFailure",
     "Run",
     "RunEvent",
