@@ -5,6 +5,7 @@ import json
 import tempfile
 from collections.abc import Callable, Iterator
 from enum import StrEnum
+from pathlib import Path
 from typing import Any
 
 import h5py
@@ -12,6 +13,15 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 from scipy.io import savemat
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.runs.models import Run, RunStatus
+from backend.runs.service import load_result
+from sim_worker.campaign.output import relative, run_file, write_summary
+from sim_worker.engine.parquet import write_run_parquet
+from sim_worker.specs.common import Outcome
+from sim_worker.specs.results import Metrics, RunSummary
 
 CHUNK = 1 << 20
 
@@ -136,3 +146,49 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
         savemat(fh, data, do_compression=True, long_field_names=True)
 
     yield from _stream_file(write_mat)
+
+
+# -------------------------------------------------------------------------------- campaign output folder
+def write_campaign_folder(
+    *,
+    session: Session,
+    campaign_id: int,
+    spec: dict[str, Any],
+    out: Path,
+    progress: Callable[[str, float], None] | None = None,
+) -> Path:
+    """A campaign's completed runs as the CLI's output folder (`summary.json` + `runs/<key>.parquet`), the
+    input of the core's diagnoser training and evaluation (docs/diagnosis.md §7). Runs that did not complete
+    have no series and are left out, as the CLI leaves out runs that errored."""
+    runs = list(
+        session.scalars(
+            select(Run).where(Run.campaign_id == campaign_id, Run.status == RunStatus.completed.value).order_by(Run.id)
+        )
+    )
+    keys = {r.id: r.key for r in runs}
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    for i, run in enumerate(runs):
+        result = load_result(session=session, run_id=run.id)
+        if result is not None and result.columns:
+            path = run_file(out, run.key)
+            write_run_parquet(result, path)
+            summary = RunSummary(
+                id=run.key,
+                fault=run.fault,
+                phase=run.phase,
+                seed=run.seed,
+                repetition=run.repetition,
+                baseline_id=keys.get(run.baseline_run_id) if run.baseline_run_id is not None else None,
+                outcome=Outcome(run.outcome) if run.outcome else Outcome.error,
+                metrics=Metrics.model_validate(run.metrics or {}),
+                events=result.events,
+                wall_time_s=run.wall_time_s or 0.0,
+                timeseries=relative(out, path),
+            )
+            rows.append(summary.model_dump(mode="json"))
+            session.expire(run)  # drop what was loaded: one run's series in memory at a time
+        if progress is not None:
+            progress(run.key, (i + 1) / len(runs))
+    write_summary(out, {"campaign": spec, "runs": rows, "platform_campaign_id": campaign_id})
+    return out

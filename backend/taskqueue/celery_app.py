@@ -21,6 +21,8 @@ from backend.workers import service as worker_service
 
 log = logging.getLogger("uavsim.worker")
 TASK_NAME = "uavsim.run_flight"
+TRAIN_TASK_NAME = "uavsim.train_diagnoser"
+EVALUATE_TASK_NAME = "uavsim.evaluate_diagnoser"
 
 
 def make_celery() -> Celery:

@@ -1,8 +1,8 @@
-"""Sending run tasks to the queue. Replaceable in tests (`set_dispatcher`)."""
+"""Sending run and diagnoser tasks to the queue. Replaceable in tests (`set_dispatcher`)."""
 
 import contextlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 from celery import Celery
@@ -20,7 +20,17 @@ class RunMessage:
     queue: str
 
 
-Dispatcher = Callable[[RunMessage], None]
+@dataclass(frozen=True)
+class JobMessage:
+    """What goes on the queue for a job that is not a run (a diagnoser's training or evaluation)."""
+
+    task: str
+    task_id: str
+    queue: str
+    kwargs: dict[str, int] = field(default_factory=dict)
+
+
+Dispatcher = Callable[[RunMessage | JobMessage], None]
 Revoker = Callable[[list[str]], None]
 
 
@@ -34,7 +44,10 @@ def _current_sender() -> Celery:
     return _sender(get_settings().broker_url)
 
 
-def _celery_dispatch(msg: RunMessage) -> None:
+def _celery_dispatch(msg: RunMessage | JobMessage) -> None:
+    if isinstance(msg, JobMessage):
+        _current_sender().send_task(msg.task, kwargs=msg.kwargs, task_id=msg.task_id, queue=msg.queue)
+        return
     _current_sender().send_task(TASK_NAME, kwargs={"run_id": msg.run_id}, task_id=msg.task_id, queue=msg.queue)
 
 
@@ -57,8 +70,8 @@ def set_dispatcher(dispatch: Dispatcher | None, revoke: Revoker | None = None) -
     _revoke = revoke or (_celery_revoke if dispatch is None else (lambda ids: None))
 
 
-def dispatch(msg: RunMessage) -> None:
-    """Send one run task."""
+def dispatch(msg: RunMessage | JobMessage) -> None:
+    """Send one task."""
     _dispatch(msg)
 
 
