@@ -9,6 +9,7 @@ cannot see yet. A sweep that reconciles the queue with the database belongs here
 """
 
 import logging
+import uuid
 from dataclasses import dataclass
 from typing import Literal
 
@@ -19,10 +20,14 @@ from backend.campaigns import service as campaign_service
 from backend.campaigns.models import FINAL_CAMPAIGN, Campaign, CampaignStatus
 from backend.core.config import get_settings
 from backend.core.db import after_commit, utcnow
-from backend.core.errors import BadRequest
+from backend.core.errors import BadRequest, Conflict, NotFound
+from backend.diagnosers import service as diagnoser_service
+from backend.diagnosers.models import DiagnoserRow
+from backend.diagnosers.schemas import MAX_TRAINING_RUNS
 from backend.runs import service as run_service
 from backend.runs.models import FINAL_RUN, Run, RunStatus
 from backend.taskqueue import dispatch
+from backend.taskqueue.celery_app import EVALUATE_TASK_NAME, TRAIN_TASK_NAME
 from backend.workers import service as worker_service
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.engine.result import RunResult
@@ -33,6 +38,7 @@ from sim_worker.specs.results import EventKind
 from sim_worker.specs.run import RunSpec
 
 log = logging.getLogger("uavsim.flows")
+DIAGNOSER_QUEUE = "sitl"  # diagnoser jobs run on the software workers (a bench worker keeps to its bench)
 
 # ------------------------------------------------------------------------------------------------ campaigns
 
@@ -257,3 +263,57 @@ def reap(*, session: Session) -> list[int]:
             log.warning("run %s: %s; marking failed", run.id, reason)
             fail_run(session=session, run=run, reason=reason)
     return acted
+
+
+# ------------------------------------------------------------------------------------------------ diagnosers
+
+
+def _job_campaign(*, session: Session, campaign_id: int, field: str, need_baseline: bool) -> tuple[int, int]:
+    """A finished campaign with completed fault runs (and baselines, if asked), else a 4xx naming `field`;
+    its completed (baselines, fault runs)."""
+    campaign = session.get(Campaign, campaign_id)
+    if campaign is None:
+        raise NotFound("campaign", campaign_id, field=field)
+    if campaign.status not in FINAL_CAMPAIGN:
+        raise Conflict(f"campaign {campaign_id} is {campaign.status}: it has not finished", field=field)
+    baselines, faults = run_service.completed_counts(session=session, campaign_id=campaign_id)
+    if faults == 0:
+        raise BadRequest(field, f"campaign {campaign_id} has no completed fault runs")
+    if need_baseline and baselines == 0:
+        raise BadRequest(field, f"campaign {campaign_id} has no completed baselines")
+    return baselines, faults
+
+
+def train_diagnoser(*, session: Session, name: str, campaign_ids: list[int], user: User | None) -> DiagnoserRow:
+    """Check the campaigns, create the diagnoser and queue its training (sent once committed)."""
+    total = 0
+    baselines = 0
+    for i, cid in enumerate(campaign_ids):
+        b, f = _job_campaign(session=session, campaign_id=cid, field=f"campaign_ids[{i}]", need_baseline=False)
+        baselines += b
+        total += b + f
+    if baselines == 0:
+        raise BadRequest("campaign_ids", "no completed baseline to calibrate on in these campaigns")
+    if total > MAX_TRAINING_RUNS:
+        raise BadRequest("campaign_ids", f"{total} completed runs: a training takes at most {MAX_TRAINING_RUNS}")
+    row = diagnoser_service.create_diagnoser(session=session, name=name, campaign_ids=campaign_ids, user=user)
+    row.task_id = uuid.uuid4().hex
+    msg = dispatch.JobMessage(
+        task=TRAIN_TASK_NAME, task_id=row.task_id, queue=DIAGNOSER_QUEUE, kwargs={"diagnoser_id": row.id}
+    )
+    after_commit(session, lambda: dispatch.dispatch(msg))
+    return row
+
+
+def evaluate_diagnoser(*, session: Session, row: DiagnoserRow, campaign_id: int) -> DiagnoserRow:
+    """Check the campaign and queue the diagnoser's evaluation on it (sent once committed)."""
+    _, faults = _job_campaign(session=session, campaign_id=campaign_id, field="campaign_id", need_baseline=True)
+    if faults > MAX_TRAINING_RUNS:
+        raise BadRequest("campaign_id", f"{faults} fault runs: an evaluation takes at most {MAX_TRAINING_RUNS}")
+    task_id = uuid.uuid4().hex
+    diagnoser_service.start_evaluation(session=session, row=row, campaign_id=campaign_id, task_id=task_id)
+    msg = dispatch.JobMessage(
+        task=EVALUATE_TASK_NAME, task_id=task_id, queue=DIAGNOSER_QUEUE, kwargs={"diagnoser_id": row.id}
+    )
+    after_commit(session, lambda: dispatch.dispatch(msg))
+    return row

@@ -7,6 +7,7 @@ from backend.auth.views import router as auth_router
 from backend.auth.views import users_router
 from backend.campaigns.views import router as campaigns_router
 from backend.catalog.views import router as catalog_router
+from backend.diagnosers.views import router as diagnosers_router
 from backend.live.views import router as live_router
 from backend.runs.views import router as runs_router
 from backend.viewer.views import router as viewer_router
@@ -19,6 +20,7 @@ for r in (
     catalog_router,
     campaigns_router,
     runs_router,
+    diagnosers_router,
     workers_router,
     live_router,
     viewer_router,

@@ -12,12 +12,15 @@ from fastapi import HTTPException
 from backend.core.config import Settings, get_settings
 
 API = "/api/v1"
+MAX_DIAGNOSER_FILE_BYTES = 64 << 20  # an uploaded diagnoser (the shipped one, 300 trees, is 1.3 MB)
 
 
 def body_limit(path: str, method: str, settings: Settings) -> int:
     """The largest body (bytes) a request to `path` may carry."""
     if method == "POST" and path in (f"{API}/campaigns", f"{API}/campaigns/validate"):
         return settings.MAX_SPEC_BODY_BYTES  # a campaign spec
+    if method == "POST" and path == f"{API}/diagnosers/upload":
+        return MAX_DIAGNOSER_FILE_BYTES
     if path.startswith(f"{API}/ingest/"):
         return settings.MAX_INGEST_BODY_BYTES  # a worker's batch of live messages
     return settings.MAX_BODY_BYTES

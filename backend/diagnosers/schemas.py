@@ -10,6 +10,8 @@ from backend.diagnosers.models import DiagnoserStatus, EvaluationStatus
 MAX_ID = 2**31 - 1
 # How many campaigns one training may draw on; with UAVSIM_MAX_CAMPAIGN_RUNS per campaign this bounds a job.
 MAX_TRAINING_CAMPAIGNS = 20
+# Completed runs one training (or fault runs one evaluation) may read: about an hour of a worker's time.
+MAX_TRAINING_RUNS = 2000
 CampaignId = Annotated[int, Field(ge=1, le=MAX_ID)]
 
 

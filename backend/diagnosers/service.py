@@ -43,9 +43,7 @@ def get_diagnoser(*, session: Session, diagnoser_id: int) -> DiagnoserRow:
 def list_diagnosers(*, session: Session, offset: int, limit: int) -> tuple[list[DiagnoserRow], int]:
     """Rows newest first, and how many there are."""
     total = int(session.scalar(select(func.count()).select_from(DiagnoserRow)) or 0)
-    rows = session.scalars(
-        select(DiagnoserRow).order_by(DiagnoserRow.id.desc()).offset(offset).limit(limit)
-    ).all()
+    rows = session.scalars(select(DiagnoserRow).order_by(DiagnoserRow.id.desc()).offset(offset).limit(limit)).all()
     return list(rows), total
 
 
@@ -223,9 +221,7 @@ def set_progress(*, session: Session, diagnoser_id: int, task_id: str, progress:
     return True
 
 
-def finish_training(
-    *, session: Session, diagnoser_id: int, task_id: str, data: bytes, training: dict[str, Any]
-) -> str:
+def finish_training(*, session: Session, diagnoser_id: int, task_id: str, data: bytes, training: dict[str, Any]) -> str:
     """Store a trained diagnoser's file (checked loadable first) and what it was made from."""
     row = session.get(DiagnoserRow, diagnoser_id)
     if row is None:
@@ -342,3 +338,15 @@ def jsonable(value: Any) -> Any:
     if hasattr(value, "item"):  # a numpy scalar
         return jsonable(value.item())
     return str(value)
+
+
+def add_file(*, session: Session, name: str, data: bytes, user: User | None) -> DiagnoserRow:
+    """A ready diagnoser from a file made elsewhere, checked first (422 `file` when it is not one)."""
+    diagnoser = check_file(data=data, source="file")
+    row = create_diagnoser(session=session, name=name, campaign_ids=[], user=user)
+    row.data, row.size_bytes, row.sha256 = data, len(data), hashlib.sha256(data).hexdigest()
+    row.version, row.features = FORMAT, list(FEATURE_NAMES)
+    row.metrics = {"training": jsonable(diagnoser.meta)}
+    row.status, row.progress, row.stage = DiagnoserStatus.ready.value, 1.0, "uploaded"
+    row.finished_at = utcnow()
+    return row

@@ -268,3 +268,14 @@ def run_report(*, session: Session, run: Run) -> RunReport:
         ],
     }
     return RunReport.model_validate(report)
+
+
+def completed_counts(*, session: Session, campaign_id: int) -> tuple[int, int]:
+    """How many of a campaign's runs completed: (baselines, fault runs)."""
+    rows = session.execute(
+        select(Run.is_baseline, func.count())
+        .where(Run.campaign_id == campaign_id, Run.status == RunStatus.completed.value)
+        .group_by(Run.is_baseline)
+    ).all()
+    counts = {bool(b): int(n) for b, n in rows}
+    return counts.get(True, 0), counts.get(False, 0)

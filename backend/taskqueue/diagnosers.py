@@ -34,6 +34,10 @@ def _export(campaign_ids: list[int], root: Path, report: Callable[[str, float], 
     """One CLI campaign folder per campaign, reporting the share of runs written."""
     folders = []
     for i, cid in enumerate(campaign_ids):
+
+        def part(key: str, f: float, i: int = i) -> None:
+            report(f"exporting {key}", (i + f) / len(campaign_ids))
+
         with session_scope() as s:
             campaign = s.get(Campaign, cid)
             if campaign is None:
@@ -44,7 +48,7 @@ def _export(campaign_ids: list[int], root: Path, report: Callable[[str, float], 
                     campaign_id=cid,
                     spec=dict(campaign.spec),
                     out=root / f"campaign-{cid}",
-                    progress=lambda key, f, i=i: report(f"exporting {key}", (i + f) / len(campaign_ids)),
+                    progress=part,
                 )
             )
     return folders
@@ -97,9 +101,7 @@ def execute_training(*, diagnoser_id: int, task_id: str) -> str:
     except Exception as exc:  # the training failed: say why in the row, the worker carries on
         log.exception("training diagnoser %s failed", diagnoser_id)
         with session_scope() as s:
-            return service.fail_training(
-                session=s, diagnoser_id=diagnoser_id, task_id=task_id, error=error_text(exc)
-            )
+            return service.fail_training(session=s, diagnoser_id=diagnoser_id, task_id=task_id, error=error_text(exc))
 
 
 def execute_evaluation(*, diagnoser_id: int, task_id: str) -> str:

@@ -19,10 +19,12 @@ from sqlalchemy import select
 from backend import flows
 from backend.core.config import Settings, get_settings
 from backend.core.db import session_scope
+from backend.diagnosers import service as diagnoser_service
 from backend.live.publisher import LivePublisher
 from backend.runs import service as run_service
 from backend.runs.models import Run, RunStatus
 from backend.taskqueue import bench as bench_host
+from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import run_flight
 from sim_worker.pipeline import BaselineSource, Fly, RunRecord, run_pipeline
@@ -71,6 +73,12 @@ def _baseline(baseline_run_id: int | None) -> BaselineSource | None:
     return load
 
 
+def _current_diagnoser() -> Diagnoser:
+    """The default diagnoser at the time the run is analysed (docs/diagnosis.md §7)."""
+    with session_scope() as s:
+        return diagnoser_service.current_diagnoser(session=s)
+
+
 def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
     """Fly run `run_id` for task `task_id`; idempotent against duplicates and stale deliveries."""
     with session_scope() as s:
@@ -103,6 +111,7 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
             fly=_fly(settings, run_id, publisher, tlog_path),
             baseline=_baseline(claim.baseline_run_id),
             store=store,
+            diagnoser=_current_diagnoser,
         )
     if record.traceback:
         log.error("run %s failed: %s\n%s", run_id, record.error, record.traceback)
