@@ -49,6 +49,14 @@ RULES: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/runs/{run_id}/report"): "viewer",
     ("GET", "/api/v1/runs/{run_id}/export"): "viewer",
     ("GET", "/api/v1/workers"): "viewer",
+    ("GET", "/api/v1/diagnosers"): "viewer",
+    ("POST", "/api/v1/diagnosers"): "operator",
+    ("POST", "/api/v1/diagnosers/upload"): "operator",
+    ("GET", "/api/v1/diagnosers/{diagnoser_id}"): "viewer",
+    ("GET", "/api/v1/diagnosers/{diagnoser_id}/file"): "viewer",
+    ("POST", "/api/v1/diagnosers/{diagnoser_id}/evaluate"): "operator",
+    ("POST", "/api/v1/diagnosers/{diagnoser_id}/default"): "operator",
+    ("DELETE", "/api/v1/diagnosers/{diagnoser_id}"): "operator",
     ("POST", "/api/v1/ingest/runs/{run_id}/live"): "worker",
     ("GET", "/api/v1/viewer"): "viewer",
     ("POST", "/api/v1/viewer/runs/{run_id}"): "viewer",
@@ -67,6 +75,8 @@ BODIES: dict[tuple[str, str], Any] = {
     ("POST", "/api/v1/users"): {"username": "matrix-user", "password": "password-123"},
     ("PATCH", "/api/v1/users/{user_id}"): {"full_name": "x"},
     ("POST", "/api/v1/ingest/runs/{run_id}/live"): [],
+    ("POST", "/api/v1/diagnosers"): {"name": "matrix", "campaign_ids": [999999]},
+    ("POST", "/api/v1/diagnosers/{diagnoser_id}/evaluate"): {"campaign_id": 999999},
 }
 
 
