@@ -109,9 +109,7 @@ def test_the_built_in_entry_and_uploads(client: Any, operator: dict[str, str], v
     # files that are not diagnosers: each refused with the core's reason, nothing stored
     before = page["total"]
     for bad, why in ((b"not a zip at all", "not a zip archive"), (b"PK\x05\x06" + b"\0" * 18, "not a skops")):
-        r = client.post(
-            "/api/v1/diagnosers/upload", params={"name": "bad"}, content=bad, headers=operator
-        )
+        r = client.post("/api/v1/diagnosers/upload", params={"name": "bad"}, content=bad, headers=operator)
         assert r.status_code == 422 and r.json()["field"] == "file" and why in r.json()["message"], r.text
     assert client.get("/api/v1/diagnosers", headers=viewer).json()["total"] == before
 
