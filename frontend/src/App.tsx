@@ -7,6 +7,7 @@ import CampaignDetail from "./pages/CampaignDetail";
 import CampaignReport from "./pages/CampaignReport";
 import Campaigns from "./pages/Campaigns";
 import Dashboard from "./pages/Dashboard";
+import Diagnosers from "./pages/Diagnosers";
 import LiveRun from "./pages/LiveRun";
 import Login from "./pages/Login";
 import RunAnalysis from "./pages/RunAnalysis";
@@ -33,6 +34,7 @@ function Shell() {
         </NavLink>
         <NavLink to="/campaigns">Campaigns</NavLink>
         <NavLink to="/runs">Runs</NavLink>
+        <NavLink to="/diagnosers">Diagnosers</NavLink>
         <span className="spacer" />
         <span className="who" data-testid="who">
           {user.username} · <em>{user.role}</em>
@@ -51,6 +53,7 @@ function Shell() {
           <Route path="/runs" element={<Runs />} />
           <Route path="/runs/:id" element={<RunAnalysis />} />
           <Route path="/runs/:id/live" element={<LiveRun />} />
+          <Route path="/diagnosers" element={<Diagnosers />} />
           <Route path="*" element={<Navigate to="/" replace />} />
         </Routes>
       </main>

@@ -318,6 +318,134 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/diagnosers": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Diagnosers
+         * @description The built-in diagnoser first, then the trained ones, newest first.
+         */
+        get: operations["list_diagnosers_api_v1_diagnosers_get"];
+        put?: never;
+        /**
+         * Train Diagnoser
+         * @description Train a diagnoser from finished campaigns (a worker's job: poll `progress` and `status`).
+         */
+        post: operations["train_diagnoser_api_v1_diagnosers_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/diagnosers/upload": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Upload Diagnoser
+         * @description Add a diagnoser file trained elsewhere (`uavsim diagnose train`); a file that is not one is 422 `file`.
+         */
+        post: operations["upload_diagnoser_api_v1_diagnosers_upload_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/diagnosers/{diagnoser_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Diagnoser
+         * @description A diagnoser with its training account and evaluations.
+         */
+        get: operations["get_diagnoser_api_v1_diagnosers__diagnoser_id__get"];
+        put?: never;
+        post?: never;
+        /**
+         * Delete Diagnoser
+         * @description Delete a trained diagnoser that is not the default (the built-in one stays: 409).
+         */
+        delete: operations["delete_diagnoser_api_v1_diagnosers__diagnoser_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/diagnosers/{diagnoser_id}/default": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Make Default
+         * @description Analyse new runs with this diagnoser (0: back to the built-in one).
+         */
+        post: operations["make_default_api_v1_diagnosers__diagnoser_id__default_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/diagnosers/{diagnoser_id}/evaluate": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Evaluate Diagnoser
+         * @description Score the diagnoser on a finished campaign (a worker's job: poll `evaluation`).
+         */
+        post: operations["evaluate_diagnoser_api_v1_diagnosers__diagnoser_id__evaluate_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/diagnosers/{diagnoser_id}/file": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Download Diagnoser
+         * @description The skops file (`uavsim diagnose run --model FILE` reads it).
+         */
+        get: operations["download_diagnoser_api_v1_diagnosers__diagnoser_id__file_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/faults": {
         parameters: {
             query?: never;
@@ -1147,11 +1275,130 @@ export interface components {
             n: number;
         };
         /**
+         * DiagnoserList
+         * @description Every diagnoser: the built-in first, then the trained ones, newest first.
+         */
+        DiagnoserList: {
+            /** Items */
+            items: components["schemas"]["DiagnoserOut"][];
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+            /** Total */
+            total: number;
+        };
+        /**
+         * DiagnoserOut
+         * @description A diagnoser: id 0 is the built-in one shipped with the package (read-only, no database row).
+         */
+        DiagnoserOut: {
+            /** Builtin */
+            builtin: boolean;
+            /**
+             * Campaign Ids
+             * @description the platform campaigns it was trained on (none: built-in)
+             */
+            campaign_ids: number[];
+            /** Created At */
+            created_at: string | null;
+            /** Created By Id */
+            created_by_id: number | null;
+            /** Error */
+            error: string | null;
+            evaluation: components["schemas"]["EvaluationState"] | null;
+            /**
+             * Evaluations
+             * @description campaign id -> accuracies, delays, false alarms, confusion (docs/diagnosis.md §5)
+             */
+            evaluations: {
+                [key: string]: {
+                    [key: string]: unknown;
+                };
+            };
+            /**
+             * Features
+             * @description the segment features the classifier reads, in order
+             */
+            features: string[];
+            /** Finished At */
+            finished_at: string | null;
+            /** Id */
+            id: number;
+            /**
+             * Is Default
+             * @description the one new runs are analysed with
+             */
+            is_default: boolean;
+            /** Name */
+            name: string;
+            /**
+             * Progress
+             * @description of the training, 0..1
+             */
+            progress: number;
+            /** Sha256 */
+            sha256: string | null;
+            /** Size Bytes */
+            size_bytes: number | null;
+            /**
+             * Stage
+             * @description what the training is doing now
+             */
+            stage: string;
+            status: components["schemas"]["DiagnoserStatus"];
+            /**
+             * Training
+             * @description the core's account of the training: counts per mode, hours
+             */
+            training: {
+                [key: string]: unknown;
+            };
+            /**
+             * Version
+             * @description the diagnoser file format
+             */
+            version: string | null;
+        };
+        /**
+         * DiagnoserStatus
+         * @description Life cycle of a diagnoser: queued for training, training, ready to use, or failed.
+         * @enum {string}
+         */
+        DiagnoserStatus: "pending" | "training" | "ready" | "failed";
+        /**
          * EndReason
          * @description Why a flight ended.
          * @enum {string}
          */
         EndReason: "impact" | "timeout" | "cancelled" | "link_lost";
+        /**
+         * EvaluateBody
+         * @description The campaign to evaluate a diagnoser on.
+         */
+        EvaluateBody: {
+            /** Campaign Id */
+            campaign_id: number;
+        };
+        /**
+         * EvaluationState
+         * @description The diagnoser's latest evaluation job.
+         */
+        EvaluationState: {
+            /** Campaign Id */
+            campaign_id: number;
+            /** Error */
+            error: string | null;
+            /** Progress */
+            progress: number;
+            status: components["schemas"]["EvaluationStatus"];
+        };
+        /**
+         * EvaluationStatus
+         * @description Life cycle of a diagnoser's latest evaluation.
+         * @enum {string}
+         */
+        EvaluationStatus: "pending" | "running" | "done" | "failed";
         /**
          * EventKind
          * @description What an event records. The first group comes from the flight, the last from the platform.
@@ -2164,6 +2411,19 @@ export interface components {
             token_type: string;
         };
         /**
+         * TrainBody
+         * @description What to train a diagnoser from.
+         */
+        TrainBody: {
+            /**
+             * Campaign Ids
+             * @description finished campaigns with fault runs
+             */
+            campaign_ids: number[];
+            /** Name */
+            name: string;
+        };
+        /**
          * UniformRange
          * @description A value drawn uniformly in [min, max] from the run's seed (times: within 0..MAX_DURATION_S).
          */
@@ -2905,6 +3165,268 @@ export interface operations {
             };
         };
     };
+    list_diagnosers_api_v1_diagnosers_get: {
+        parameters: {
+            query?: {
+                offset?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiagnoserList"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    train_diagnoser_api_v1_diagnosers_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["TrainBody"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiagnoserOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    upload_diagnoser_api_v1_diagnosers_upload_post: {
+        parameters: {
+            query: {
+                name: string;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/octet-stream": string;
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiagnoserOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_diagnoser_api_v1_diagnosers__diagnoser_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description 0: the built-in diagnoser */
+                diagnoser_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiagnoserOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    delete_diagnoser_api_v1_diagnosers__diagnoser_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description 0: the built-in diagnoser */
+                diagnoser_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    make_default_api_v1_diagnosers__diagnoser_id__default_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description 0: the built-in diagnoser */
+                diagnoser_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiagnoserOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    evaluate_diagnoser_api_v1_diagnosers__diagnoser_id__evaluate_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description 0: the built-in diagnoser */
+                diagnoser_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["EvaluateBody"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiagnoserOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    download_diagnoser_api_v1_diagnosers__diagnoser_id__file_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description 0: the built-in diagnoser */
+                diagnoser_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the diagnoser's skops file */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/octet-stream": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     list_faults_api_v1_faults_get: {
         parameters: {
             query?: never;
@@ -3499,7 +4021,9 @@ type ReadonlyArray<T> = [
 export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
+export const diagnoserStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["DiagnoserStatus"]> = ["pending", "training", "ready", "failed"];
 export const endReasonValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EndReason"]> = ["impact", "timeout", "cancelled", "link_lost"];
+export const evaluationStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EvaluationStatus"]> = ["pending", "running", "done", "failed"];
 export const eventKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EventKind"]> = ["phase", "fault_onset", "fault_end", "mode", "detection", "link", "fc_text", "fc_mode", "fc_arming", "fc_ekf", "fc_mission", "fc_param", "fc_launch", "diagnosis", "end", "retry", "cancel", "error"];
 export const executionSpecPacingValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExecutionSpec"]["pacing"]> = ["fast", "realtime"];
 export const exportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExportFormat"]> = ["csv", "parquet", "hdf5", "mat"];
