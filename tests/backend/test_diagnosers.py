@@ -5,12 +5,14 @@ import hashlib
 import time
 from typing import Any
 
-from support.services import SMALL_SPEC
+from support.services import ADMIN_PASSWORD, SMALL_SPEC, login
 from support.stack import Stack
 
 from backend.campaigns.models import Campaign
 from backend.core.db import session_scope
 from backend.diagnosers import service
+from backend.diagnosers.models import DiagnoserRow
+from backend.taskqueue.diagnosers import execute_evaluation, execute_training
 from backend.taskqueue.dispatch import JobMessage
 from sim_worker.diagnosis.features import FEATURE_NAMES
 from sim_worker.diagnosis.model import Diagnoser
@@ -92,6 +94,28 @@ def test_train_evaluate_and_make_default_through_a_worker(stack: Stack) -> None:
         assert service.current_diagnoser(session=s) is default_diagnoser()
     assert stack.http.delete(f"/api/v1/diagnosers/{d['id']}").status_code == 204
     assert stack.http.get(f"/api/v1/diagnosers/{d['id']}").status_code == 404
+    # a task whose diagnoser was deleted meanwhile stops without a trace
+    assert execute_training(diagnoser_id=d["id"], task_id="late") == "missing"
+    assert execute_evaluation(diagnoser_id=d["id"], task_id="late") == "missing"
+
+
+def test_a_failing_training_says_why_and_stale_tasks_do_nothing(client: Any) -> None:
+    """The job as a worker runs it: its campaign gone by the time it starts, it fails with the reason; a task
+    the row no longer names (superseded) leaves the row alone."""
+    with session_scope() as s:
+        row = service.create_diagnoser(session=s, name="orphan", campaign_ids=[999999], user=None)
+        row.task_id = "the-task"
+        did = row.id
+    assert execute_training(diagnoser_id=did, task_id="another-task") == "stale"
+    with session_scope() as s:
+        assert s.get(DiagnoserRow, did).status == "pending"  # type: ignore[union-attr]
+    assert execute_training(diagnoser_id=did, task_id="the-task") == "failed"
+    d = client.get(f"/api/v1/diagnosers/{did}", headers=login(client, "admin", ADMIN_PASSWORD)).json()
+    assert d["status"] == "failed" and "campaign 999999 was deleted" in d["error"], d
+    assert execute_training(diagnoser_id=did, task_id="the-task") == "done"  # redelivered after the end
+    assert execute_evaluation(diagnoser_id=did, task_id="the-task") == "stale"
+    with session_scope() as s:
+        service.delete_diagnoser(session=s, row=s.get(DiagnoserRow, did))  # type: ignore[arg-type]
 
 
 def test_the_built_in_entry_and_uploads(client: Any, operator: dict[str, str], viewer: dict[str, str]) -> None:
