@@ -90,11 +90,15 @@ def execute_training(*, diagnoser_id: int, task_id: str) -> str:
             diagnoser = train(
                 folders, name=name, progress=lambda st, f: report(st, EXPORT_SHARE + (0.95 - EXPORT_SHARE) * f)
             )
-        meta = {**diagnoser.meta, "campaigns": campaign_ids, "uavsim_version": __version__}
-        data = Diagnoser(calibration=diagnoser.calibration, classifier=diagnoser.classifier, name=name, meta=meta)
+        # the platform's campaign ids, not the temporary folders' names
+        diagnoser.meta.update(campaigns=campaign_ids, uavsim_version=__version__)
         with session_scope() as s:
             return service.finish_training(
-                session=s, diagnoser_id=diagnoser_id, task_id=task_id, data=data.to_bytes(), training=meta
+                session=s,
+                diagnoser_id=diagnoser_id,
+                task_id=task_id,
+                data=diagnoser.to_bytes(),
+                training=diagnoser.meta,
             )
     except JobGone:
         return "gone"
