@@ -150,6 +150,16 @@ def test_the_built_in_entry_and_uploads(client: Any, operator: dict[str, str], v
     with session_scope() as s:
         assert service.current_diagnoser(session=s) is judged_with  # loaded once per file
     assert client.post("/api/v1/diagnosers/0/default", headers=operator).status_code == 200
+
+    # an evaluation needs a finished campaign with completed fault runs; nothing is queued otherwise
+    draft = client.post("/api/v1/campaigns", json=SMALL_SPEC, headers=operator).json()
+    r = client.post(f"/api/v1/diagnosers/{up['id']}/evaluate", json={"campaign_id": draft["id"]}, headers=operator)
+    assert r.status_code == 409 and r.json()["field"] == "campaign_id", r.text
+    with session_scope() as s:
+        s.get(Campaign, draft["id"]).status = "cancelled"  # type: ignore[union-attr]
+    r = client.post(f"/api/v1/diagnosers/{up['id']}/evaluate", json={"campaign_id": draft["id"]}, headers=operator)
+    assert r.status_code == 422 and r.json()["field"] == "campaign_id", r.text
+    assert client.get(f"/api/v1/diagnosers/{up['id']}", headers=viewer).json()["evaluation"] is None
     assert client.delete(f"/api/v1/diagnosers/{up['id']}", headers=operator).status_code == 204
 
 
