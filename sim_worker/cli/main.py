@@ -83,6 +83,9 @@ from sim_worker.cli.diagnose import diagnose_app  # noqa: E402  (damage analysis
 
 app.add_typer(diagnose_app, name="diagnose")
 from sim_worker.cli.dataset import dataset_app  # noqa: E402  (labelled data sets, docs/datasets.md)
+from sim_worker.cli.report import report_cmd  # noqa: E402  (campaign reports, docs/reports.md)
+
+campaign_app.command("report")(report_cmd)
 
 app.add_typer(dataset_app, name="dataset")
 
