@@ -90,3 +90,25 @@ def test_bad_report_input_is_one_error_line(campaign: Path, tmp_path: Path) -> N
     assert proc.returncode == 2 and "--out" in one_error_line(proc)
     proc = uavsim("campaign", "report", str(tmp_path), "--out", str(tmp_path / "r.pdf"))
     assert proc.returncode == 2 and "summary.json" in one_error_line(proc)
+
+
+def test_a_run_damage_report_holds_its_judgement_damage_figures_and_how_to_reproduce(
+    campaign: Path, tmp_path: Path
+) -> None:
+    rows = json.loads((campaign / "summary.json").read_text())["runs"]
+    row = next(r for r in rows if r["fault"] and r["fault"]["id"] == "gps.spoofing" and r["phase"] == "level")
+    html_path, pdf_path = tmp_path / "run.html", tmp_path / "run.pdf"
+    proc = uavsim("campaign", "report", str(campaign), "--run", row["id"], "--out", str(html_path))
+    assert proc.returncode == 0, proc.stderr
+    text = html_path.read_text()
+    for heading in ("Mission and fault", "Judgement and evidence", "Damage effect", "Event timeline", "Reproduce"):
+        assert f"<h2>{heading}</h2>" in text
+    assert text.count("data:image/png;base64,") == 5  # altitude/airspeed, attitude, rates, surfaces, track
+    assert row["diagnosis"]["summary"].split(":")[0] in text and str(row["seed"]) in text
+    assert "fault_onset" in text and "peak_load_factor_g" in text
+    proc = uavsim("campaign", "report", str(campaign), "--run", row["id"], "--out", str(pdf_path))
+    assert proc.returncode == 0, proc.stderr
+    pdf = pdf_path.read_bytes()
+    assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") >= 6
+    proc = uavsim("campaign", "report", str(campaign), "--run", "no-such-run", "--out", str(pdf_path))
+    assert proc.returncode == 2 and "--run" in one_error_line(proc)

@@ -20,6 +20,9 @@ def report_cmd(
     campaign: Annotated[Path, typer.Argument(help="a campaign output folder (summary.json + runs/)")],
     out: Annotated[Path, typer.Option("--out", "-o", help="the report file: .html or .pdf")],
     csv_dir: Annotated[Path | None, typer.Option("--csv", help="also write the tables as CSV into this folder")] = None,
+    run_id: Annotated[
+        str | None, typer.Option("--run", help="the damage report of this one run instead (its id in summary.json)")
+    ] = None,
 ) -> None:
     """Fault x phase matrix with 95 % intervals over repetitions, metric distributions, sensitivity curves,
     the diagnosis's confusion matrix and a summary per fault."""
@@ -37,6 +40,10 @@ def report_cmd(
     except (ValueError, KeyError, TypeError) as exc:
         raise _bad(f"{path}: not a campaign summary ({type(exc).__name__}: {exc})") from exc
     t0 = time.perf_counter()
+    if run_id is not None:
+        _run_report(campaign, rows, run_id, out)
+        print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
+        return
     st = campaign_statistics(rows)
     scores = diagnosis_scores(rows)
     spec = summary.get("campaign", {})
@@ -54,3 +61,26 @@ def report_cmd(
     if csv_dir is not None:
         write_csv(st, csv_dir)
     print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
+
+
+def _run_report(campaign: Path, rows: list[dict], run_id: str, out: Path) -> None:  # type: ignore[type-arg]
+    from sim_worker.engine.parquet import read_run_parquet
+    from sim_worker.reports.run import render_run_html, render_run_pdf, state_figures
+
+    by_id = {r["id"]: r for r in rows}
+    row = by_id.get(run_id)
+    if row is None:
+        raise _bad(f"--run: {run_id!r} is not a run of {campaign}")
+    if not row.get("timeseries"):
+        raise _bad(f"--run: {run_id} has no time series ({row.get('error') or 'not flown'})")
+    run = read_run_parquet(campaign / row["timeseries"])
+    base_row = by_id.get(row.get("baseline_id") or "")
+    baseline = read_run_parquet(campaign / base_row["timeseries"]) if base_row and base_row.get("timeseries") else None
+    onset = next((e["t_s"] for e in row.get("events", []) if e["kind"] == "fault_onset"), None)
+    dx = row.get("diagnosis") or {}
+    detected = dx.get("detection_time_s") if dx.get("detected") else None
+    figures = state_figures(run, baseline, onset_s=onset, detected_s=detected)
+    if out.suffix.lower() == ".html":
+        out.write_text(render_run_html(row, run, figures))
+    else:
+        out.write_bytes(render_run_pdf(row, run, figures))

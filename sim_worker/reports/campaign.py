@@ -13,15 +13,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 from fpdf import FPDF
 
 from sim_worker.campaign.statistics import OUTCOMES, CampaignStatistics
+from sim_worker.reports.common import latin as _latin
+from sim_worker.reports.common import plt
+from sim_worker.reports.common import png as _png
 
-DPI = 110
 OUTCOME_COLOURS = {
     "nominal": "#2e7d32",
     "degraded": "#f9a825",
@@ -29,13 +27,6 @@ OUTCOME_COLOURS = {
     "lost_control": "#c62828",
     "error": "#6d4c41",
 }
-
-
-def _png(fig: Any) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def matrix_figure(st: CampaignStatistics) -> bytes:
@@ -219,11 +210,6 @@ def render_html(st: CampaignStatistics, *, title: str, meta: list[str], scores: 
                      f"{base64.b64encode(png).decode()}'>")
     parts.append("</body></html>")
     return "\n".join(parts)
-
-
-def _latin(text: str) -> str:
-    # fpdf2's core fonts are Latin-1: the few typographic characters we use are mapped, never dropped silently
-    return text.replace("–", "-").replace("×", "x").replace("—", "-").encode("latin-1", "replace").decode("latin-1")
 
 
 def render_pdf(st: CampaignStatistics, *, title: str, meta: list[str], scores: dict[str, Any] | None) -> bytes:
