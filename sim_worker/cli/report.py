@@ -6,7 +6,7 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -63,7 +63,7 @@ def report_cmd(
     print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
 
 
-def _run_report(campaign: Path, rows: list[dict], run_id: str, out: Path) -> None:  # type: ignore[type-arg]
+def _run_report(campaign: Path, rows: list[dict[str, Any]], run_id: str, out: Path) -> None:
     from sim_worker.engine.parquet import read_run_parquet
     from sim_worker.reports.run import render_run_html, render_run_pdf, state_figures
 
