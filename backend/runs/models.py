@@ -86,6 +86,8 @@ class Run(Base):
     worker_name: Mapped[str | None] = mapped_column(String(200), nullable=True)
     queued_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    # the lease of a running run: refreshed by the process flying it, so a dead one is told from a live one
+    alive_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     wall_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
     end_reason: Mapped[str | None] = mapped_column(String(50), nullable=True)
