@@ -10,6 +10,7 @@ cannot see yet. A sweep that reconciles the queue with the database belongs here
 
 import logging
 from dataclasses import dataclass
+from datetime import timedelta
 from typing import Literal
 
 from sqlalchemy.orm import Session
@@ -121,6 +122,17 @@ def refresh_status(*, session: Session, campaign_id: int) -> Campaign | None:
 # ------------------------------------------------------------------------------------------------ runs
 
 
+def _send_all(messages: list[dispatch.RunMessage]) -> None:
+    for i, msg in enumerate(messages):
+        try:
+            dispatch.dispatch(msg)
+        except dispatch.BROKER_ERRORS as exc:
+            # the runs are queued in the database, the source of truth: `reconcile` sends them once the
+            # broker is back; trying the others now would only wait out the same outage again
+            log.warning("broker unreachable (%s); %s run(s) left to reconciliation", exc, len(messages) - i)
+            return
+
+
 def enqueue_runs(*, session: Session, runs: list[Run], queue: str) -> int:
     """Mark runs queued with a fresh task id; they are sent once the transaction commits. How many were queued."""
     messages = []
@@ -129,12 +141,8 @@ def enqueue_runs(*, session: Session, runs: list[Run], queue: str) -> int:
         if task_id is not None:
             messages.append(dispatch.RunMessage(run_id=run.id, task_id=task_id, queue=queue))
 
-    def send() -> None:
-        for msg in messages:
-            dispatch.dispatch(msg)
-
     if messages:
-        after_commit(session, send)
+        after_commit(session, lambda: _send_all(messages))
     return len(messages)
 
 
@@ -160,7 +168,7 @@ def fail_run(*, session: Session, run: Run, reason: str) -> None:
     after_run(session=session, run=run)
 
 
-Verdict = Literal["go", "missing", "stale", "done", "failed"]
+Verdict = Literal["go", "missing", "stale", "done", "duplicate", "failed"]
 
 
 @dataclass(frozen=True)
@@ -173,7 +181,11 @@ class Claim:
 
 
 def claim_run(*, session: Session, run_id: int, task_id: str, worker_name: str) -> Claim:
-    """A worker takes run `run_id` for task `task_id`; duplicates, stale and redelivered tasks are sorted out."""
+    """A worker takes run `run_id` for task `task_id`; duplicates, stale and redelivered tasks are sorted out.
+
+    Idempotent: a message for a run already finished (`done`), re-sent under another task id (`stale`), or
+    claimed by a process whose lease is fresh (`duplicate`) is dropped; only a run left `running` by a dead
+    process is taken over (a new attempt, bounded by MAX_RUN_ATTEMPTS)."""
     run = session.get(Run, run_id)
     if run is None:
         return Claim("missing")
@@ -181,9 +193,13 @@ def claim_run(*, session: Session, run_id: int, task_id: str, worker_name: str) 
         return Claim("stale")  # superseded by a retry, or a message from another deployment
     if run.status in FINAL_RUN:
         return Claim("done")
-    if run.status == RunStatus.running.value:  # redelivered: the worker that had it died
+    if run.status == RunStatus.running.value:
+        settings = get_settings()
+        if run_service.lease_is_fresh(run=run, now=utcnow(), stale_after_s=settings.WORKER_STALE_AFTER_S):
+            return Claim("duplicate")  # a live process is flying it: this is a second copy of its message
+        # redelivered: the process that had it died
         reason = f"redelivered after worker {run.worker_name} was lost"
-        if run.attempt >= get_settings().MAX_RUN_ATTEMPTS:
+        if run.attempt >= settings.MAX_RUN_ATTEMPTS:
             fail_run(session=session, run=run, reason=f"{reason}; gave up after {run.attempt} attempts")
             return Claim("failed")
         run.attempt += 1
@@ -256,4 +272,50 @@ def reap(*, session: Session) -> list[int]:
         else:
             log.warning("run %s: %s; marking failed", run.id, reason)
             fail_run(session=session, run=run, reason=reason)
+    return acted
+
+
+def reconcile(*, session: Session) -> list[int]:
+    """Send again the queued runs whose message is lost, or fail them with the reason after MAX_RUN_RESENDS.
+
+    The database is the source of truth (docs/deploy.md "Outages"): a run queued for RESEND_AFTER_S that no
+    worker has claimed and whose task id is not waiting in the broker lost its message (never sent while the
+    broker was down, dropped by a broker restarted without persistence, or delivered to a worker that died
+    before claiming it). It gets a fresh task id, so a late copy of the old message is `stale`. Raises one
+    of `dispatch.BROKER_ERRORS` when the broker cannot be listed (nothing is changed then). Returns the ids
+    of the runs acted on.
+    """
+    settings = get_settings()
+    now = utcnow()
+    candidates = run_service.unclaimed_runs(
+        session=session, queued_before=now - timedelta(seconds=settings.RESEND_AFTER_S)
+    )
+    if not candidates:
+        return []
+    queues = {}
+    for run in candidates:
+        campaign = session.get(Campaign, run.campaign_id)
+        queues[run.id] = campaign.queue if campaign is not None else "sitl"
+    waiting = dispatch.waiting_task_ids(set(queues.values()))
+    lost = [r for r in candidates if r.task_id not in waiting]
+    resent = run_service.resend_counts(session=session, run_ids=[r.id for r in lost])
+    acted: list[int] = []
+    messages: list[dispatch.RunMessage] = []
+    for run in lost:
+        age_s = (now - run.queued_at).total_seconds() if run.queued_at else 0.0
+        reason = f"its message was lost: queued {age_s:.0f} s ago, not claimed, not waiting in {queues[run.id]}"
+        n = resent.get(run.id, 0)
+        if n >= settings.MAX_RUN_RESENDS:
+            log.warning("run %s: %s; marking failed after %s re-sends", run.id, reason, n)
+            fail_run(session=session, run=run, reason=f"{reason}; gave up after {n} re-sends")
+            acted.append(run.id)
+            continue
+        task_id = run_service.mark_resent(session=session, run=run, reason=reason)
+        if task_id is None:
+            continue  # claimed (or cancelled) meanwhile
+        log.warning("run %s: %s; sending it again", run.id, reason)
+        messages.append(dispatch.RunMessage(run_id=run.id, task_id=task_id, queue=queues[run.id]))
+        acted.append(run.id)
+    if messages:
+        after_commit(session, lambda: _send_all(messages))
     return acted

@@ -35,6 +35,14 @@ class Settings(BaseSettings):
     WORKER_STALE_AFTER_S: float = 30.0
     REAPER_INTERVAL_S: float = 5.0
     MAX_RUN_ATTEMPTS: int = 2
+    # Reconciliation (docs/deploy.md "Outages"): a queued run whose message is neither waiting in the broker
+    # nor claimed this long is sent again, at most MAX_RUN_RESENDS times, then failed with the reason.
+    RESEND_AFTER_S: float = 60.0
+    MAX_RUN_RESENDS: int = 5
+    # How long a worker waits for the database to come back (claiming, storing) before it hands the message
+    # back to the broker; and how long clients are told to wait (Retry-After) when the API cannot reach it.
+    DB_RETRY_S: float = 120.0
+    RETRY_AFTER_S: int = 5
     LIVE_FRAME_RATE_HZ: float = 25.0
     LIVE_RECENT_FRAMES: int = 250
     CORS_ORIGINS: str = ""

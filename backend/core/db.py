@@ -84,7 +84,9 @@ def make_engine(url: str) -> Engine:
         return engine
     if u.drivername == "postgresql":
         url = u.set(drivername="postgresql+psycopg").render_as_string(hide_password=False)
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+    # a database that is down answers within seconds, so a request or a sweep fails fast instead of hanging
+    connect_args = {"connect_timeout": 5} if u.get_backend_name() == "postgresql" else {}
+    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20, connect_args=connect_args)
 
 
 @lru_cache

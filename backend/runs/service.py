@@ -206,11 +206,67 @@ def mark_queued(*, session: Session, run: Run) -> str | None:
 
 
 def mark_running(*, run: Run, worker_name: str) -> None:
-    """A worker took the run."""
+    """A worker took the run (its lease starts now)."""
     run.status = RunStatus.running.value
     run.worker_name = worker_name
-    run.started_at = utcnow()
+    run.started_at = run.alive_at = utcnow()
     run.error = None
+
+
+def lease_is_fresh(*, run: Run, now: datetime, stale_after_s: float) -> bool:
+    """The process flying a running run refreshed its lease within `stale_after_s`."""
+    return run.alive_at is not None and (now - run.alive_at).total_seconds() < stale_after_s
+
+
+def refresh_lease(*, session: Session, run_id: int, task_id: str) -> bool:
+    """The process flying run `run_id` for `task_id` is still at it; False when the run is no longer its own."""
+    res = session.execute(
+        update(Run)
+        .where(Run.id == run_id, Run.task_id == task_id, Run.status == RunStatus.running.value)
+        .values(alive_at=utcnow())
+    )
+    return bool(getattr(res, "rowcount", 1))
+
+
+def unclaimed_runs(*, session: Session, queued_before: datetime) -> list[Run]:
+    """Runs queued before `queued_before` that no worker has claimed yet, in id order."""
+    return list(
+        session.scalars(
+            select(Run)
+            .where(Run.status == RunStatus.queued.value, Run.queued_at < queued_before)
+            .order_by(Run.id)
+        )
+    )
+
+
+RESENT = "resent"  # the name of the retry event of a run whose message was sent again
+
+
+def resend_counts(*, session: Session, run_ids: list[int]) -> dict[int, int]:
+    """How many times each run's message was sent again (its `resent` retry events)."""
+    if not run_ids:
+        return {}
+    rows = session.execute(
+        select(RunEvent.run_id, func.count())
+        .where(RunEvent.run_id.in_(run_ids), RunEvent.kind == EventKind.retry.value, RunEvent.name == RESENT)
+        .group_by(RunEvent.run_id)
+    )
+    return {int(run_id): int(n) for run_id, n in rows}
+
+
+def mark_resent(*, session: Session, run: Run, reason: str) -> str | None:
+    """Give a still-unclaimed queued run a fresh task id (the old message, if it ever turns up, is stale) and
+    record why; the new task id, else None (claimed or changed meanwhile). Not a new attempt: it never flew."""
+    task_id = uuid.uuid4().hex
+    res = session.execute(
+        update(Run)
+        .where(Run.id == run.id, Run.status == RunStatus.queued.value, Run.task_id == run.task_id)
+        .values(task_id=task_id, queued_at=utcnow())
+    )
+    if not getattr(res, "rowcount", 1):
+        return None
+    add_event(session=session, run_id=run.id, t_s=0.0, kind=EventKind.retry, name=RESENT, reason=reason)
+    return task_id
 
 
 def mark_cancelled(*, session: Session, run: Run, reason: str, now: datetime) -> None:

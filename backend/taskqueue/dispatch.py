@@ -1,11 +1,20 @@
-"""Sending run tasks to the queue. Replaceable in tests (`set_dispatcher`)."""
+"""Sending run tasks to the queue, and what is waiting there. Sending is replaceable in tests (`set_dispatcher`).
+
+The broker is not the source of truth (the database is, docs/deploy.md "Outages"): a message that could not
+be sent, or that the broker lost, is found by `flows.reconcile` from the run's state and the task ids that
+`waiting_task_ids` finds in the broker.
+"""
 
 import contextlib
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
+import redis
+import sqlalchemy
 from celery import Celery
+from kombu.exceptions import OperationalError as KombuOperationalError
 
 from backend.core.config import get_settings
 from backend.taskqueue.celery_app import TASK_NAME, celery_app, make_celery
@@ -55,6 +64,87 @@ def set_dispatcher(dispatch: Dispatcher | None, revoke: Revoker | None = None) -
     global _dispatch, _revoke
     _dispatch = dispatch or _celery_dispatch
     _revoke = revoke or (_celery_revoke if dispatch is None else (lambda ids: None))
+
+
+# What a broker that cannot be reached raises: kombu's wrapper, Redis's client, sockets, the SQLite broker.
+BROKER_ERRORS: tuple[type[Exception], ...] = (
+    KombuOperationalError,
+    redis.exceptions.ConnectionError,
+    redis.exceptions.TimeoutError,
+    OSError,
+    sqlalchemy.exc.OperationalError,
+)
+
+# kombu's Redis transport keeps a queue's messages of priority p > 0 in list `<queue>\x06\x16<p>`
+_REDIS_PRIORITY_SEP = "\x06\x16"
+_REDIS_PRIORITIES = (3, 6, 9)
+_TIMEOUT_S = 5.0
+
+
+def _task_id(payload: str | bytes) -> str | None:
+    try:
+        msg = json.loads(payload)
+    except ValueError:
+        return None
+    headers = msg.get("headers") if isinstance(msg, dict) else None
+    task_id = headers.get("id") if isinstance(headers, dict) else None
+    return str(task_id) if task_id else None
+
+
+def _redis_waiting(url: str, queues: Iterable[str]) -> set[str]:
+    client = redis.Redis.from_url(url, socket_timeout=_TIMEOUT_S, socket_connect_timeout=_TIMEOUT_S)
+    try:
+        keys = [k for q in queues for k in (q, *(f"{q}{_REDIS_PRIORITY_SEP}{p}" for p in _REDIS_PRIORITIES))]
+        pipe = client.pipeline(transaction=False)
+        for key in keys:
+            pipe.lrange(key, 0, -1)
+        found = pipe.execute()
+    finally:
+        client.close()
+    return {t for payloads in found for p in payloads if (t := _task_id(p))}
+
+
+def _sqla_waiting(url: str, queues: Iterable[str]) -> set[str]:
+    engine = sqlalchemy.create_engine(url.removeprefix("sqla+"), connect_args={"timeout": _TIMEOUT_S})
+    names = list(queues)
+    try:
+        with engine.connect() as conn:
+            if not sqlalchemy.inspect(conn).has_table("kombu_message"):
+                return set()  # nothing was ever sent
+            rows = conn.execute(
+                sqlalchemy.text(
+                    "SELECT m.payload FROM kombu_message m JOIN kombu_queue q ON m.queue_id = q.id"
+                    " WHERE m.visible AND q.name IN :names"
+                ).bindparams(sqlalchemy.bindparam("names", expanding=True)),
+                {"names": names},
+            )
+            return {t for (payload,) in rows if (t := _task_id(payload))}
+    finally:
+        engine.dispose()
+
+
+def waiting_task_ids(queues: Iterable[str]) -> set[str]:
+    """The task ids of the messages waiting in `queues` (not yet delivered to a worker); raises one of
+    `BROKER_ERRORS` when the broker cannot be reached."""
+    url = get_settings().broker_url
+    if url.startswith(("redis://", "rediss://")):
+        return _redis_waiting(url, queues)
+    if url.startswith("sqla+"):
+        return _sqla_waiting(url, queues)
+    raise KombuOperationalError(f"cannot list the messages of broker {url.split('://', 1)[0]}")
+
+
+def broker_reachable() -> None:
+    """Raise one of `BROKER_ERRORS` unless the broker answers."""
+    url = get_settings().broker_url
+    if url.startswith(("redis://", "rediss://")):
+        client = redis.Redis.from_url(url, socket_timeout=_TIMEOUT_S, socket_connect_timeout=_TIMEOUT_S)
+        try:
+            client.ping()
+        finally:
+            client.close()
+        return
+    waiting_task_ids([])
 
 
 def dispatch(msg: RunMessage) -> None:

@@ -105,8 +105,9 @@ def list_workers(*, session: Session) -> list[Worker]:
 
 
 def stalled_runs(*, session: Session, now: datetime) -> list[tuple[Run, str]]:
-    """Running runs that will not finish by themselves, each with why: their worker went silent, they overran
-    the time limit, or their (single-slot) worker moved on. Silent workers are marked offline."""
+    """Running runs that will not finish by themselves, each with why: their worker went silent, the process
+    flying them stopped renewing their lease, they overran the time limit, or their (single-slot) worker moved
+    on. Silent workers are marked offline."""
     settings = get_settings()
     stale_before = now - timedelta(seconds=settings.WORKER_STALE_AFTER_S)
     workers = {w.name: w for w in session.scalars(select(Worker))}
@@ -118,6 +119,11 @@ def stalled_runs(*, session: Session, now: datetime) -> list[tuple[Run, str]]:
         w = workers.get(run.worker_name or "")
         if w is None or w.last_heartbeat < stale_before:
             reason = f"worker {run.worker_name} lost (no heartbeat for {settings.WORKER_STALE_AFTER_S:g} s)"
+        elif run.alive_at is not None and run.alive_at < stale_before:
+            # the worker lives on but the process that flew the run does not (a pool process killed, or its
+            # task gave up while the database was away)
+            quiet = f"{settings.WORKER_STALE_AFTER_S:g} s"
+            reason = f"worker {run.worker_name} stopped flying it (lease not renewed for {quiet})"
         elif run.started_at and (now - run.started_at).total_seconds() > settings.RUN_TIME_LIMIT_S + 60:
             reason = f"run exceeded the time limit of {settings.RUN_TIME_LIMIT_S} s"
         elif w.current_run_id not in (None, run.id) and w.concurrency <= 1:
