@@ -21,6 +21,8 @@ from backend.campaigns.models import FINAL_CAMPAIGN, Campaign, CampaignStatus
 from backend.core.config import get_settings
 from backend.core.db import after_commit, utcnow
 from backend.core.errors import BadRequest
+from backend.health import service as health_service
+from backend.health.schemas import Readiness
 from backend.runs import service as run_service
 from backend.runs.models import FINAL_RUN, Run, RunStatus
 from backend.taskqueue import dispatch
@@ -319,3 +321,11 @@ def reconcile(*, session: Session) -> list[int]:
     if messages:
         after_commit(session, lambda: _send_all(messages))
     return acted
+
+
+def readiness() -> Readiness:
+    """Whether the platform can take work: the database and the broker, each checked on its own."""
+    database = health_service.check(probe=health_service.ping_database)
+    broker = health_service.check(probe=dispatch.broker_reachable)
+    ready = database.ok and broker.ok
+    return Readiness(status="ready" if ready else "unavailable", database=database, broker=broker)

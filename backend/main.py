@@ -2,15 +2,16 @@
 
 import logging
 import threading
+import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
-from pydantic import BaseModel
+from sqlalchemy.exc import DBAPIError
 
 from backend import flows
 from backend.api.main import api_router
@@ -21,17 +22,14 @@ from backend.core.db import session_scope
 from backend.core.errors import install_error_handlers
 from backend.core.headers import SecurityHeaders, install_cors
 from backend.core.limits import LimitBody
+from backend.health.views import router as health_router
 from backend.live.hub import reset_hub
 from backend.live.schemas import viewer_message_schemas
+from backend.taskqueue import dispatch
 from backend.viewer.service import start_viewer, stop_viewer
 
 log = logging.getLogger("uavsim.app")
 
-
-class Health(BaseModel):
-    """The liveness probe's answer."""
-
-    status: Literal["ok"]
 
 ROOT = Path(__file__).resolve().parents[1]
 UI_DIST = ROOT / "frontend" / "dist"
@@ -44,19 +42,37 @@ see the <a href="/docs">interactive API documentation</a> or <a href="/openapi.j
 </body></html>"""
 
 
-def _reaper_loop(stop: threading.Event, interval: float) -> None:
+def _sweep_loop(stop: threading.Event, interval: float) -> None:
+    """Every `interval`: reap lost workers' runs, re-send lost messages (flows.reap, flows.reconcile)."""
+    settle_s = get_settings().WORKER_STALE_AFTER_S
+    db_since: float | None = None  # since when every sweep reached the database
     while not stop.wait(interval):
         try:
             with session_scope() as s:
-                flows.reap(session=s)
                 forget_stale(session=s)  # sign-in failure counts older than the window
+        except DBAPIError as exc:
+            db_since = None
+            log.warning("sweep: database unreachable: %s", exc)
+            continue
+        db_since = db_since if db_since is not None else time.monotonic()
+        # while the database was away no heartbeat, lease or claim could be written: judge them only once it
+        # has been back longer than a worker may stay silent (docs/deploy.md "Outages")
+        if time.monotonic() - db_since < settle_s:
+            continue
+        try:
+            with session_scope() as s:
+                flows.reap(session=s)
+            with session_scope() as s:
+                flows.reconcile(session=s)
+        except dispatch.BROKER_ERRORS as exc:  # the broker (or the database again): the next sweep retries
+            log.warning("sweep: %s", exc)
         except Exception:
-            log.exception("reaper failed")
+            log.exception("sweep failed")
 
 
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-    """Create the first admin, start the reaper."""
+    """Create the first admin, start the sweep (reaper and reconciliation)."""
     settings = get_settings()
     reset_hub()
     if settings.ADMIN_PASSWORD:
@@ -68,7 +84,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     stop = threading.Event()
     thread = None
     if settings.REAPER_INTERVAL_S > 0:
-        thread = threading.Thread(target=_reaper_loop, args=(stop, settings.REAPER_INTERVAL_S), daemon=True)
+        thread = threading.Thread(target=_sweep_loop, args=(stop, settings.REAPER_INTERVAL_S), daemon=True)
         thread.start()
     viewer = False
     if settings.VISER_PORT > 0:
@@ -118,11 +134,7 @@ def create_app() -> FastAPI:
     app.include_router(api_router)
     _publish_websocket_messages(app)
 
-    @app.get("/healthz", tags=["health"], response_model=Health)
-    def healthz() -> Health:
-        """Liveness probe."""
-        return Health(status="ok")
-
+    app.include_router(health_router)
     if (UI_DIST / "index.html").exists():
         app.mount("/", StaticFiles(directory=UI_DIST, html=True), name="ui")
     else:

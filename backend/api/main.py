@@ -7,12 +7,13 @@ from backend.auth.views import router as auth_router
 from backend.auth.views import users_router
 from backend.campaigns.views import router as campaigns_router
 from backend.catalog.views import router as catalog_router
+from backend.core.errors import UNAVAILABLE_RESPONSES
 from backend.live.views import router as live_router
 from backend.runs.views import router as runs_router
 from backend.viewer.views import router as viewer_router
 from backend.workers.views import router as workers_router
 
-api_router = APIRouter(prefix="/api/v1")
+api_router = APIRouter(prefix="/api/v1", responses=UNAVAILABLE_RESPONSES)
 for r in (
     auth_router,
     users_router,

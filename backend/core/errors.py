@@ -7,8 +7,11 @@ from urllib.parse import parse_qsl, unquote
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import DataError
+from pydantic import BaseModel
+from sqlalchemy.exc import DataError, InterfaceError, OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from backend.core.config import get_settings
 
 log = logging.getLogger("uavsim.api")
 
@@ -42,6 +45,24 @@ class BadRequest(APIError):
 
     def __init__(self, field: str, message: str) -> None:
         super().__init__(422, message, field=field)
+
+
+class ErrorBody(BaseModel):
+    """An error answer: `detail` is `field: message` (or the message alone when no field is at fault)."""
+
+    detail: str
+    field: str
+    message: str
+
+
+# Every API route may answer this while its database is down (documented once on the /api/v1 router).
+UNAVAILABLE_RESPONSES: dict[int | str, dict[str, Any]] = {
+    503: {
+        "model": ErrorBody,
+        "description": "the database cannot be reached right now; try again after `Retry-After` seconds",
+        "headers": {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}},
+    }
+}
 
 
 def _body(field: str, message: str, errors: list[dict[str, Any]] | None = None) -> dict[str, Any]:
@@ -106,6 +127,17 @@ def install_error_handlers(app: FastAPI) -> None:
         # a value that passed validation but the database cannot store (e.g. NUL in a JSON string)
         reason = str(exc.orig).splitlines()[0] if exc.orig is not None else "invalid value"
         return JSONResponse(_body("body", f"a value cannot be stored: {reason}"), status_code=422)
+
+    async def _unavailable(_: Request, exc: Exception) -> JSONResponse:
+        # the database is down or restarting (docs/deploy.md "Outages"): a temporary state, not a server bug
+        log.warning("database unavailable: %s", " ".join(str(exc).split())[:300])
+        retry_after = str(get_settings().RETRY_AFTER_S)
+        return JSONResponse(
+            _body("", "database unavailable, try again later"), status_code=503, headers={"Retry-After": retry_after}
+        )
+
+    app.add_exception_handler(OperationalError, _unavailable)
+    app.add_exception_handler(InterfaceError, _unavailable)
 
     @app.exception_handler(APIError)
     async def _api_error(_: Request, exc: APIError) -> JSONResponse:

@@ -11,10 +11,14 @@ the run tables, see docs/deploy.md); live frames go over Redis (production) or H
 
 import logging
 import tempfile
+import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from sqlalchemy import select
+from sqlalchemy.exc import InterfaceError, OperationalError
 
 from backend import flows
 from backend.core.config import Settings, get_settings
@@ -29,14 +33,51 @@ from sim_worker.pipeline import BaselineSource, Fly, RunRecord, run_pipeline
 from sim_worker.specs.run import RunSpec
 
 log = logging.getLogger("uavsim.worker")
+T = TypeVar("T")
+
+# What a database that is down (restarting, unreachable, refusing connections) raises.
+DB_DOWN: tuple[type[Exception], ...] = (OperationalError, InterfaceError)
+
+
+class DatabaseUnavailable(Exception):
+    """The database stayed away longer than `DB_RETRY_S`: the task hands its message back to the broker."""
+
+
+def with_database(fn: Callable[[], T], *, what: str) -> T:
+    """`fn()`, tried again while the database is down (backing off up to 5 s), for at most `DB_RETRY_S`."""
+    budget_s = get_settings().DB_RETRY_S
+    deadline = time.monotonic() + budget_s
+    delay = 0.2
+    while True:
+        try:
+            return fn()
+        except DB_DOWN as exc:
+            if time.monotonic() + delay > deadline:
+                raise DatabaseUnavailable(f"{what}: database unavailable for {budget_s:g} s: {exc}") from exc
+            log.warning("%s: database unavailable (%s); retrying in %.1f s", what, type(exc).__name__, delay)
+            time.sleep(delay)
+            delay = min(5.0, delay * 2)
+
+
+def _keep_lease(run_id: int, task_id: str, stop: threading.Event, interval_s: float) -> None:
+    """Renew the run's lease until `stop`; a failed renewal (the database away) is tried again next time."""
+    while not stop.wait(interval_s):
+        try:
+            with session_scope() as s:
+                run_service.refresh_lease(session=s, run_id=run_id, task_id=task_id)
+        except Exception as exc:
+            log.warning("run %s: lease not renewed: %s", run_id, exc)
 
 
 def _should_stop(run_id: int) -> Callable[[], bool]:
     """Whether the run was cancelled (or deleted) meanwhile; the engine asks at most every `STOP_POLL_S`."""
 
     def should_stop() -> bool:
-        with session_scope() as s:
-            status = s.scalar(select(Run.status).where(Run.id == run_id))
+        try:
+            with session_scope() as s:
+                status = s.scalar(select(Run.status).where(Run.id == run_id))
+        except DB_DOWN:
+            return False  # the database is away: fly on, the store waits for it to come back
         return status in (RunStatus.cancelled.value, None)
 
     return should_stop
@@ -64,39 +105,71 @@ def _baseline(baseline_run_id: int | None) -> BaselineSource | None:
     if baseline_run_id is None:
         return None
 
-    def load() -> RunResult | None:
+    def read() -> RunResult | None:
         with session_scope() as s:
             return run_service.load_result(session=s, run_id=baseline_run_id)
+
+    def load() -> RunResult | None:
+        return with_database(read, what=f"baseline run {baseline_run_id}")
 
     return load
 
 
-def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
-    """Fly run `run_id` for task `task_id`; idempotent against duplicates and stale deliveries."""
+def _claim(run_id: int, task_id: str, worker_name: str) -> flows.Claim:
     with session_scope() as s:
-        claim = flows.claim_run(session=s, run_id=run_id, task_id=task_id, worker_name=worker_name)
+        return flows.claim_run(session=s, run_id=run_id, task_id=task_id, worker_name=worker_name)
+
+
+def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
+    """Fly run `run_id` for task `task_id`; idempotent against duplicates and stale deliveries.
+
+    Waits out a database outage of up to `DB_RETRY_S` while claiming and storing; raises
+    `DatabaseUnavailable` beyond it, so the task hands the message back instead of losing the run.
+    """
+    claim = with_database(lambda: _claim(run_id, task_id, worker_name), what=f"claiming run {run_id}")
     if claim.verdict != "go" or claim.spec is None:
         return claim.verdict
     settings = get_settings()
+    stop_lease = threading.Event()
+    threading.Thread(
+        target=_keep_lease,
+        args=(run_id, task_id, stop_lease, settings.HEARTBEAT_INTERVAL_S),
+        daemon=True,
+        name=f"lease-{run_id}",
+    ).start()
+    try:
+        return _fly_and_store(settings, claim, run_id=run_id, task_id=task_id, worker_name=worker_name)
+    finally:
+        stop_lease.set()
+
+
+def _fly_and_store(settings: Settings, claim: flows.Claim, *, run_id: int, task_id: str, worker_name: str) -> str:
+    assert claim.spec is not None
     publisher = LivePublisher(settings=settings, run_id=run_id, task_id=task_id)
     final: list[str] = []
+    unavailable: list[DatabaseUnavailable] = []
     with tempfile.TemporaryDirectory(prefix="uavsim-tlog-") as tmp:
         tlog_path = Path(tmp) / f"run-{run_id}.tlog"
 
+        def write(record: RunRecord, result: RunResult | None, tlog: bytes | None) -> str:
+            with session_scope() as s:
+                return flows.finish_run(
+                    session=s,
+                    run_id=run_id,
+                    task_id=task_id,
+                    worker_name=worker_name,
+                    record=record,
+                    result=result,
+                    tlog=tlog,
+                )
+
         def store(record: RunRecord, result: RunResult | None) -> None:
             tlog = tlog_path.read_bytes() if tlog_path.exists() and tlog_path.stat().st_size else None
-            with session_scope() as s:
-                final.append(
-                    flows.finish_run(
-                        session=s,
-                        run_id=run_id,
-                        task_id=task_id,
-                        worker_name=worker_name,
-                        record=record,
-                        result=result,
-                        tlog=tlog,
-                    )
-                )
+            try:
+                final.append(with_database(lambda: write(record, result, tlog), what=f"storing run {run_id}"))
+            except DatabaseUnavailable as exc:
+                unavailable.append(exc)
+                raise
 
         record = run_pipeline(
             claim.spec,
@@ -104,6 +177,9 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
             baseline=_baseline(claim.baseline_run_id),
             store=store,
         )
+    if unavailable:
+        publisher.close(RunStatus.failed.value, outcome=None)
+        raise unavailable[0]  # the run stays running with a lapsing lease; the redelivery flies it again
     if record.traceback:
         log.error("run %s failed: %s\n%s", run_id, record.error, record.traceback)
     status = final[0] if final else RunStatus.failed.value  # the store itself failed: the reaper takes over

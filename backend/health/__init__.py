@@ -1,0 +1,1 @@
+"""Probes: liveness (`/healthz`) and readiness (`/readyz`, the database and the broker apart)."""
