@@ -102,27 +102,34 @@ def get_campaign(*, session: Session, campaign_id: int) -> Campaign:
     return campaign
 
 
+def progress_of(*, session: Session, campaign_ids: list[int]) -> dict[int, Progress]:
+    """Run counts by status and by outcome of each campaign, in one query for them all."""
+    by_status: dict[int, dict[str, int]] = {cid: {s.value: 0 for s in RunStatus} for cid in campaign_ids}
+    outcomes: dict[int, dict[str, int]] = {cid: {} for cid in campaign_ids}
+    if campaign_ids:
+        rows = session.execute(
+            select(Run.campaign_id, Run.status, Run.outcome, func.count())
+            .where(Run.campaign_id.in_(campaign_ids))
+            .group_by(Run.campaign_id, Run.status, Run.outcome)
+        )
+        for cid, status, outcome, n in rows:
+            by_status[cid][status] = by_status[cid].get(status, 0) + int(n)
+            if outcome is not None:
+                outcomes[cid][str(outcome)] = outcomes[cid].get(str(outcome), 0) + int(n)
+    return {
+        cid: Progress(
+            **counts,
+            total=sum(counts.values()),
+            done=sum(counts[s.value] for s in FINAL_RUN),
+            outcomes=outcomes[cid],
+        )
+        for cid, counts in by_status.items()
+    }
+
+
 def progress(*, session: Session, campaign_id: int) -> Progress:
     """Run counts by status and by outcome."""
-    by_status = {s.value: 0 for s in RunStatus}
-    for status, n in session.execute(
-        select(Run.status, func.count()).where(Run.campaign_id == campaign_id).group_by(Run.status)
-    ):
-        by_status[status] = int(n)
-    outcomes = {
-        str(o): int(n)
-        for o, n in session.execute(
-            select(Run.outcome, func.count())
-            .where(Run.campaign_id == campaign_id, Run.outcome.is_not(None))
-            .group_by(Run.outcome)
-        )
-    }
-    return Progress(
-        **by_status,
-        total=sum(by_status.values()),
-        done=sum(by_status[s.value] for s in FINAL_RUN),
-        outcomes=outcomes,
-    )
+    return progress_of(session=session, campaign_ids=[campaign_id])[campaign_id]
 
 
 def list_campaigns(

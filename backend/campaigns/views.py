@@ -10,7 +10,15 @@ from backend import flows
 from backend.api.deps import AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
-from backend.campaigns.schemas import CampaignDetail, CampaignOut, CampaignPage, CampaignReport, CancelBody, SpecCheck
+from backend.campaigns.schemas import (
+    CampaignDetail,
+    CampaignOut,
+    CampaignPage,
+    CampaignReport,
+    CancelBody,
+    Progress,
+    SpecCheck,
+)
 from backend.core.db import new_session
 from backend.runs import service as runs_service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
@@ -22,9 +30,9 @@ router = APIRouter(prefix="/campaigns", tags=["campaigns"])
 QUEUE_PATTERN = r"^(sitl|hil\.[A-Za-z0-9_-]+)$"
 
 
-def _out(session: Any, c: Campaign, detail: bool = False) -> CampaignOut:
+def _out(session: Any, c: Campaign, detail: bool = False, progress: Progress | None = None) -> CampaignOut:
     base = CampaignOut.model_validate(c)
-    base.progress = service.progress(session=session, campaign_id=c.id)
+    base.progress = progress or service.progress(session=session, campaign_id=c.id)
     if detail:
         return CampaignDetail(**base.model_dump(), description=c.description, spec=c.spec)
     return base
@@ -66,7 +74,9 @@ def list_campaigns(
     items, total = service.list_campaigns(
         session=session, status=status.value if status else None, q=q, offset=offset, limit=limit
     )
-    return CampaignPage(items=[_out(session, c) for c in items], total=total, offset=offset, limit=limit)
+    progress = service.progress_of(session=session, campaign_ids=[c.id for c in items])  # one query per page
+    page = [_out(session, c, progress=progress[c.id]) for c in items]
+    return CampaignPage(items=page, total=total, offset=offset, limit=limit)
 
 
 @router.get("/{campaign_id}", response_model=CampaignDetail)
