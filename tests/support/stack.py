@@ -24,7 +24,17 @@ ROOT = Path(__file__).resolve().parents[2]
 class Stack:
     """API server thread + worker subprocesses sharing one database and broker."""
 
-    def __init__(self, db_url: str, tmp: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def __init__(
+        self,
+        db_url: str,
+        tmp: Path,
+        monkeypatch: pytest.MonkeyPatch,
+        *,
+        redis_url: str | None = None,
+        settings: dict[str, str] | None = None,
+    ) -> None:
+        """`redis_url`: the broker and live streams (default: the test Redis on PostgreSQL, none on SQLite);
+        `settings`: more `UAVSIM_*` settings (without the prefix) for the API and the workers."""
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         extra = {
@@ -35,8 +45,11 @@ class Stack:
             "WORKER_STALE_AFTER_S": "4",
             "RUN_TIME_LIMIT_S": "300",
         }
-        if db_url.startswith("postgresql"):
+        if redis_url is not None:
+            extra["REDIS_URL"] = redis_url
+        elif db_url.startswith("postgresql"):
             extra["REDIS_URL"] = redis_test_url()
+        extra.update(settings or {})
         configure(monkeypatch, db_url, **extra)
         self.env = dict(os.environ)
         config = uvicorn.Config(create_app(), host="127.0.0.1", port=self.port, log_level="warning")
