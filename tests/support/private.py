@@ -5,8 +5,11 @@ The shared test services are never stopped: other test sessions use them.
 
 import glob
 import os
+import pwd
+import shutil
 import signal
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -64,15 +67,23 @@ def _pg_bin(name: str) -> str:
     return found[-1]
 
 
+def _as_server_user() -> list[str]:
+    """PostgreSQL refuses to run as root: as root, run its programs as the `postgres` system user."""
+    return ["runuser", "-u", "postgres", "--"] if os.geteuid() == 0 else []
+
+
 class PrivatePostgres:
     """A PostgreSQL cluster of its own (initdb in a temporary folder, trust, its own port and socket folder)."""
 
-    def __init__(self, folder: Path) -> None:
-        self.folder = folder
-        self.data = folder / "data"
+    def __init__(self) -> None:
+        self.folder = Path(tempfile.mkdtemp(prefix="uavsim-pg-"))
+        if os.geteuid() == 0:
+            user = pwd.getpwnam("postgres")
+            os.chown(self.folder, user.pw_uid, user.pw_gid)
+        self.data = self.folder / "data"
         self.port = free_port()
         subprocess.run(
-            [_pg_bin("initdb"), "-D", str(self.data), "-U", "postgres", "-A", "trust", "--no-sync"],
+            [*_as_server_user(), _pg_bin("initdb"), "-D", str(self.data), "-U", "postgres", "-A", "trust", "--no-sync"],
             check=True,
             stdout=subprocess.DEVNULL,
         )
@@ -93,7 +104,18 @@ class PrivatePostgres:
     def _ctl(self, *args: str) -> None:
         opts = f"-p {self.port} -k {self.folder} -c listen_addresses=127.0.0.1 -c fsync=off"
         subprocess.run(
-            [_pg_bin("pg_ctl"), "-D", str(self.data), "-o", opts, "-l", str(self.folder / "pg.log"), "-w", *args],
+            [
+                *_as_server_user(),
+                _pg_bin("pg_ctl"),
+                "-D",
+                str(self.data),
+                "-o",
+                opts,
+                "-l",
+                str(self.folder / "pg.log"),
+                "-w",
+                *args,
+            ],
             check=True,
             stdout=subprocess.DEVNULL,
         )
@@ -107,6 +129,7 @@ class PrivatePostgres:
         self._ctl("-m", "fast", "stop")
 
     def close(self) -> None:
-        """Stop it if it runs."""
+        """Stop it if it runs, and remove its folder."""
         if (self.data / "postmaster.pid").exists():
             self._ctl("-m", "immediate", "stop")
+        shutil.rmtree(self.folder, ignore_errors=True)
