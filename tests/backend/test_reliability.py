@@ -13,12 +13,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from sqlalchemy import select
 from support.private import PrivatePostgres, PrivateRedis
 from support.services import LIVE_SPEC, redis_test_url
 from support.stack import Stack
 
-from backend.core.db import reset_caches
+from backend.core.db import reset_caches, session_scope
 from backend.core.migrate import upgrade
+from backend.runs.models import Run
 from backend.taskqueue import dispatch
 
 RECOVERY_S = 120.0
@@ -132,7 +134,10 @@ def test_a_worker_killed_holding_an_unstarted_message(
         cid, n_runs = c.json()["id"], c.json()["n_runs"]
         (victim,) = [r for r in _runs(stack, cid) if r["status"] == "queued"]
         # delivered to the holder: no longer waiting in the broker, and not claimed
-        _wait("the holder to take the message", lambda: victim["task_id"] not in dispatch.waiting_task_ids(["sitl"]))
+        with session_scope() as s:
+            task_id = s.scalar(select(Run.task_id).where(Run.id == victim["id"]))
+        assert task_id
+        _wait("the holder to take the message", lambda: task_id not in dispatch.waiting_task_ids(["sitl"]))
         time.sleep(1.0)
         assert stack.http.get(f"/api/v1/runs/{victim['id']}").json()["status"] == "queued"
         os.killpg(holder.pid, signal.SIGKILL)
