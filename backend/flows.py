@@ -281,11 +281,11 @@ def reconcile(*, session: Session) -> list[int]:
     """Send again the queued runs whose message is lost, or fail them with the reason after MAX_RUN_RESENDS.
 
     The database is the source of truth (docs/deploy.md "Outages"): a run queued for RESEND_AFTER_S that no
-    worker has claimed and whose task id is not waiting in the broker lost its message (never sent while the
-    broker was down, dropped by a broker restarted without persistence, or delivered to a worker that died
-    before claiming it). It gets a fresh task id, so a late copy of the old message is `stale`. Raises one
-    of `dispatch.BROKER_ERRORS` when the broker cannot be listed (nothing is changed then). Returns the ids
-    of the runs acted on.
+    worker has claimed, whose task id is not waiting in the broker nor held by a live worker (where the
+    broker lets us ask), lost its message (never sent while the broker was down, dropped by a broker
+    restarted without persistence, or delivered to a worker that died before claiming it). It gets a fresh
+    task id, so a late copy of the old message is `stale`. Raises one of `dispatch.BROKER_ERRORS` when the
+    broker cannot be listed (nothing is changed then). Returns the ids of the runs acted on.
     """
     settings = get_settings()
     now = utcnow()
@@ -300,6 +300,11 @@ def reconcile(*, session: Session) -> list[int]:
         queues[run.id] = campaign.queue if campaign is not None else "sitl"
     waiting = dispatch.waiting_task_ids(set(queues.values()))
     lost = [r for r in candidates if r.task_id not in waiting]
+    # a live worker may hold a delivered message it has not started (e.g. prefetched again after it
+    # reconnected to the broker while flying another run): asked where the broker can broadcast
+    held = dispatch.held_task_ids([str(r.task_id) for r in lost]) if lost else set()
+    if held:
+        lost = [r for r in lost if r.task_id not in held]
     resent = run_service.resend_counts(session=session, run_ids=[r.id for r in lost])
     acted: list[int] = []
     messages: list[dispatch.RunMessage] = []

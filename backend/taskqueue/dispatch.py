@@ -79,6 +79,7 @@ BROKER_ERRORS: tuple[type[Exception], ...] = (
 _REDIS_PRIORITY_SEP = "\x06\x16"
 _REDIS_PRIORITIES = (3, 6, 9)
 _TIMEOUT_S = 5.0
+_INSPECT_TIMEOUT_S = 1.0  # how long the live workers have to answer a broadcast
 
 
 def _task_id(payload: str | bytes) -> str | None:
@@ -132,6 +133,17 @@ def waiting_task_ids(queues: Iterable[str]) -> set[str]:
     if url.startswith("sqla+"):
         return _sqla_waiting(url, queues)
     raise KombuOperationalError(f"cannot list the messages of broker {url.split('://', 1)[0]}")
+
+
+def held_task_ids(task_ids: Iterable[str]) -> set[str] | None:
+    """Which of `task_ids` a live worker holds (reserved but not started yet, or executing), asked over the
+    broker's remote control; None where there is none to ask (the embedded broker has no broadcast)."""
+    ids = [t for t in task_ids if t]
+    app = _current_sender()
+    if not ids or not app.conf.worker_enable_remote_control:
+        return None if ids else set()
+    replies = app.control.inspect(timeout=_INSPECT_TIMEOUT_S).query_task(*ids) or {}
+    return {str(task_id) for held in replies.values() if isinstance(held, dict) for task_id in held}
 
 
 def broker_reachable() -> None:

@@ -193,3 +193,44 @@ def test_postgresql_restarted_mid_campaign(tmp_path: Path, monkeypatch: pytest.M
     finally:
         _close(stack)
         pg.close()
+
+
+def test_redis_with_persistence_killed_while_runs_wait(
+    db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Redis with an append-only file dies while fault runs fly and one waits in the queue: the waiting message
+    survives the restart, so it is flown from the queue, not sent again; nothing is flown twice."""
+    red = PrivateRedis(tmp_path / "redis", persist=True)
+    stack = None
+    try:
+        stack = Stack(db_url, tmp_path, monkeypatch, redis_url=red.url, settings=FAULT_SETTINGS)
+        stack.start_worker("a1")
+        stack.start_worker("a2")
+        c = stack.http.post("/api/v1/campaigns", json={**FOUR_RUNS, "name": "redis-aof"}, params={"start": "true"})
+        assert c.status_code == 201, c.text
+        cid, n_runs = c.json()["id"], c.json()["n_runs"]
+
+        def one_waits() -> list[dict[str, Any]]:
+            runs = _runs(stack, cid)
+            flying = [r for r in runs if r["status"] == "running" and not r["is_baseline"]]
+            return [r for r in runs if r["status"] == "queued"] if len(flying) == 2 else []
+
+        (waiting,) = _wait("two fault runs flying and one waiting", one_waits)
+        with session_scope() as s:
+            task_id = s.scalar(select(Run.task_id).where(Run.id == waiting["id"]))
+        assert task_id in dispatch.waiting_task_ids(["sitl"])
+        time.sleep(1.5)  # the append-only file is written every second
+        red.kill()
+        time.sleep(3.0)
+        red.start()
+        recovered = time.monotonic()
+        done = stack.wait_campaign(cid, timeout=RECOVERY_S)
+        assert time.monotonic() - recovered < RECOVERY_S
+        assert done["progress"]["done"] == done["progress"]["total"] == n_runs
+        runs = _assert_all_ended_once(stack, cid, n_runs)
+        assert sum(r["status"] == "completed" for r in runs) == n_runs, runs
+        run = stack.http.get(f"/api/v1/runs/{waiting['id']}").json()
+        assert run["attempt"] == 1 and not [e for e in run["events"] if e["kind"] == "retry"], run["events"]
+    finally:
+        _close(stack)
+        red.close()
