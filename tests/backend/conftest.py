@@ -62,9 +62,9 @@ def dispatched() -> Iterator[Dispatched]:
 
 
 @pytest.fixture
-def client(db_url: str, monkeypatch: pytest.MonkeyPatch, dispatched: Dispatched) -> Iterator[Any]:
-    """A TestClient on a fresh app bound to `db_url`."""
-    configure(monkeypatch, db_url)
+def client(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, dispatched: Dispatched) -> Iterator[Any]:
+    """A TestClient on a fresh app bound to `db_url` (its data folder, e.g. the embedded broker's file, in tmp)."""
+    configure(monkeypatch, db_url, DATA_DIR=str(tmp_path))
     with TestClient(create_app()) as c:
         forget_login_failures()  # the database lives for the session; sign-in throttling per test
         yield c

@@ -19,6 +19,7 @@ from backend.core.security import ALGORITHM
 RULES: dict[tuple[str, str], str] = {
     ("POST", "/api/v1/auth/token"): "public",
     ("GET", "/healthz"): "public",
+    ("GET", "/readyz"): "public",
     ("GET", "/api/v1/auth/me"): "viewer",
     ("GET", "/api/v1/auth/tokens"): "viewer",
     ("POST", "/api/v1/auth/tokens"): "viewer",
