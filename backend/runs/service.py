@@ -232,9 +232,7 @@ def unclaimed_runs(*, session: Session, queued_before: datetime) -> list[Run]:
     """Runs queued before `queued_before` that no worker has claimed yet, in id order."""
     return list(
         session.scalars(
-            select(Run)
-            .where(Run.status == RunStatus.queued.value, Run.queued_at < queued_before)
-            .order_by(Run.id)
+            select(Run).where(Run.status == RunStatus.queued.value, Run.queued_at < queued_before).order_by(Run.id)
         )
     )
 
