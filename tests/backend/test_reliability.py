@@ -12,16 +12,20 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from sqlalchemy import select
 from support.private import PrivatePostgres, PrivateRedis
 from support.services import LIVE_SPEC, redis_test_url
 from support.stack import Stack
 
-from backend.core.db import reset_caches, session_scope
+from backend.core.db import new_session, reset_caches, session_scope
 from backend.core.migrate import upgrade
 from backend.runs.models import Run
 from backend.taskqueue import dispatch
+from backend.timeseries import service as ts
+from sim_worker.engine.run import run_flight
+from sim_worker.specs.run import RunSpec
 
 RECOVERY_S = 120.0
 # the sweep every second, a lost message re-sent after 3 s, workers judged silent after 4 s
@@ -64,6 +68,17 @@ def _assert_all_ended_once(stack: Stack, cid: int, n_runs: int) -> list[dict[str
     return runs
 
 
+def _assert_same_as_core(stack: Stack, run_id: int) -> None:
+    """The run's stored series are the core's, flying its stored spec here (unpaced: pacing only waits)."""
+    spec = RunSpec.model_validate(stack.http.get(f"/api/v1/runs/{run_id}").json()["spec"])
+    local = run_flight(spec.model_copy(update={"execution": spec.execution.model_copy(update={"pacing": "fast"})}))
+    with new_session() as s:
+        stored = ts.load_columns(session=s, run_id=run_id)
+    assert list(stored) == list(local.columns)
+    for name, col in local.columns.items():
+        assert np.array_equal(col, stored[name], equal_nan=True), f"run {run_id}: {name} differs from the core's"
+
+
 def _close(stack: Stack | None) -> None:
     if stack is not None:
         stack.close()
@@ -101,6 +116,7 @@ def test_redis_killed_mid_campaign_and_restarted(db_url: str, tmp_path: Path, mo
         assert sum(r["status"] == "completed" for r in runs) == n_runs, runs
         resent = stack.http.get(f"/api/v1/runs/{queued[0]['id']}").json()["events"]
         assert any(e["name"] == "resent" for e in resent), resent
+        _assert_same_as_core(stack, queued[0]["id"])
     finally:
         _close(stack)
         red.close()
@@ -172,7 +188,7 @@ def test_postgresql_restarted_mid_campaign(tmp_path: Path, monkeypatch: pytest.M
         cid, n_runs = c.json()["id"], c.json()["n_runs"]
         base = stack.wait_run_status(cid, "running")
         _wait("the baseline to end", lambda: stack.http.get(f"/api/v1/runs/{base['id']}").json()["finished_at"])
-        stack.wait_run_status(cid, "running")  # fault runs flying, one still queued
+        flying = stack.wait_run_status(cid, "running")  # fault runs flying, one still queued
         pg.stop()
         down = time.monotonic()
         ready = stack.http.get("/readyz")
@@ -190,6 +206,7 @@ def test_postgresql_restarted_mid_campaign(tmp_path: Path, monkeypatch: pytest.M
         assert done["progress"]["done"] == done["progress"]["total"] == n_runs
         runs = _assert_all_ended_once(stack, cid, n_runs)
         assert sum(r["status"] == "completed" for r in runs) == n_runs, runs
+        _assert_same_as_core(stack, flying["id"])  # flown across the outage, stored after it
     finally:
         _close(stack)
         pg.close()
