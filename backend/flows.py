@@ -230,6 +230,7 @@ def finish_run(
         run.error = record.error if not record.traceback else f"{record.error}\n{record.traceback}"
         if record.outcome is not None:
             run_service.set_assessment(run=run, outcome=record.outcome, metrics=record.metrics)
+            run_service.set_analysis(run=run, analysis=record.analysis)
         run.finished_at = utcnow()
     run.wall_time_s = record.wall_time_s
     worker_service.set_current(session=session, name=worker_name, run_id=None)

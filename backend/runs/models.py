@@ -103,6 +103,8 @@ class Run(Base):
     peak_rate_radps: Mapped[float | None] = mapped_column(Float, nullable=True)
     detection_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
     mode_changes: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    # the damage analysis (`sim_worker.specs.results.RunAnalysis` as JSON): judgement, signature, error
+    analysis: Mapped[dict[str, Any] | None] = mapped_column(JSONType, nullable=True)
     # what the engine reports beside the series, e.g. the paced-mode jitter figures and `overrun_flag`
     extra: Mapped[dict[str, Any] | None] = mapped_column(JSONType, nullable=True)
     # the next sequence number of the run's events, taken by `runs.service.next_event_seqs`

@@ -16,7 +16,7 @@ from backend.runs.schemas import ChannelStats, ReportEvent, RunReport
 from backend.timeseries import service as ts
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
-from sim_worker.specs.results import PLATFORM_EVENT_KINDS, EndReason, Event, EventKind, Metrics
+from sim_worker.specs.results import PLATFORM_EVENT_KINDS, EndReason, Event, EventKind, Metrics, RunAnalysis
 from sim_worker.specs.run import RunSpec
 
 
@@ -192,6 +192,11 @@ def set_assessment(*, run: Run, outcome: Outcome, metrics: Metrics | None) -> No
     run.metrics = values or None
     for name in METRIC_COLUMNS:
         setattr(run, name, values.get(name))
+
+
+def set_analysis(*, run: Run, analysis: RunAnalysis | None) -> None:
+    """Record the damage analysis of a judged run (None: not analysed)."""
+    run.analysis = analysis.model_dump(mode="json") if analysis is not None else None
 
 
 def mark_queued(*, session: Session, run: Run) -> str | None:

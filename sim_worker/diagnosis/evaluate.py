@@ -93,95 +93,92 @@ def _pct(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
+def impact_truth(
+    *, t_s: np.ndarray, north_m: np.ndarray, east_m: np.ndarray, onset_s: float | None, impacted: bool
+) -> tuple[float, float, float] | None:
+    """(north, east, distance flown after the onset) of a run's truth that came down, for scoring the prediction."""
+    if not impacted or onset_s is None or t_s.size == 0:
+        return None
+    k = int(np.searchsorted(t_s, onset_s))
+    flown = float(np.sum(np.hypot(np.diff(north_m[k:]), np.diff(east_m[k:]))))
+    return float(north_m[-1]), float(east_m[-1]), flown
+
+
 def _impact_truth(run: LabelledRun) -> tuple[float, float, float] | None:
-    """(north, east, distance flown after the onset) of the run's truth, for scoring the prediction."""
     res = read_run_parquet(run.path)
     c = res.columns
-    if res.end_reason != "impact" or run.onset_s is None:
-        return None
-    k = int(np.searchsorted(c["t_s"], run.onset_s))
-    flown = float(np.sum(np.hypot(np.diff(c["north_m"][k:]), np.diff(c["east_m"][k:]))))
-    return float(c["north_m"][-1]), float(c["east_m"][-1]), flown
+    return impact_truth(
+        t_s=c["t_s"], north_m=c["north_m"], east_m=c["east_m"], onset_s=run.onset_s, impacted=res.end_reason == "impact"
+    )
 
 
-def evaluate(
-    directory: str | Path,
-    diagnoser: Diagnoser,
+def baseline_case(*, run_id: str, judged: Diagnosis, flight_s: float) -> dict[str, Any]:
+    """The scoring case of a fault-free run: any detection is a false alarm."""
+    return {"id": run_id, "baseline": True, "false_alarm": bool(judged.detected), "flight_s": float(flight_s)}
+
+
+def fault_case(
     *,
-    progress: Callable[[str, float], None] | None = None,
+    run_id: str,
+    fault: dict[str, Any],
+    onset_s: float | None,
+    judged: Diagnosis,
+    signature_channels: list[str] | None,
+    impact: tuple[float, float, float] | None = None,
 ) -> dict[str, Any]:
-    """Accuracy, delays, false alarms and the confusion matrix of `diagnoser` on one campaign."""
-    runs = campaign_runs(directory)
-    by_id = {r.id: r for r in runs}
-    baseline_obs: dict[str, Observables] = {}
-    rows: list[dict[str, Any]] = []
-    false_alarms = 0
-    fault_free_s = 0.0
-    for i, r in enumerate(runs):
-        if progress is not None:
-            progress(r.id, (i + 1) / len(runs))
-        obs = load_observables(r)
-        dx = diagnose(obs, diagnoser)
-        if r.fault is None:
-            baseline_obs[r.id] = obs
-            fault_free_s += float(obs.t_s[-1] - obs.t_s[0])
-            if dx.detected:
-                false_alarms += 1
-            rows.append({"id": r.id, "baseline": True, "diagnosis": dx})
-            continue
-        rows.append({"id": r.id, "baseline": False, "diagnosis": dx, "obs": obs})
-    cases: list[dict[str, Any]] = []
-    for row in rows:
-        if row["baseline"]:
-            continue
-        r = by_id[row["id"]]
-        assert r.fault is not None
-        judged: Diagnosis = row["diagnosis"]
-        base = baseline_obs.get(r.baseline_id or "")
-        if r.onset_s is None:
-            cases.append({"id": r.id, "mode": r.fault["id"], "onset": False})
-            continue
-        sig = signature(row["obs"], base, r.onset_s) if base is not None else ["unpaired"]
-        true_mode = str(r.fault["id"])
-        true_channel = ",".join(sorted(str(c) for c in r.fault.get("channels", []) or []))
-        judged_channel = ",".join(sorted((judged.channel or "").split(","))) if judged.channel else ""
-        early = judged.detected and judged.detection_time_s is not None and judged.detection_time_s < r.onset_s - 1e-6
-        case = {
-            "id": r.id,
-            "mode": true_mode,
-            "onset": True,
-            "signature": bool(sig),
-            "signature_channels": sig,
-            "detected": bool(judged.detected and not early),
-            "early_alarm": bool(early),
-            "delay_s": (judged.detection_time_s - r.onset_s)
-            if judged.detected and not early and judged.detection_time_s is not None
-            else None,
-            "judged_mode": judged.mode,
-            "judged_component": judged.component,
-            "judged_channel": judged.channel,
-            "component_ok": judged.detected and not early and judged.component == component_of(true_mode),
-            "mode_ok": judged.detected and not early and judged.mode == true_mode,
-            "channel_ok": judged.detected and not early and judged_channel == true_channel,
-            "agree": judged.layers.agree,
-        }
-        if judged.prediction is not None and component_of(true_mode) == "gps":
-            truth = _impact_truth(r)
-            if truth is not None and truth[2] > 0:
-                err = math.hypot(
-                    judged.prediction.impact_north_m - truth[0], judged.prediction.impact_east_m - truth[1]
-                )
-                case["impact_error_m"] = err
-                case["impact_error_frac"] = err / truth[2]
-        cases.append(case)
-    with_sig = [c for c in cases if c.get("onset") and c.get("signature")]
-    without = [c for c in cases if c.get("onset") and not c.get("signature")]
-    never = [c for c in cases if not c.get("onset")]
+    """The scoring case of a fault run: its judgement graded against the campaign's truth.
+
+    `signature_channels` is `signature()` against the paired baseline (None: no baseline, scored as present);
+    `impact` is `impact_truth()` of the run, used for GPS faults whose judgement predicted an impact point."""
+    true_mode = str(fault["id"])
+    if onset_s is None:
+        return {"id": run_id, "baseline": False, "mode": true_mode, "onset": False}
+    sig = signature_channels if signature_channels is not None else ["unpaired"]
+    true_channel = ",".join(sorted(str(c) for c in fault.get("channels", []) or []))
+    judged_channel = ",".join(sorted((judged.channel or "").split(","))) if judged.channel else ""
+    early = judged.detected and judged.detection_time_s is not None and judged.detection_time_s < onset_s - 1e-6
+    ok = judged.detected and not early
+    case: dict[str, Any] = {
+        "id": run_id,
+        "baseline": False,
+        "mode": true_mode,
+        "onset": True,
+        "signature": bool(sig),
+        "signature_channels": sig,
+        "detected": bool(ok),
+        "early_alarm": bool(early),
+        "delay_s": (judged.detection_time_s - onset_s) if ok and judged.detection_time_s is not None else None,
+        "judged_mode": judged.mode,
+        "judged_component": judged.component,
+        "judged_channel": judged.channel,
+        "component": component_of(true_mode),
+        "component_ok": ok and judged.component == component_of(true_mode),
+        "mode_ok": ok and judged.mode == true_mode,
+        "channel_ok": ok and judged_channel == true_channel,
+        "agree": judged.layers.agree,
+    }
+    if judged.prediction is not None and component_of(true_mode) == "gps" and impact is not None and impact[2] > 0:
+        err = math.hypot(judged.prediction.impact_north_m - impact[0], judged.prediction.impact_east_m - impact[1])
+        case["impact_error_m"] = err
+        case["impact_error_frac"] = err / impact[2]
+    return case
+
+
+def aggregate(cases: list[dict[str, Any]], *, campaign: str, diagnoser: str) -> dict[str, Any]:
+    """A campaign's scores from its runs' cases (`baseline_case`, `fault_case`), as docs/diagnosis.md §5 says."""
+    baselines = [c for c in cases if c["baseline"]]
+    faults = [c for c in cases if not c["baseline"]]
+    with_sig = [c for c in faults if c.get("onset") and c.get("signature")]
+    without = [c for c in faults if c.get("onset") and not c.get("signature")]
+    never = [c for c in faults if not c.get("onset")]
     n = len(with_sig)
     delays = [c["delay_s"] for c in with_sig if c["delay_s"] is not None]
     confusion: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+    confusion_component: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     for c in with_sig:
         confusion[c["mode"]][c["judged_mode"] or "none"] += 1
+        judged_component = c["judged_component"] if c["detected"] else "none"
+        confusion_component[c["component"]][judged_component or "none"] += 1
     per_mode = {}
     for mode in sorted({c["mode"] for c in with_sig}):
         sel = [c for c in with_sig if c["mode"] == mode]
@@ -194,10 +191,10 @@ def evaluate(
     impact = [c["impact_error_frac"] for c in with_sig if "impact_error_frac" in c]
     agree = [c["agree"] for c in with_sig if c["agree"] is not None]
     return {
-        "campaign": str(directory),
-        "diagnoser": diagnoser.name,
-        "runs": len(cases) + sum(1 for r in rows if r["baseline"]),
-        "fault_runs": len(cases),
+        "campaign": campaign,
+        "diagnoser": diagnoser,
+        "runs": len(cases),
+        "fault_runs": len(faults),
         "with_signature": n,
         "without_signature": len(without),
         "without_signature_runs": [c["id"] for c in without],
@@ -211,12 +208,13 @@ def evaluate(
             "p90": _pct(delays, 90),
             "mean": float(np.mean(delays)) if delays else None,
         },
-        "false_alarms": false_alarms,
-        "early_alarms": sum(c.get("early_alarm", False) for c in cases),
-        "fault_free_hours": fault_free_s / 3600.0,
+        "false_alarms": sum(c["false_alarm"] for c in baselines),
+        "early_alarms": sum(c.get("early_alarm", False) for c in faults),
+        "fault_free_hours": sum(c["flight_s"] for c in baselines) / 3600.0,
         "rules_classifier_agreement": (sum(agree) / len(agree)) if agree else None,
         "impact_error_frac": {"p50": _pct(impact, 50), "p90": _pct(impact, 90), "runs": len(impact)},
         "confusion_mode": {k: dict(v) for k, v in sorted(confusion.items())},
+        "confusion_component": {k: dict(v) for k, v in sorted(confusion_component.items())},
         "per_mode": per_mode,
         "errors": [
             {k: c[k] for k in ("id", "mode", "judged_mode", "judged_channel", "delay_s")}
@@ -224,3 +222,39 @@ def evaluate(
             if not c["mode_ok"] or not c["channel_ok"]
         ],
     }
+
+
+def evaluate(
+    directory: str | Path,
+    diagnoser: Diagnoser,
+    *,
+    progress: Callable[[str, float], None] | None = None,
+) -> dict[str, Any]:
+    """Accuracy, delays, false alarms and the confusion matrix of `diagnoser` on one campaign."""
+    runs = campaign_runs(directory)
+    baseline_obs: dict[str, Observables] = {}
+    judged: list[tuple[LabelledRun, Diagnosis, Observables]] = []
+    cases: list[dict[str, Any]] = []
+    for i, r in enumerate(runs):
+        if progress is not None:
+            progress(r.id, (i + 1) / len(runs))
+        obs = load_observables(r)
+        dx = diagnose(obs, diagnoser)
+        if r.fault is None:
+            baseline_obs[r.id] = obs
+            cases.append(baseline_case(run_id=r.id, judged=dx, flight_s=float(obs.t_s[-1] - obs.t_s[0])))
+        else:
+            judged.append((r, dx, obs))
+    for r, dx, obs in judged:
+        assert r.fault is not None
+        base = baseline_obs.get(r.baseline_id or "")
+        sig = signature(obs, base, r.onset_s) if base is not None and r.onset_s is not None else None
+        impact = (
+            _impact_truth(r)
+            if r.onset_s is not None and dx.prediction is not None and component_of(str(r.fault["id"])) == "gps"
+            else None
+        )
+        cases.append(
+            fault_case(run_id=r.id, fault=r.fault, onset_s=r.onset_s, judged=dx, signature_channels=sig, impact=impact)
+        )
+    return aggregate(cases, campaign=str(directory), diagnoser=diagnoser.name)
