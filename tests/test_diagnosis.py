@@ -147,8 +147,16 @@ def test_the_engine_feeds_the_online_detector_while_it_flies(rules_only: Diagnos
     watched = run_flight(spec, monitor=OnlineMonitor(spec=spec, diagnoser=rules_only), on_event=seen.append)
     # the flight itself is unchanged, bit for bit; the detection is one more event, reported once
     assert all(np.array_equal(watched.columns[k], plain.columns[k], equal_nan=True) for k in plain.columns)
-    assert [e.kind for e in watched.events if e.kind == "diagnosis"] == ["diagnosis"] and len(seen) == 1
-    assert seen[0].t_s == diagnose(from_run(plain), rules_only).detection_time_s
+    assert [e.kind for e in watched.events if e.kind == "diagnosis"] == ["diagnosis"]
+    detections = [e for e in seen if e.kind == "diagnosis"]
+    assert len(detections) == 1
+    assert detections[0].t_s == diagnose(from_run(plain), rules_only).detection_time_s
+    # `on_event` got every event of the run once (the live view), the flight's own in time order, `end` last
+    key = [(e.t_s, e.kind, e.name) for e in seen]
+    assert sorted(key) == sorted((e.t_s, e.kind, e.name) for e in watched.events)
+    flight = [e.t_s for e in seen if e.kind != "diagnosis"]
+    assert flight == sorted(flight) and seen[-1].kind == "end"
+    assert any(e.kind == "fault_onset" for e in seen) and any(e.kind == "phase" for e in seen)
 
 
 @pytest.mark.parametrize(

@@ -15,6 +15,7 @@ from backend.core.db import new_session
 from backend.runs import service as runs_service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import Run
+from backend.runs.schemas import CampaignDiagnosis
 from backend.timeseries import service as ts
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"])
@@ -120,6 +121,15 @@ def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) ->
     return service.campaign_report(
         session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id)
     )
+
+
+@router.get(
+    "/{campaign_id}/diagnosis", response_model=CampaignDiagnosis, responses={404: {"description": "no such campaign"}}
+)
+def campaign_diagnosis(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> CampaignDiagnosis:
+    """Diagnosis scores from the runs' stored judgements: accuracies, delays, false alarms, confusion matrices."""
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    return runs_service.campaign_diagnosis(session=session, campaign_id=c.id, campaign_name=c.name)
 
 
 @router.get("/{campaign_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)

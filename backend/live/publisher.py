@@ -1,4 +1,4 @@
-"""Worker side of the live stream: frames and derived events, sent from a background thread.
+"""Worker side of the live stream: frames and the run's events, sent from a background thread.
 
 Embedded mode: batched HTTP POSTs to the backend's ingest endpoint with the worker token. Production:
 XADD to the run's capped Redis stream. The simulation never waits on the network: a full buffer drops frames.
@@ -19,7 +19,7 @@ from backend.core.config import Settings
 from backend.live.hub import STREAM_KEY, STREAM_TTL_S
 from backend.live.schemas import LiveEnd, LiveEvent, LiveFrame, LiveStart
 from sim_worker.specs.common import Outcome
-from sim_worker.specs.results import Event, EventKind
+from sim_worker.specs.results import Event
 from sim_worker.specs.telemetry import TelemetryFrame
 
 log = logging.getLogger("uavsim.live")
@@ -34,8 +34,6 @@ class LivePublisher:
         self.task_id = task_id  # proves the claim to the ingest endpoint (embedded mode)
         self.min_interval = 1.0 / max_rate_hz if max_rate_hz > 0 else 0.0
         self._last_sent = 0.0
-        self._last_phase: str | None = None
-        self._last_mode: str | None = None
         self._q: queue.Queue[dict[str, Any] | None] = queue.Queue(maxsize=2000)
         self._thread = threading.Thread(target=self._loop, name=f"live-{run_id}", daemon=True)
         self._thread.start()
@@ -47,14 +45,7 @@ class LivePublisher:
             self._q.put_nowait(msg.model_dump(mode="json"))
 
     def frame(self, frame: TelemetryFrame) -> None:
-        """A frame from the run engine: emit phase/mode changes as events, frames at most at max rate."""
-        t = frame.t_s
-        if frame.phase != self._last_phase:
-            self.put(self._event(t, EventKind.phase, frame.phase.value))
-            self._last_phase = frame.phase
-        if frame.mode != self._last_mode:
-            self.put(self._event(t, EventKind.mode, frame.mode.value))
-            self._last_mode = frame.mode
+        """A frame from the run engine, at most at max rate (phase and mode changes come as the engine's events)."""
         now = time.monotonic()
         if now - self._last_sent < self.min_interval:
             return
@@ -63,11 +54,8 @@ class LivePublisher:
         fields["run_id"] = self.run_id
         self.put(LiveFrame(type="frame", **fields, sent_at=time.time()))
 
-    def _event(self, t_s: float, kind: EventKind, name: str) -> LiveEvent:
-        return LiveEvent(type="event", run_id=self.run_id, t_s=t_s, kind=kind, name=name, sent_at=time.time())
-
     def event(self, ev: Event) -> None:
-        """A run event (from the flown result)."""
+        """A run event, as the engine makes it (`run_flight(on_event=...)`)."""
         self.put(LiveEvent(type="event", run_id=self.run_id, **ev.model_dump(mode="json"), sent_at=time.time()))
 
     def close(self, status: str, *, outcome: Outcome | None = None) -> None:

@@ -3,10 +3,11 @@
 from datetime import datetime
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from backend.runs.models import RunStatus
 from sim_worker.specs.common import Outcome
+from sim_worker.specs.diagnosis import Diagnosis
 from sim_worker.specs.results import EndReason, EventKind, Metrics
 
 # A run's stored metrics: null until it is assessed (runs stored before this read {} for that).
@@ -135,3 +136,82 @@ class RunReport(BaseModel):
     baseline: BaselineFigures | None
     events: list[ReportEvent]
     channels: list[ChannelStats]
+
+
+class RunDiagnosis(BaseModel):
+    """A run's damage analysis as the worker stored it (docs/diagnosis.md, "In the service")."""
+
+    run_id: int
+    is_baseline: bool
+    fault_id: str | None = Field(description="the catalog id the campaign injected (truth, for the reader)")
+    onset_s: float | None = Field(description="when the injected fault became active (truth), None for a baseline")
+    diagnosis: Diagnosis | None = Field(description="the judgement, made from the run's observables alone")
+    signature: list[str] | None = Field(
+        description="observables that differ from the paired baseline beyond their noise after the onset "
+        "(scoring only; None for a baseline or an unpaired run)"
+    )
+    error: str | None = Field(description="why the analysis could not judge the run (its outcome stands)")
+
+
+class DelayFigures(BaseModel):
+    """Detection delay after the onset over the detected runs with a signature, seconds."""
+
+    p50: float | None
+    p90: float | None
+    mean: float | None
+
+
+class ImpactFigures(BaseModel):
+    """Impact-point prediction error after GPS faults, as a fraction of the distance flown after the onset."""
+
+    p50: float | None
+    p90: float | None
+    runs: int
+
+
+class ModeScore(BaseModel):
+    """The scores of one true fault mode over its runs with a signature (fractions)."""
+
+    runs: int
+    recall: float
+    channel_accuracy: float
+    detected: float
+
+
+class MisjudgedRun(BaseModel):
+    """A run with a signature whose mode or channel was judged wrong (or not at all)."""
+
+    id: str = Field(description="the run's id")
+    mode: str
+    judged_mode: str | None
+    judged_channel: str | None
+    delay_s: float | None
+
+
+class CampaignDiagnosis(BaseModel):
+    """A campaign's diagnosis scores from its runs' stored judgements (the rules of `uavsim diagnose evaluate`)."""
+
+    campaign_id: int
+    campaign: str = Field(description="the campaign's name")
+    diagnoser: str = Field(description="the diagnoser(s) that judged the runs, comma-joined")
+    not_analysed: int = Field(description="runs without a stored judgement yet (not finished, failed, analysis error)")
+    runs: int = Field(description="runs scored: baselines + fault runs")
+    fault_runs: int
+    with_signature: int
+    without_signature: int = Field(description="fault runs whose observables never left the baseline's: misses")
+    without_signature_runs: list[str]
+    fault_never_active: int
+    detected: int
+    component_accuracy: float | None = Field(description="fraction of the runs with a signature")
+    mode_accuracy: float | None
+    channel_accuracy: float | None
+    detection_delay_s: DelayFigures
+    false_alarms: int = Field(description="baselines with a detection")
+    early_alarms: int = Field(description="fault runs detected before their onset (not counted as detected)")
+    fault_free_hours: float
+    rules_classifier_agreement: float | None
+    impact_error_frac: ImpactFigures
+    confusion_mode: dict[str, dict[str, int]] = Field(description="true mode -> judged mode ('none') -> runs")
+    confusion_component: dict[str, dict[str, int]] = Field(description="true component -> judged -> runs")
+    per_mode: dict[str, ModeScore]
+    errors: list[MisjudgedRun]

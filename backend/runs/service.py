@@ -10,10 +10,11 @@ from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
 
 from backend.core.db import utcnow
-from backend.core.errors import NotFound
+from backend.core.errors import Conflict, NotFound
 from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries, RunStatus, RunTlog
-from backend.runs.schemas import ChannelStats, ReportEvent, RunReport
+from backend.runs.schemas import CampaignDiagnosis, ChannelStats, ReportEvent, RunDiagnosis, RunReport
 from backend.timeseries import service as ts
+from sim_worker.diagnosis import evaluate, rules
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.results import PLATFORM_EVENT_KINDS, EndReason, Event, EventKind, Metrics, RunAnalysis
@@ -273,3 +274,95 @@ def run_report(*, session: Session, run: Run) -> RunReport:
         ],
     }
     return RunReport.model_validate(report)
+
+
+# ------------------------------------------------------------------------------------------------ diagnosis
+
+
+def _onsets(*, session: Session, run_ids: list[int]) -> dict[int, float]:
+    """When each run's injected fault became active (its first `fault_onset` event)."""
+    rows = session.execute(
+        select(RunEvent.run_id, func.min(RunEvent.t_s))
+        .where(RunEvent.run_id.in_(run_ids), RunEvent.kind == EventKind.fault_onset.value)
+        .group_by(RunEvent.run_id)
+    ).all()
+    return {int(r): float(t) for r, t in rows}
+
+
+def _stored_analysis(run: Run) -> RunAnalysis | None:
+    """The run's stored analysis, None when it has none (not judged, or stored before runs kept it)."""
+    return RunAnalysis.model_validate(run.analysis) if run.analysis is not None else None
+
+
+def run_diagnosis(*, session: Session, run: Run) -> RunDiagnosis:
+    """A run's stored damage analysis; 409 while the run has none (not finished, failed, cancelled)."""
+    analysis = _stored_analysis(run)
+    if analysis is None:
+        why = "stored before runs kept their analysis" if run.status == RunStatus.completed.value else run.status
+        raise Conflict(f"run {run.id} has no damage analysis ({why}): only completed runs are analysed")
+    return RunDiagnosis(
+        run_id=run.id,
+        is_baseline=run.is_baseline,
+        fault_id=run.fault_id,
+        onset_s=_onsets(session=session, run_ids=[run.id]).get(run.id),
+        diagnosis=analysis.diagnosis,
+        signature=analysis.signature,
+        error=analysis.error,
+    )
+
+
+def _impact(*, session: Session, run: Run, onset_s: float) -> tuple[float, float, float] | None:
+    """The truth of where the run came down, from its stored series (for scoring the impact prediction)."""
+    cols = ts.load_columns(session=session, run_id=run.id, channels=["north_m", "east_m"])
+    if "north_m" not in cols or "east_m" not in cols:
+        return None
+    return evaluate.impact_truth(
+        t_s=cols[ts.TIME],
+        north_m=cols["north_m"],
+        east_m=cols["east_m"],
+        onset_s=onset_s,
+        impacted=run.end_reason == EndReason.impact.value,
+    )
+
+
+def campaign_diagnosis(*, session: Session, campaign_id: int, campaign_name: str) -> CampaignDiagnosis:
+    """A campaign's diagnosis scores from its runs' STORED judgements, by the code of `uavsim diagnose evaluate`."""
+    runs = list(session.scalars(select(Run).where(Run.campaign_id == campaign_id).order_by(Run.id)))
+    onsets = _onsets(session=session, run_ids=[r.id for r in runs])
+    spans = {
+        int(r): float(hi - lo)
+        for r, lo, hi in session.execute(
+            select(RunSeries.run_id, RunSeries.vmin, RunSeries.vmax).where(
+                RunSeries.run_id.in_([r.id for r in runs if r.is_baseline]), RunSeries.channel == ts.TIME
+            )
+        ).all()
+        if lo is not None and hi is not None
+    }
+    cases: list[dict[str, Any]] = []
+    names: set[str] = set()
+    not_analysed = 0
+    for run in runs:
+        analysis = _stored_analysis(run)
+        judged = analysis.diagnosis if analysis is not None else None
+        if run.status != RunStatus.completed.value or judged is None:
+            not_analysed += 1
+            continue
+        names.add(judged.diagnoser)
+        if run.fault is None:
+            cases.append(evaluate.baseline_case(run_id=str(run.id), judged=judged, flight_s=spans.get(run.id, 0.0)))
+            continue
+        onset = onsets.get(run.id)
+        gps = rules.component_of(str(run.fault["id"])) == "gps"
+        impact = _impact(session=session, run=run, onset_s=onset) if gps and judged.prediction and onset else None
+        cases.append(
+            evaluate.fault_case(
+                run_id=str(run.id),
+                fault=run.fault,
+                onset_s=onset,
+                judged=judged,
+                signature_channels=analysis.signature if analysis is not None else None,
+                impact=impact,
+            )
+        )
+    scores = evaluate.aggregate(cases, campaign=campaign_name, diagnoser=",".join(sorted(names)))
+    return CampaignDiagnosis.model_validate({**scores, "campaign_id": campaign_id, "not_analysed": not_analysed})

@@ -14,7 +14,7 @@ from backend.core.errors import APIError, BadRequest
 from backend.runs import service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import RunStatus
-from backend.runs.schemas import EventOut, RunDetail, RunOut, RunPage, RunReport, TimeseriesOut
+from backend.runs.schemas import EventOut, RunDetail, RunDiagnosis, RunOut, RunPage, RunReport, TimeseriesOut
 from backend.timeseries import service as ts
 from sim_worker.specs.common import Outcome, Phase
 
@@ -60,6 +60,19 @@ def get_run(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunDetail:
         extra=run.extra,
         tlog_bytes=service.tlog_size(session=session, run_id=run_id),
     )
+
+
+@router.get(
+    "/{run_id}/diagnosis",
+    response_model=RunDiagnosis,
+    responses={
+        404: {"description": "no such run"},
+        409: {"description": "the run has no analysis yet (not finished, failed or cancelled): `status`"},
+    },
+)
+def get_diagnosis(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunDiagnosis:
+    """The run's damage analysis: the judgement (component, mode, channel, evidence, prediction), its signature."""
+    return service.run_diagnosis(session=session, run=service.get_run(session=session, run_id=run_id))
 
 
 @router.get(

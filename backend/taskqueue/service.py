@@ -23,6 +23,8 @@ from backend.live.publisher import LivePublisher
 from backend.runs import service as run_service
 from backend.runs.models import Run, RunStatus
 from backend.taskqueue import bench as bench_host
+from sim_worker.diagnosis.online import OnlineMonitor
+from sim_worker.diagnosis.shipped import default_diagnoser
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import run_flight
 from sim_worker.pipeline import BaselineSource, Fly, RunRecord, run_pipeline
@@ -47,15 +49,19 @@ def _fly(settings: Settings, run_id: int, publisher: LivePublisher, tlog_path: P
     host = bench_host.current()
 
     def fly(spec: RunSpec) -> RunResult:
-        stop = _should_stop(run_id)
-        rate = settings.LIVE_FRAME_RATE_HZ
+        # events stream as the engine makes them (once, in order); the online detector's `diagnosis` among them
+        live = {
+            "on_frame": publisher.frame,
+            "frame_rate_hz": settings.LIVE_FRAME_RATE_HZ,
+            "should_stop": _should_stop(run_id),
+            "on_event": publisher.event,
+        }
         if host is None:
-            result = run_flight(spec, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop)
-        else:
-            result = host.fly(spec, tlog_path=tlog_path, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop)
-        for ev in result.events:
-            publisher.event(ev)
-        return result
+            monitor = OnlineMonitor(spec=spec, diagnoser=default_diagnoser())
+            return run_flight(spec, monitor=monitor, **live)
+        flown = host.bench.run_spec(spec)  # the detector watches the rates the bench flies at
+        monitor = OnlineMonitor(spec=flown, diagnoser=default_diagnoser())
+        return host.fly(spec, tlog_path=tlog_path, monitor=monitor, **live)
 
     return fly
 

@@ -70,7 +70,8 @@ def run_flight(
     `link` (default: the built-in flight computer) and the plant are closed whatever happens, so a raising
     run never leaks a HIL socket. `should_stop` is polled every `stop_poll_s` of wall time. A `monitor` (the
     damage analysis's online detector) is fed the recorded rows as they accumulate; the events it reports
-    join the run's events and go to `on_event` at once (the live view).
+    join the run's events. `on_event` (the live view) gets every event of the run once, as it happens: the
+    flight computer's and the faults' within the tick that made them, the monitor's, the `end` last.
     """
     wall0 = time.perf_counter()
     fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=spec.execution.fc_rate_hz)
@@ -141,6 +142,7 @@ def _fly(
     row = 0
     events: list[Event] = []
     fed, next_feed_s = 0, time.monotonic()  # rows handed to the monitor so far
+    seen = (0, 0)  # flight-computer and fault events handed to `on_event` so far
     frame_every = max(1, round(ex.fc_rate_hz / frame_rate_hz)) if on_frame else 0
     pacer = Pacer(period_s=fc_dt) if ex.pacing == "realtime" else None
 
@@ -277,17 +279,23 @@ def _fly(
         ):
             fed = _feed(monitor, buf, fed, row, events, on_event)
             next_feed_s = time.monotonic() + monitor.wall_chunk_s
+        if on_event is not None and (len(fc.events) > seen[0] or len(injector.events) > seen[1]):
+            seen = _forward(fc.events, injector.events, seen, on_event)
         if pacer is not None:
             pacer.wait(t + fc_dt)
     else:
         t = n_fc_ticks * fc_dt
     if monitor is not None and row > fed:
         _feed(monitor, buf, fed, row, events, on_event)
+    if on_event is not None:
+        _forward(fc.events, injector.events, seen, on_event)
 
     events.extend(fc.events)
     events.extend(injector.events)
     events.sort(key=lambda e: e.t_s)
     events.append(Event(t_s=round(t, 6), kind=EventKind.end, name=end_reason.value, reason=END_TEXT[end_reason]))
+    if on_event is not None:
+        on_event(events[-1])
     data = buf[:row]
     columns = {name: data[:, i].copy() for i, name in enumerate(COLUMNS)}
     result = RunResult(
@@ -302,6 +310,16 @@ def _fly(
         result.extra.update(pacer.stats())
         result.extra["overrun_flag"] = 1.0 if pacer.overruns else 0.0  # a run with overruns is flagged
     return result
+
+
+def _forward(
+    fc_events: list[Event], fault_events: list[Event], seen: tuple[int, int], on_event: Callable[[Event], None]
+) -> tuple[int, int]:
+    """Hand the flight computer's and the faults' new events to `on_event`, in time order; the counts handed."""
+    n_fc, n_fault = len(fc_events), len(fault_events)  # a HIL link's listener thread may append meanwhile
+    for ev in sorted(fc_events[seen[0] : n_fc] + fault_events[seen[1] : n_fault], key=lambda e: e.t_s):
+        on_event(ev)
+    return n_fc, n_fault
 
 
 def _feed(
