@@ -50,18 +50,23 @@ def _fly(settings: Settings, run_id: int, publisher: LivePublisher, tlog_path: P
 
     def fly(spec: RunSpec) -> RunResult:
         # events stream as the engine makes them (once, in order); the online detector's `diagnosis` among them
-        live = {
-            "on_frame": publisher.frame,
-            "frame_rate_hz": settings.LIVE_FRAME_RATE_HZ,
-            "should_stop": _should_stop(run_id),
-            "on_event": publisher.event,
-        }
+        stop, rate, event = _should_stop(run_id), settings.LIVE_FRAME_RATE_HZ, publisher.event
         if host is None:
             monitor = OnlineMonitor(spec=spec, diagnoser=default_diagnoser())
-            return run_flight(spec, monitor=monitor, **live)
-        flown = host.bench.run_spec(spec)  # the detector watches the rates the bench flies at
-        monitor = OnlineMonitor(spec=flown, diagnoser=default_diagnoser())
-        return host.fly(spec, tlog_path=tlog_path, monitor=monitor, **live)
+            return run_flight(
+                spec, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop, on_event=event, monitor=monitor
+            )
+        # the detector watches the rates the bench flies at
+        monitor = OnlineMonitor(spec=host.bench.run_spec(spec), diagnoser=default_diagnoser())
+        return host.fly(
+            spec,
+            tlog_path=tlog_path,
+            on_frame=publisher.frame,
+            frame_rate_hz=rate,
+            should_stop=stop,
+            on_event=event,
+            monitor=monitor,
+        )
 
     return fly
 
@@ -115,4 +120,3 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
     status = final[0] if final else RunStatus.failed.value  # the store itself failed: the reaper takes over
     publisher.close(status, outcome=record.outcome)
     return status
-
