@@ -258,6 +258,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/campaigns/{campaign_id}/diagnosis": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Campaign Diagnosis
+         * @description Diagnosis scores from the runs' stored judgements: accuracies, delays, false alarms, confusion matrices.
+         */
+        get: operations["campaign_diagnosis_api_v1_campaigns__campaign_id__diagnosis_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/campaigns/{campaign_id}/export": {
         parameters: {
             query?: never;
@@ -450,6 +470,26 @@ export interface paths {
          * @description A run: spec, seed, status, worker, timings, events, outcome, metrics, stored channels.
          */
         get: operations["get_run_api_v1_runs__run_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/runs/{run_id}/diagnosis": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Diagnosis
+         * @description The run's damage analysis: the judgement (component, mode, channel, evidence, prediction), its signature.
+         */
+        get: operations["get_diagnosis_api_v1_runs__run_id__diagnosis_get"];
         put?: never;
         post?: never;
         delete?: never;
@@ -904,6 +944,98 @@ export interface components {
             status: components["schemas"]["CampaignStatus"];
         };
         /**
+         * CampaignDiagnosis
+         * @description A campaign's diagnosis scores from its runs' stored judgements (the rules of `uavsim diagnose evaluate`).
+         */
+        CampaignDiagnosis: {
+            /**
+             * Campaign
+             * @description the campaign's name
+             */
+            campaign: string;
+            /** Campaign Id */
+            campaign_id: number;
+            /** Channel Accuracy */
+            channel_accuracy: number | null;
+            /**
+             * Component Accuracy
+             * @description fraction of the runs with a signature
+             */
+            component_accuracy: number | null;
+            /**
+             * Confusion Component
+             * @description true component -> judged -> runs
+             */
+            confusion_component: {
+                [key: string]: {
+                    [key: string]: number;
+                };
+            };
+            /**
+             * Confusion Mode
+             * @description true mode -> judged mode ('none') -> runs
+             */
+            confusion_mode: {
+                [key: string]: {
+                    [key: string]: number;
+                };
+            };
+            /** Detected */
+            detected: number;
+            detection_delay_s: components["schemas"]["DelayFigures"];
+            /**
+             * Diagnoser
+             * @description the diagnoser(s) that judged the runs, comma-joined
+             */
+            diagnoser: string;
+            /**
+             * Early Alarms
+             * @description fault runs detected before their onset (not counted as detected)
+             */
+            early_alarms: number;
+            /** Errors */
+            errors: components["schemas"]["MisjudgedRun"][];
+            /**
+             * False Alarms
+             * @description baselines with a detection
+             */
+            false_alarms: number;
+            /** Fault Free Hours */
+            fault_free_hours: number;
+            /** Fault Never Active */
+            fault_never_active: number;
+            /** Fault Runs */
+            fault_runs: number;
+            impact_error_frac: components["schemas"]["ImpactFigures"];
+            /** Mode Accuracy */
+            mode_accuracy: number | null;
+            /**
+             * Not Analysed
+             * @description runs without a stored judgement yet (not finished, failed, analysis error)
+             */
+            not_analysed: number;
+            /** Per Mode */
+            per_mode: {
+                [key: string]: components["schemas"]["ModeScore"];
+            };
+            /** Rules Classifier Agreement */
+            rules_classifier_agreement: number | null;
+            /**
+             * Runs
+             * @description runs scored: baselines + fault runs
+             */
+            runs: number;
+            /** With Signature */
+            with_signature: number;
+            /**
+             * Without Signature
+             * @description fault runs whose observables never left the baseline's: misses
+             */
+            without_signature: number;
+            /** Without Signature Runs */
+            without_signature_runs: string[];
+        };
+        /**
          * CampaignFault
          * @description One line of a campaign: a fault (or a random choice of faults) and how to vary it.
          */
@@ -1119,6 +1251,30 @@ export interface components {
             reason: string;
         };
         /**
+         * Candidate
+         * @description A possible cause of what is seen, with the evidence for and against it.
+         */
+        Candidate: {
+            /**
+             * Channel
+             * @default
+             */
+            channel: string;
+            /**
+             * Component
+             * @enum {string}
+             */
+            component: "gps" | "imu" | "airspeed" | "baro" | "mag" | "servo" | "none";
+            /** Evidence Against */
+            evidence_against?: string[];
+            /** Evidence For */
+            evidence_for?: string[];
+            /** Mode */
+            mode: string;
+            /** Score */
+            score: number;
+        };
+        /**
          * CellRun
          * @description A run of a matrix cell.
          */
@@ -1145,6 +1301,73 @@ export interface components {
             min: number | null;
             /** N */
             n: number;
+        };
+        /**
+         * DelayFigures
+         * @description Detection delay after the onset over the detected runs with a signature, seconds.
+         */
+        DelayFigures: {
+            /** Mean */
+            mean: number | null;
+            /** P50 */
+            p50: number | null;
+            /** P90 */
+            p90: number | null;
+        };
+        /**
+         * Diagnosis
+         * @description The analysis's judgement of one log.
+         */
+        Diagnosis: {
+            /** Candidates */
+            candidates?: components["schemas"]["Candidate"][];
+            /**
+             * Channel
+             * @description servo channel(s) / IMU axis(es) / GPS field, comma-joined
+             */
+            channel?: string | null;
+            /**
+             * Component
+             * @default none
+             * @enum {string}
+             */
+            component: "gps" | "imu" | "airspeed" | "baro" | "mag" | "servo" | "none";
+            /** Detected */
+            detected: boolean;
+            /** Detection Time S */
+            detection_time_s?: number | null;
+            /**
+             * Diagnoser
+             * @default
+             */
+            diagnoser: string;
+            /** Evidence */
+            evidence?: components["schemas"]["EvidenceItem"][];
+            layers?: components["schemas"]["Layers"];
+            /**
+             * Mode
+             * @description catalog id of the judged fault mode
+             */
+            mode?: string | null;
+            prediction?: components["schemas"]["Prediction"] | null;
+            /**
+             * Probabilities
+             * @description mode -> probability
+             */
+            probabilities?: {
+                [key: string]: number;
+            };
+            /**
+             * Signal
+             * @description IMU faults: attitude | rate | accel
+             */
+            signal?: string | null;
+            /**
+             * Summary
+             * @default
+             */
+            summary: string;
+            trend?: components["schemas"]["Trend"] | null;
         };
         /**
          * EndReason
@@ -1174,6 +1397,36 @@ export interface components {
             reason: string;
             /** T S */
             t_s: number;
+        };
+        /**
+         * EvidenceItem
+         * @description One feature that decided, against its fault-free level.
+         */
+        EvidenceItem: {
+            /** Feature */
+            feature: string;
+            /**
+             * Ratio
+             * @description value / reference
+             */
+            ratio?: number | null;
+            /**
+             * Reference
+             * @description fault-free level (threshold) it is compared with
+             */
+            reference?: number | null;
+            /**
+             * Text
+             * @default
+             */
+            text: string;
+            /**
+             * Unit
+             * @default
+             */
+            unit: string;
+            /** Value */
+            value: number;
         };
         /**
          * ExecutionSpec
@@ -1363,6 +1616,30 @@ export interface components {
              * @constant
              */
             status: "ok";
+        };
+        /**
+         * ImpactFigures
+         * @description Impact-point prediction error after GPS faults, as a fraction of the distance flown after the onset.
+         */
+        ImpactFigures: {
+            /** P50 */
+            p50: number | null;
+            /** P90 */
+            p90: number | null;
+            /** Runs */
+            runs: number;
+        };
+        /**
+         * Layers
+         * @description What each layer said on its own.
+         */
+        Layers: {
+            /** Agree */
+            agree?: boolean | null;
+            /** Classifier */
+            classifier?: string | null;
+            /** Rules */
+            rules?: string | null;
         };
         /**
          * LiveEnd
@@ -1607,6 +1884,25 @@ export interface components {
             surface_dev_rms_rad?: number | null;
         };
         /**
+         * MisjudgedRun
+         * @description A run with a signature whose mode or channel was judged wrong (or not at all).
+         */
+        MisjudgedRun: {
+            /** Delay S */
+            delay_s: number | null;
+            /**
+             * Id
+             * @description the run's id
+             */
+            id: string;
+            /** Judged Channel */
+            judged_channel: string | null;
+            /** Judged Mode */
+            judged_mode: string | null;
+            /** Mode */
+            mode: string;
+        };
+        /**
          * MissionOut
          * @description A built-in mission (what a campaign's `mission: <id>` flies).
          */
@@ -1849,6 +2145,20 @@ export interface components {
             wind_north_mps: number;
         };
         /**
+         * ModeScore
+         * @description The scores of one true fault mode over its runs with a signature (fractions).
+         */
+        ModeScore: {
+            /** Channel Accuracy */
+            channel_accuracy: number;
+            /** Detected */
+            detected: number;
+            /** Recall */
+            recall: number;
+            /** Runs */
+            runs: number;
+        };
+        /**
          * Outcome
          * @description Damage classes of a run against its baseline, from best to worst (docs/domain.md §8).
          * @enum {string}
@@ -1866,6 +2176,37 @@ export interface components {
          * @enum {string}
          */
         Phase: "launch" | "climb" | "level" | "glide" | "terminal";
+        /**
+         * Prediction
+         * @description Where and when the aircraft will come down, from its state at `made_at_s`.
+         */
+        Prediction: {
+            /**
+             * Basis
+             * @default
+             */
+            basis: string;
+            /**
+             * Glide Range M
+             * @description still-air glide distance left at made_at_s
+             */
+            glide_range_m: number;
+            /** Impact East M */
+            impact_east_m: number;
+            /** Impact North M */
+            impact_north_m: number;
+            /** Impact Time S */
+            impact_time_s: number;
+            /** Made At S */
+            made_at_s: number;
+            /**
+             * Miss Distance M
+             * @description predicted impact point to the target
+             */
+            miss_distance_m: number;
+            /** Target Reachable */
+            target_reachable: boolean;
+        };
         /**
          * Progress
          * @description Run counts by status, plus outcome counts.
@@ -1999,6 +2340,38 @@ export interface components {
             wall_time_s: number | null;
             /** Worker Name */
             worker_name: string | null;
+        };
+        /**
+         * RunDiagnosis
+         * @description A run's damage analysis as the worker stored it (docs/diagnosis.md, "In the service").
+         */
+        RunDiagnosis: {
+            /** @description the judgement, made from the run's observables alone */
+            diagnosis: components["schemas"]["Diagnosis"] | null;
+            /**
+             * Error
+             * @description why the analysis could not judge the run (its outcome stands)
+             */
+            error: string | null;
+            /**
+             * Fault Id
+             * @description the catalog id the campaign injected (truth, for the reader)
+             */
+            fault_id: string | null;
+            /** Is Baseline */
+            is_baseline: boolean;
+            /**
+             * Onset S
+             * @description when the injected fault became active (truth), None for a baseline
+             */
+            onset_s: number | null;
+            /** Run Id */
+            run_id: number;
+            /**
+             * Signature
+             * @description observables that differ from the paired baseline beyond their noise after the onset (scoring only; None for a baseline or an unpaired run)
+             */
+            signature: string[] | null;
         };
         /**
          * RunOut
@@ -2162,6 +2535,39 @@ export interface components {
              * @default bearer
              */
             token_type: string;
+        };
+        /**
+         * Trend
+         * @description How a developing fault grows: rate with a 95 % interval and the time until it crosses a limit.
+         */
+        Trend: {
+            /** Fit End S */
+            fit_end_s: number;
+            /** Fit Start S */
+            fit_start_s: number;
+            /** Limit */
+            limit: number;
+            /** Quantity */
+            quantity: string;
+            /** Rate Ci95 */
+            rate_ci95: [
+                number,
+                number
+            ];
+            /** Rate Per S */
+            rate_per_s: number;
+            /**
+             * Time To Limit S
+             * @description from the end of the fit; None: never
+             */
+            time_to_limit_s?: number | null;
+            /** Unit */
+            unit: string;
+            /**
+             * Value
+             * @description the quantity at the end of the fit
+             */
+            value: number;
         };
         /**
          * UniformRange
@@ -2807,6 +3213,44 @@ export interface operations {
             };
         };
     };
+    campaign_diagnosis_api_v1_campaigns__campaign_id__diagnosis_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                campaign_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignDiagnosis"];
+                };
+            };
+            /** @description no such campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     export_campaign_api_v1_campaigns__campaign_id__export_get: {
         parameters: {
             query?: {
@@ -3100,6 +3544,51 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["RunDetail"];
                 };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_diagnosis_api_v1_runs__run_id__diagnosis_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RunDiagnosis"];
+                };
+            };
+            /** @description no such run */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the run has no analysis yet (not finished, failed or cancelled): `status` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -3499,6 +3988,8 @@ type ReadonlyArray<T> = [
 export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
+export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
+export const diagnosisComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Diagnosis"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
 export const endReasonValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EndReason"]> = ["impact", "timeout", "cancelled", "link_lost"];
 export const eventKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EventKind"]> = ["phase", "fault_onset", "fault_end", "mode", "detection", "link", "fc_text", "fc_mode", "fc_arming", "fc_ekf", "fc_mission", "fc_param", "fc_launch", "diagnosis", "end", "retry", "cancel", "error"];
 export const executionSpecPacingValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExecutionSpec"]["pacing"]> = ["fast", "realtime"];
