@@ -25,6 +25,9 @@ export type RunStatus = Schemas["RunStatus"];
 export type LiveMessage = Schemas["LiveViewerMessage"];
 export type LiveFrame = Schemas["LiveFrame"];
 export type LiveEvent = Schemas["LiveEvent"];
+export type Diagnosis = Schemas["Diagnosis"];
+export type RunDiagnosis = Schemas["RunDiagnosis"];
+export type CampaignDiagnosis = Schemas["CampaignDiagnosis"];
 
 const TOKEN_KEY = "uavsim.token";
 let token: string | null = sessionStorage.getItem(TOKEN_KEY);

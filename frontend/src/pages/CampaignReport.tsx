@@ -3,6 +3,7 @@ import { useState } from "react";
 import { Link, useParams } from "react-router-dom";
 import { api, download, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
+import DiagnosisScores from "../components/DiagnosisScores";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { metricDisplay } from "../lib/format";
 import { type MatrixEntry, matrixRows, outcomeTotals } from "../lib/matrix";
@@ -18,6 +19,11 @@ export default function CampaignReport() {
     queryKey: ["campaign-report", id],
     queryFn: async () => unwrap(await api.GET("/api/v1/campaigns/{campaign_id}/report", { params: { path: { campaign_id: id } } })),
     refetchInterval: (q) => (q.state.data && ["running", "queued"].includes(q.state.data.status) ? 3000 : false),
+  });
+  const dx = useQuery({
+    queryKey: ["campaign-diagnosis", id],
+    queryFn: async () => unwrap(await api.GET("/api/v1/campaigns/{campaign_id}/diagnosis", { params: { path: { campaign_id: id } } })),
+    refetchInterval: () => (rep.data && ["running", "queued"].includes(rep.data.status) ? 5000 : false),
   });
   if (rep.isLoading) return <Loading what="loading report" />;
   if (rep.error) return <ErrorBox error={rep.error} retry={() => rep.refetch()} />;
@@ -148,6 +154,9 @@ export default function CampaignReport() {
           </div>
         </Section>
       )}
+      <Section title="Damage analysis: judged fault mode against the injected one">
+        {dx.isLoading ? <Loading what="loading diagnosis scores" /> : dx.error ? <ErrorBox error={dx.error} /> : dx.data ? <DiagnosisScores data={dx.data} /> : null}
+      </Section>
       <Section title="Figures behind each cell">
         <table className="table compact print-full">
           <thead>

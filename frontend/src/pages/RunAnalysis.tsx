@@ -1,9 +1,10 @@
 import { useQuery } from "@tanstack/react-query";
 import { useMemo, useState } from "react";
 import { Link, useParams } from "react-router-dom";
-import { type RunEvent, api, download, errorMessage, unwrap } from "../api/client";
+import { type Diagnosis, type RunDiagnosis, type RunEvent, api, download, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
+import Judgement from "../components/Judgement";
 import TimeChart, { type Band, type Marker, type SeriesDef } from "../components/TimeChart";
 import Trajectory from "../components/Trajectory";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
@@ -49,6 +50,12 @@ export default function RunAnalysis() {
     queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}/report", { params: { path: { run_id: id } } })) as Record<string, unknown>,
     enabled: r?.status === "completed",
   });
+  const dx = useQuery({
+    queryKey: ["run-diagnosis", id],
+    // openapi-fetch widens the schema's tuples (a trend's interval) to arrays: the schema's own type
+    queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}/diagnosis", { params: { path: { run_id: id } } })) as RunDiagnosis,
+    enabled: r?.status === "completed",
+  });
   const series = useQuery({ queryKey: ["series", id], queryFn: () => loadSeries(id), enabled: !!r && r.n_samples > 0, staleTime: 600_000 });
   const bid = r?.baseline_run_id ?? null;
   const base = useQuery({ queryKey: ["series", bid], queryFn: () => loadSeries(bid!), enabled: !!bid, staleTime: 600_000 });
@@ -59,8 +66,9 @@ export default function RunAnalysis() {
     () =>
       events
         .filter((e) => e.kind === "fault_onset" || e.kind === "detection" || e.kind === "fault_end")
-        .map((e) => ({ t: e.t_s, label: e.kind === "fault_onset" ? `fault ${e.name}` : e.name, color: EVENT_COLOR[e.kind] })),
-    [events],
+        .map((e) => ({ t: e.t_s, label: e.kind === "fault_onset" ? `fault ${e.name}` : e.name, color: EVENT_COLOR[e.kind] }))
+        .concat(judgedMarker(dx.data?.diagnosis)),
+    [events, dx.data],
   );
   const bands: Band[] = useMemo(() => {
     const modes = events.filter((e) => e.kind === "mode");
@@ -182,6 +190,17 @@ export default function RunAnalysis() {
           </div>
         </Section>
       </div>
+      <Section title="Damage analysis: which part failed, how, and why">
+        {r.status !== "completed" ? (
+          <Empty>The judgement is made once the run has completed.</Empty>
+        ) : dx.isLoading ? (
+          <Loading what="loading the judgement" />
+        ) : dx.error ? (
+          <ErrorBox error={dx.error} />
+        ) : dx.data ? (
+          <Judgement data={dx.data} />
+        ) : null}
+      </Section>
       <Section title="Event timeline">
         <Timeline events={events} tEnd={tEnd} />
         <table className="table compact" data-testid="events">
@@ -215,7 +234,7 @@ export default function RunAnalysis() {
           </label>
         }
       >
-        <p className="muted no-print">Drag across a panel to zoom all panels; double-click to reset. Shaded: degraded flight-computer modes.</p>
+        <p className="muted no-print">Drag across a panel to zoom all panels; double-click to reset. Shaded: degraded flight-computer modes; yellow line: the analysis’s detection.</p>
         {series.isLoading ? (
           <Loading what="loading time series" />
         ) : series.error ? (
@@ -254,6 +273,12 @@ export default function RunAnalysis() {
       </Section>
     </div>
   );
+}
+
+/** The analysis's detection time on the plots (the judgement's, beside the flight computer's own detections). */
+function judgedMarker(d: Diagnosis | null | undefined): Marker[] {
+  if (!d?.detected || d.detection_time_s == null) return [];
+  return [{ t: d.detection_time_s, label: `judged ${d.mode ?? d.component}`, color: "#ffd54f" }];
 }
 
 function Timeline({ events, tEnd }: { events: RunEvent[]; tEnd: number }) {
