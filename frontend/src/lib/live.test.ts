@@ -20,6 +20,10 @@ describe("live buffers", () => {
     expect(b.faultMarks).toEqual([{ t: 2, label: "imu.bias" }]);
     noteEvent(b, { type: "event", run_id: 1, sent_at: 0, t_s: 2.1, kind: "fault_onset", name: "imu.bias", reason: "" });
     expect(b.faultMarks).toHaveLength(1);
+    // the online detector's detection: a marker of its own, not a fault mark
+    noteEvent(b, { type: "event", run_id: 1, sent_at: 0, t_s: 2.5, kind: "diagnosis", name: "fault_detected", reason: "imu_q left its fault-free range" });
+    expect(b.detections).toEqual([{ t: 2.5, label: "imu_q left its fault-free range" }]);
+    expect(b.faultMarks).toHaveLength(1);
     expect(modeBands(b.modeChanges, 10)).toEqual([{ t0: 3, t1: 10, color: expect.any(String), label: "imu_hold" }]);
   });
   it("keeps a bounded window", () => {

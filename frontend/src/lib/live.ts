@@ -26,6 +26,7 @@ export type LiveCol = (typeof LIVE_COLUMNS)[number];
 export interface LiveBuffers {
   cols: Record<LiveCol, number[]>;
   faultMarks: { t: number; label: string }[];
+  detections: { t: number; label: string }[]; // the online detector's `diagnosis` events
   modeChanges: { t: number; mode: string }[];
   phaseChanges: { t: number; phase: string }[];
   lastFaults: string;
@@ -36,7 +37,7 @@ export interface LiveBuffers {
 export function newBuffers(): LiveBuffers {
   const cols = {} as Record<LiveCol, number[]>;
   for (const c of LIVE_COLUMNS) cols[c] = [];
-  return { cols, faultMarks: [], modeChanges: [], phaseChanges: [], lastFaults: "", lastMode: "", lastPhase: "" };
+  return { cols, faultMarks: [], detections: [], modeChanges: [], phaseChanges: [], lastFaults: "", lastMode: "", lastPhase: "" };
 }
 
 /** Append frames (angles in degrees, rates in °/s) and note fault onsets and mode/phase changes. */
@@ -70,8 +71,9 @@ export function appendFrames(b: LiveBuffers, frames: LiveFrame[], maxPoints = 20
   if (extra > 0) for (const k of LIVE_COLUMNS) c[k].splice(0, extra);
 }
 
-/** Record an event from the stream (fault onsets the frames might have missed between decimated frames). */
+/** Record an event from the stream: fault onsets the frames might have missed between decimated frames, detections. */
 export function noteEvent(b: LiveBuffers, e: LiveEvent): void {
+  if (e.kind === "diagnosis") b.detections.push({ t: e.t_s, label: e.reason || e.name });
   if (e.kind === "fault_onset" && !b.faultMarks.some((m) => Math.abs(m.t - e.t_s) < 0.5)) b.faultMarks.push({ t: e.t_s, label: e.name });
 }
 

@@ -105,9 +105,12 @@ export default function LiveRun() {
   const c = buf.current.cols;
   const tEnd = c.t.length ? c.t[c.t.length - 1] : 0;
   const markers = useMemo(
-    () => buf.current.faultMarks.map((m) => ({ t: m.t, label: `fault ${m.label}`, color: "#ff5252" })),
+    () => [
+      ...buf.current.faultMarks.map((m) => ({ t: m.t, label: `fault ${m.label}`, color: "#ff5252" })),
+      ...buf.current.detections.map((m) => ({ t: m.t, label: "detected", color: "#ffd54f" })),
+    ],
     // eslint-disable-next-line react-hooks/exhaustive-deps
-    [buf.current.faultMarks.length, tick > 0],
+    [buf.current.faultMarks.length, buf.current.detections.length, tick > 0],
   );
   const bands = modeBands(buf.current.modeChanges, tEnd);
   const pfd: PfdState | null = last
