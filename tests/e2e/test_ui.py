@@ -201,3 +201,50 @@ def test_reference_campaign_from_the_builder(server: str, page: Any) -> None:
     page.get_by_test_id("server-check").wait_for(timeout=15_000)
     assert page.get_by_test_id("server-check").inner_text().startswith("✓")
     shot(page, "10-builder-reference")
+
+
+def test_a_finished_fault_run_shows_its_judgement(server: str, page: Any) -> None:
+    """The damage analysis where the operator looks: the run analysis shows what the worker judged (the same
+    judgement the API stores), its detection is marked on the plots, the report shows the confusion matrix."""
+    auth = {"Authorization": f"Bearer {api_token(server)}"}
+    spec = {
+        "name": "e2e judgement",
+        "mission": {"name": "tiny", "max_duration_s": 8.0},
+        "seed": 3,
+        "faults": [{"id": "servo.stuck", "onset_time_s": 4.0}],
+        "execution": {"record_rate_hz": 25},
+    }
+    r = httpx.post(f"{server}/api/v1/campaigns", json=spec, params={"start": "true"}, headers=auth)
+    assert r.status_code == 201, r.text
+    cid = r.json()["id"]
+    deadline = time.monotonic() + 180
+    while httpx.get(f"{server}/api/v1/campaigns/{cid}", headers=auth).json()["status"] not in ("completed", "failed"):
+        assert time.monotonic() < deadline, "the campaign did not finish"
+        time.sleep(0.5)
+    runs = httpx.get(f"{server}/api/v1/runs", params={"campaign_id": cid}, headers=auth).json()["items"]
+    fault = next(x for x in runs if not x["is_baseline"])
+    stored = httpx.get(f"{server}/api/v1/runs/{fault['id']}/diagnosis", headers=auth).json()["diagnosis"]
+    assert stored["detected"], stored
+
+    sign_in(page, server)
+    page.goto(f"{server}/#/runs/{fault['id']}")
+    judgement = page.get_by_test_id("judgement")
+    judgement.wait_for(timeout=30_000)
+    assert judgement.get_attribute("data-detected") == "yes"
+    assert judgement.get_attribute("data-mode") == stored["mode"]
+    text = judgement.inner_text()
+    assert stored["component"] in text and f"{stored['detection_time_s']:.2f} s" in text
+    assert page.get_by_test_id("judgement-sentence").inner_text().strip() == stored["summary"].strip()
+    evidence = page.get_by_test_id("evidence").locator("tbody tr")
+    assert evidence.count() == len(stored["evidence"]) > 0
+    assert stored["evidence"][0]["feature"] in evidence.first.inner_text()
+    assert page.get_by_test_id("probabilities").locator("tbody tr").count() >= 1
+    page.get_by_test_id("analysis-charts").wait_for(timeout=30_000)
+    shot(page, "09-run-judgement")
+
+    page.goto(f"{server}/#/campaigns/{cid}/report")
+    cell = page.locator(f'[data-testid=confusion] [data-cell="servo.stuck|{stored["mode"]}"]')
+    cell.wait_for(timeout=30_000)
+    assert cell.inner_text().strip() == "1"
+    assert "servo.stuck" in page.get_by_test_id("per-mode").inner_text()
+    shot(page, "10-campaign-diagnosis")
