@@ -151,6 +151,9 @@ def test_bench_campaign_flies_on_its_bench(stack: Stack, tmp_path: Path) -> None
             assert d["spec"]["execution"]["fc_rate_hz"] == 50 and d["spec"]["execution"]["pacing"] == "realtime"
             assert {"jitter_p50_s", "jitter_p99_s", "jitter_max_s", "overruns", "overrun_flag"} <= set(d["extra"])
             assert d["tlog_bytes"] > 1000
+            # a bench run is judged and stored like any other (the online detector flew with it)
+            dx = stack.http.get(f"/api/v1/runs/{r['id']}/diagnosis")
+            assert dx.status_code == 200 and dx.json()["diagnosis"] is not None, dx.text
             t = stack.http.get(f"/api/v1/runs/{r['id']}/tlog")
             assert t.status_code == 200 and len(t.content) == d["tlog_bytes"]
             path = tmp_path / f"run{r['id']}.tlog"
