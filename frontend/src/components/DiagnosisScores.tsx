@@ -14,7 +14,7 @@ export default function DiagnosisScores({ data }: { data: CampaignDiagnosis }) {
       <p className="muted" data-testid="diagnosis-misses">
         misses without a signature: {data.without_signature}
         {data.without_signature_runs.length > 0 && ` (runs ${data.without_signature_runs.join(", ")})`} · false alarms {data.false_alarms} over{" "}
-        {data.fault_free_hours.toFixed(2)} fault-free hours
+        {data.fault_free_hours.toFixed(3)} fault-free hours
         {data.not_analysed > 0 && ` · ${data.not_analysed} run${data.not_analysed === 1 ? "" : "s"} not analysed yet`}
       </p>
       {c.truths.length === 0 ? (
