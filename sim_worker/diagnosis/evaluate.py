@@ -177,8 +177,8 @@ def aggregate(cases: list[dict[str, Any]], *, campaign: str, diagnoser: str) -> 
     confusion_component: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     for c in with_sig:
         confusion[c["mode"]][c["judged_mode"] or "none"] += 1
-        judged_component = c["judged_component"] if c["detected"] else "none"
-        confusion_component[c["component"]][judged_component or "none"] += 1
+        # as the mode matrix: what was judged, an early alarm's judgement included (it is not `detected`)
+        confusion_component[c["component"]][c["judged_component"] or "none"] += 1
     per_mode = {}
     for mode in sorted({c["mode"] for c in with_sig}):
         sel = [c for c in with_sig if c["mode"] == mode]
