@@ -6,6 +6,10 @@ Two sources behind one interface:
 - `RedisHub` (production): workers XADD to a capped Redis stream per run (`MAXLEN ~ N`); each viewer reads
   the stream's tail (the recent past) then blocks on XREAD for new entries. Any backend replica can serve
   any viewer.
+
+Events (phase, mode, fault onset, the online detection, ...) come as the engine makes them, among hundreds of
+frames: the recent past would soon lose them, so each source also keeps the run's events since its `start`
+(up to `MAX_EVENTS`) and a late joiner gets the older ones first, then the recent past.
 """
 
 import asyncio
@@ -20,7 +24,25 @@ import redis.asyncio as aioredis
 from backend.core.config import get_settings
 
 STREAM_KEY = "uavsim:live:{run_id}"
+EVENTS_KEY = "uavsim:live:{run_id}:events"
 STREAM_TTL_S = 3600
+MAX_EVENTS = 2000  # events kept per run for late joiners (a run makes tens)
+
+
+def queue_redis_writes(pipe: Any, *, run_id: int, messages: list[dict[str, Any]], recent: int) -> None:
+    """Queue on a Redis pipeline (sync or asyncio) the writes of a run's live messages: the capped stream and
+    the run's events since its `start`. Shared by the worker's publisher and `RedisHub.publish`."""
+    key, events = STREAM_KEY.format(run_id=run_id), EVENTS_KEY.format(run_id=run_id)
+    for msg in messages:
+        text = json.dumps(msg)
+        if msg.get("type") == "start":
+            pipe.delete(events)  # a retried run starts over
+        elif msg.get("type") == "event":
+            pipe.rpush(events, text)
+        pipe.xadd(key, {"d": text}, maxlen=recent, approximate=True)
+    pipe.ltrim(events, -MAX_EVENTS, -1)
+    pipe.expire(key, STREAM_TTL_S)
+    pipe.expire(events, STREAM_TTL_S)
 
 
 class LiveSource(Protocol):
@@ -36,6 +58,7 @@ class LiveSource(Protocol):
 @dataclass
 class _Channel:
     recent: deque[dict[str, Any]]
+    events: deque[dict[str, Any]] = field(default_factory=lambda: deque(maxlen=MAX_EVENTS))
     subscribers: set[asyncio.Queue[dict[str, Any]]] = field(default_factory=set)
     ended: bool = False
 
@@ -59,7 +82,10 @@ class MemoryHub:
         for msg in messages:
             if msg.get("type") == "start":
                 ch.recent.clear()
+                ch.events.clear()
                 ch.ended = False
+            elif msg.get("type") == "event":
+                ch.events.append(msg)
             ch.recent.append(msg)
             if msg.get("type") == "end":
                 ch.ended = True
@@ -74,7 +100,9 @@ class MemoryHub:
         """The recent past, then live messages until `end`."""
         ch = self._channel(run_id)
         q: asyncio.Queue[dict[str, Any]] = asyncio.Queue(maxsize=1000)
-        backlog = list(ch.recent)
+        recent = list(ch.recent)
+        in_recent = {id(m) for m in recent}
+        backlog = [e for e in ch.events if id(e) not in in_recent] + recent  # older events first
         ch.subscribers.add(q)
         try:
             for msg in backlog:
@@ -100,23 +128,27 @@ class RedisHub:
 
     async def publish(self, run_id: int, messages: list[dict[str, Any]]) -> None:
         """XADD each message (capped), refresh the key's TTL."""
-        key = STREAM_KEY.format(run_id=run_id)
         pipe = self.redis.pipeline(transaction=False)
-        for msg in messages:
-            pipe.xadd(key, {"d": json.dumps(msg)}, maxlen=self.recent, approximate=True)
-        pipe.expire(key, STREAM_TTL_S)
+        queue_redis_writes(pipe, run_id=run_id, messages=messages, recent=self.recent)
         await pipe.execute()
 
     async def subscribe(self, run_id: int) -> AsyncIterator[dict[str, Any]]:
         """Tail then follow the run's stream until `end`."""
         key = STREAM_KEY.format(run_id=run_id)
-        tail = await self.redis.xrevrange(key, count=self.recent)
+        pipe = self.redis.pipeline(transaction=True)  # the tail and the events as of one moment
+        pipe.xrevrange(key, count=self.recent)
+        pipe.lrange(EVENTS_KEY.format(run_id=run_id), 0, -1)
+        tail, events = await pipe.execute()
         last = "0-0"
         backlog = []
         for entry_id, data in reversed(tail):
             last = entry_id.decode() if isinstance(entry_id, bytes) else entry_id
             backlog.append(json.loads(data[b"d"]))
         start = max((i for i, m in enumerate(backlog) if m.get("type") == "start"), default=0)
+        in_tail = {data[b"d"] for _id, data in tail}
+        for raw in events:  # the run's older events first (since its start: the list is reset there)
+            if raw not in in_tail:
+                yield json.loads(raw)
         for msg in backlog[start:]:
             yield msg
         if backlog and backlog[-1].get("type") == "end":

@@ -16,7 +16,7 @@ import httpx
 import redis
 
 from backend.core.config import Settings
-from backend.live.hub import STREAM_KEY, STREAM_TTL_S
+from backend.live.hub import queue_redis_writes
 from backend.live.schemas import LiveEnd, LiveEvent, LiveFrame, LiveStart
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.results import Event
@@ -113,15 +113,13 @@ class _HttpSender:
 
 class _RedisSender:
     def __init__(self, settings: Settings, run_id: int) -> None:
-        self.key = STREAM_KEY.format(run_id=run_id)
+        self.run_id = run_id
         self.recent = settings.LIVE_RECENT_FRAMES
         self.redis = redis.Redis.from_url(settings.REDIS_URL)
 
     def send(self, batch: list[dict[str, Any]]) -> None:
         pipe = self.redis.pipeline(transaction=False)
-        for msg in batch:
-            pipe.xadd(self.key, {"d": json.dumps(msg)}, maxlen=self.recent, approximate=True)
-        pipe.expire(self.key, STREAM_TTL_S)
+        queue_redis_writes(pipe, run_id=self.run_id, messages=batch, recent=self.recent)
         pipe.execute()
 
     def close(self) -> None:
