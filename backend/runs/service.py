@@ -366,3 +366,14 @@ def campaign_diagnosis(*, session: Session, campaign_id: int, campaign_name: str
         )
     scores = evaluate.aggregate(cases, campaign=campaign_name, diagnoser=",".join(sorted(names)))
     return CampaignDiagnosis.model_validate({**scores, "campaign_id": campaign_id, "not_analysed": not_analysed})
+
+
+def completed_counts(*, session: Session, campaign_id: int) -> tuple[int, int]:
+    """How many of a campaign's runs completed: (baselines, fault runs)."""
+    rows = session.execute(
+        select(Run.is_baseline, func.count())
+        .where(Run.campaign_id == campaign_id, Run.status == RunStatus.completed.value)
+        .group_by(Run.is_baseline)
+    ).all()
+    counts = {bool(b): int(n) for b, n in rows}
+    return counts.get(True, 0), counts.get(False, 0)

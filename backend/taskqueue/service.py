@@ -19,12 +19,13 @@ from sqlalchemy import select
 from backend import flows
 from backend.core.config import Settings, get_settings
 from backend.core.db import session_scope
+from backend.diagnosers import service as diagnoser_service
 from backend.live.publisher import LivePublisher
 from backend.runs import service as run_service
 from backend.runs.models import Run, RunStatus
 from backend.taskqueue import bench as bench_host
+from sim_worker.diagnosis.model import Diagnoser
 from sim_worker.diagnosis.online import OnlineMonitor
-from sim_worker.diagnosis.shipped import default_diagnoser
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import run_flight
 from sim_worker.pipeline import BaselineSource, Fly, RunRecord, run_pipeline
@@ -52,12 +53,12 @@ def _fly(settings: Settings, run_id: int, publisher: LivePublisher, tlog_path: P
         # events stream as the engine makes them (once, in order); the online detector's `diagnosis` among them
         stop, rate, event = _should_stop(run_id), settings.LIVE_FRAME_RATE_HZ, publisher.event
         if host is None:
-            monitor = OnlineMonitor(spec=spec, diagnoser=default_diagnoser())
+            monitor = _online_monitor(spec)
             return run_flight(
                 spec, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop, on_event=event, monitor=monitor
             )
         # the detector watches the rates the bench flies at
-        monitor = OnlineMonitor(spec=host.bench.run_spec(spec), diagnoser=default_diagnoser())
+        monitor = _online_monitor(host.bench.run_spec(spec))
         return host.fly(
             spec,
             tlog_path=tlog_path,
@@ -80,6 +81,22 @@ def _baseline(baseline_run_id: int | None) -> BaselineSource | None:
             return run_service.load_result(session=s, run_id=baseline_run_id)
 
     return load
+
+
+def _current_diagnoser() -> Diagnoser:
+    """The default diagnoser at the time the run is analysed (docs/diagnosis.md §7)."""
+    with session_scope() as s:
+        return diagnoser_service.current_diagnoser(session=s)
+
+
+def _online_monitor(spec: RunSpec) -> OnlineMonitor | None:
+    """The online detector on the diagnoser the run's analysis will use; none when that one cannot be loaded
+    (the analysis then says why, and the run flies on: docs/diagnosis.md §7)."""
+    try:
+        return OnlineMonitor(spec=spec, diagnoser=_current_diagnoser())
+    except Exception as exc:
+        log.warning("run %s: no online detector: %s", spec.id, exc)
+        return None
 
 
 def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
@@ -114,6 +131,7 @@ def execute_run(*, run_id: int, task_id: str, worker_name: str) -> str:
             fly=_fly(settings, run_id, publisher, tlog_path),
             baseline=_baseline(claim.baseline_run_id),
             store=store,
+            diagnoser=_current_diagnoser,
         )
     if record.traceback:
         log.error("run %s failed: %s\n%s", run_id, record.error, record.traceback)
