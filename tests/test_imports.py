@@ -23,6 +23,8 @@ LAZY_ALLOWED = {
     "sim_worker.cli.main": "CLI start-up",
     "sim_worker.cli.hil": "CLI start-up",
     "sim_worker.cli.diagnose": "CLI start-up",
+    "sim_worker.cli.dataset": "CLI start-up",
+    "sim_worker.cli.report": "CLI start-up (matplotlib)",
     # scikit-learn and skops cost a second: only when a diagnoser is loaded or trained
     "sim_worker.diagnosis.model": "skops, when a diagnoser file is read or written",
     "sim_worker.diagnosis.train": "scikit-learn, when a diagnoser is trained",

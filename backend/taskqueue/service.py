@@ -29,6 +29,7 @@ from backend.runs import service as run_service
 from backend.runs.models import Run, RunStatus
 from backend.taskqueue import bench as bench_host
 from sim_worker.diagnosis.model import Diagnoser
+from sim_worker.diagnosis.online import OnlineMonitor
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import run_flight
 from sim_worker.pipeline import BaselineSource, Fly, RunRecord, run_pipeline
@@ -90,15 +91,24 @@ def _fly(settings: Settings, run_id: int, publisher: LivePublisher, tlog_path: P
     host = bench_host.current()
 
     def fly(spec: RunSpec) -> RunResult:
-        stop = _should_stop(run_id)
-        rate = settings.LIVE_FRAME_RATE_HZ
+        # events stream as the engine makes them (once, in order); the online detector's `diagnosis` among them
+        stop, rate, event = _should_stop(run_id), settings.LIVE_FRAME_RATE_HZ, publisher.event
         if host is None:
-            result = run_flight(spec, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop)
-        else:
-            result = host.fly(spec, tlog_path=tlog_path, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop)
-        for ev in result.events:
-            publisher.event(ev)
-        return result
+            monitor = _online_monitor(spec)
+            return run_flight(
+                spec, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop, on_event=event, monitor=monitor
+            )
+        # the detector watches the rates the bench flies at
+        monitor = _online_monitor(host.bench.run_spec(spec))
+        return host.fly(
+            spec,
+            tlog_path=tlog_path,
+            on_frame=publisher.frame,
+            frame_rate_hz=rate,
+            should_stop=stop,
+            on_event=event,
+            monitor=monitor,
+        )
 
     return fly
 
@@ -121,6 +131,16 @@ def _current_diagnoser() -> Diagnoser:
     """The default diagnoser at the time the run is analysed (docs/diagnosis.md §7)."""
     with session_scope() as s:
         return diagnoser_service.current_diagnoser(session=s)
+
+
+def _online_monitor(spec: RunSpec) -> OnlineMonitor | None:
+    """The online detector on the diagnoser the run's analysis will use; none when that one cannot be loaded
+    (the analysis then says why, and the run flies on: docs/diagnosis.md §7)."""
+    try:
+        return OnlineMonitor(spec=spec, diagnoser=_current_diagnoser())
+    except Exception as exc:
+        log.warning("run %s: no online detector: %s", spec.id, exc)
+        return None
 
 
 def _claim(run_id: int, task_id: str, worker_name: str) -> flows.Claim:
@@ -194,4 +214,3 @@ def _fly_and_store(settings: Settings, claim: flows.Claim, *, run_id: int, task_
     status = final[0] if final else RunStatus.failed.value  # the store itself failed: the reaper takes over
     publisher.close(status, outcome=record.outcome)
     return status
-
