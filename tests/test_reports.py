@@ -112,3 +112,21 @@ def test_a_run_damage_report_holds_its_judgement_damage_figures_and_how_to_repro
     assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") >= 6
     proc = uavsim("campaign", "report", str(campaign), "--run", "no-such-run", "--out", str(pdf_path))
     assert proc.returncode == 2 and "--run" in one_error_line(proc)
+
+
+def test_the_report_scores_the_stored_judgements_as_diagnose_evaluate_does(campaign: Path, tmp_path: Path) -> None:
+    from sim_worker.campaign.statistics import diagnosis_scores
+
+    rows = json.loads((campaign / "summary.json").read_text())["runs"]
+    scores = diagnosis_scores(rows)
+    proc = uavsim("diagnose", "evaluate", str(campaign), "--json")
+    assert proc.returncode == 0, proc.stderr
+    evaluated = json.loads(proc.stdout)
+    assert scores is not None
+    for key in ("with_signature", "component_accuracy", "mode_accuracy", "channel_accuracy", "false_alarms",
+                "detection_delay_s", "confusion_mode"):
+        assert scores[key] == evaluated[key], key
+    out = tmp_path / "r.html"
+    assert uavsim("campaign", "report", str(campaign), "--out", str(out)).returncode == 0
+    text = out.read_text()
+    assert "<h2>Diagnosis</h2>" in text and "<h2>Diagnosis confusion matrix</h2>" in text

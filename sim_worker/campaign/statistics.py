@@ -14,8 +14,10 @@ from typing import Any
 import numpy as np
 
 from sim_worker.campaign.report import phase_order
+from sim_worker.diagnosis import evaluate
 from sim_worker.faults.catalog import CATALOG
 from sim_worker.specs.common import OUTCOME_SEVERITY, Outcome
+from sim_worker.specs.diagnosis import Diagnosis
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 CELL_METRICS = ("miss_distance_m", "altitude_lost_m", "peak_roll_dev_rad", "peak_pitch_dev_rad", "flight_time_s")
@@ -194,8 +196,26 @@ def campaign_statistics(rows: list[dict[str, Any]]) -> CampaignStatistics:
     )
 
 
-def diagnosis_scores(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """The diagnosis's scores over the rows' stored judgements (None when no run was analysed)."""
-    if not any(r.get("diagnosis") for r in rows):
+def diagnosis_scores(rows: list[dict[str, Any]], *, campaign: str = "") -> dict[str, Any] | None:
+    """The diagnosis's scores over the rows' stored judgements, by the rules of `uavsim diagnose evaluate`
+    (None when no run was analysed). The impact-point error needs the runs' true tracks and is left out here."""
+    cases: list[dict[str, Any]] = []
+    names: set[str] = set()
+    for r in rows:
+        if not r.get("diagnosis"):
+            continue
+        judged = Diagnosis.model_validate(r["diagnosis"])
+        names.add(judged.diagnoser)
+        if r.get("fault") is None:
+            flight_s = float((r.get("metrics") or {}).get("flight_time_s") or 0.0)
+            cases.append(evaluate.baseline_case(run_id=r["id"], judged=judged, flight_s=flight_s))
+            continue
+        onset = next((e["t_s"] for e in r.get("events", []) if e.get("kind") == "fault_onset"), None)
+        cases.append(
+            evaluate.fault_case(
+                run_id=r["id"], fault=r["fault"], onset_s=onset, judged=judged, signature_channels=r.get("signature")
+            )
+        )
+    if not cases:
         return None
-    return None  # filled in once the scoring is shared (sim_worker.diagnosis.evaluate)
+    return evaluate.aggregate(cases, campaign=campaign, diagnoser=",".join(sorted(names)))
