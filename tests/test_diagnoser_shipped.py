@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.slow
 def test_make_diagnoser_rebuilds_the_shipped_file(tmp_path: Path) -> None:
     out = tmp_path / "rebuilt.skops"
-    env = {**os.environ, "DIAGNOSER_OUT": str(out), "DIAGNOSER_RUNS": str(tmp_path / "train")}
+    env = {**os.environ, "DIAGNOSER_OUT": str(out), "DIAGNOSER_RUNS": str(tmp_path / "any-folder-name")}
     proc = subprocess.run(
         ["make", "--no-print-directory", "diagnoser"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800
     )

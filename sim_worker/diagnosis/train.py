@@ -143,7 +143,7 @@ def train(
     )
     clf.fit(x, y)
     meta = {
-        "campaigns": [str(d.name) for d in dirs],
+        # the campaigns by name, never by folder: the file must not depend on where its runs were written
         "campaign_names": sorted({r.campaign for r in runs}),
         "baselines": len(baselines),
         "fault_runs": len(faults),
