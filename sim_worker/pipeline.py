@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from sim_worker.analysis.assess import assess_run
+from sim_worker.analysis.assess import assess_run, fault_onset_s
 from sim_worker.analysis.damage import damage_effect
 from sim_worker.analysis.integrity import RunRefused
 from sim_worker.diagnosis.evaluate import signature
@@ -133,7 +133,7 @@ def analyse(
 
     The analysis never fails the run: a judgement that cannot be made is the analysis's `error`."""
     out = RunAnalysis()
-    onset = next((e.t_s for e in run.events if e.kind is EventKind.fault_onset), None)
+    onset = fault_onset_s(run)
     errors: list[str] = []
     try:
         obs = from_run(run)

@@ -6,6 +6,8 @@ platform is SI with the unit in the name; convert at the edge with these constan
 
 import math
 
+import numpy as np
+
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / FT_TO_M
 KT_TO_MPS = 1852.0 / 3600.0
@@ -68,6 +70,12 @@ def alt_m_from_pressure_pa(p_pa: float) -> float:
 def isa_density_kgpm3(alt_m: float) -> float:
     """ISA air density at a pressure altitude (troposphere)."""
     return ISA_RHO0_KGPM3 * (1.0 - ISA_LAPSE_KPM * alt_m / ISA_T0_K) ** (ISA_EXP - 1.0)
+
+
+def isa_density_kgpm3_array(alt_m: np.ndarray) -> np.ndarray:
+    """`isa_density_kgpm3` of a series, its altitudes clipped to -500 m .. 11 km (the troposphere formula's range)."""
+    h = np.clip(alt_m, -500.0, 11000.0)
+    return ISA_RHO0_KGPM3 * (1.0 - ISA_LAPSE_KPM * h / ISA_T0_K) ** (ISA_EXP - 1.0)
 
 
 def ias_mps_from_diff_pressure(diff_pressure_hpa: float) -> float:

@@ -15,7 +15,7 @@ from sim_worker.engine.run import run_flight
 from sim_worker.pipeline import run_pipeline
 from sim_worker.specs.mission import BUILTIN_MISSIONS
 from sim_worker.specs.run import RunSpec
-from sim_worker.units import G0_MPS2
+from sim_worker.units import G0_MPS2, isa_density_kgpm3_array
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_figures_follow_their_definitions_on_a_doctored_flight(baseline: RunResu
     assert p.peak_airspeed_mps == pytest.approx(60.0)
     assert p.surface_saturation_time_s == pytest.approx(30 * dt)
     assert p.stall_time_s == pytest.approx(40 * dt)
-    rho = D._density_kgpm3(c["alt_m"][k : k + 50])
+    rho = isa_density_kgpm3_array(c["alt_m"][k : k + 50])
     assert p.peak_dynamic_pressure_pa == pytest.approx(float(np.max(0.5 * rho * 60.0**2)))
     exceeded = {lim.name for lim in eff.limits if lim.exceeded}
     every = {"load factor, positive", "load factor, negative", "dynamic pressure", "airspeed", "time stalled"}

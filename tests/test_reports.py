@@ -56,7 +56,8 @@ def test_cells_count_every_fault_run_once_and_curves_follow_the_sweep(campaign: 
             assert (share.k, share.n) == (k, len(sel))
             assert (share.low, share.high) == wilson_interval(k, len(sel))
     curves = [c for c in st.curves if c.fault == "servo.damage"]
-    assert {c.phase for c in curves} == {"level", "glide"} and all(c.param == "gain" for c in curves)
+    assert [c.phase for c in curves] == ["level", "glide"]  # mission order, not alphabetical
+    assert all(c.param == "gain" for c in curves)
     for c in curves:
         assert c.amplitude == [0.2, 0.6, 0.9] and c.n == [2, 2, 2]
         sel = [r for r in fault_rows if r["fault"]["id"] == "servo.damage" and r["phase"] == c.phase]

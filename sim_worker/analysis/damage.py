@@ -12,7 +12,7 @@ from sim_worker.engine.columns import SERVO_NAMES
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.results import DamageEffect, EndReason, LimitCheck, Metrics, MissionEffect, PlatformEffect
-from sim_worker.units import G0_MPS2, ISA_EXP, ISA_LAPSE_KPM, ISA_RHO0_KGPM3, ISA_T0_K
+from sim_worker.units import G0_MPS2, ISA_RHO0_KGPM3, isa_density_kgpm3_array
 
 # Airframe limits (docs/aircraft.md §8)
 V_NE_MPS = 55.0  # never-exceed true airspeed
@@ -31,10 +31,6 @@ def _time_where(mask: np.ndarray, dt_s: float) -> float:
     return round(float(np.count_nonzero(mask)) * dt_s, 6)
 
 
-def _density_kgpm3(alt_m: np.ndarray) -> np.ndarray:
-    return ISA_RHO0_KGPM3 * (1.0 - ISA_LAPSE_KPM * np.clip(alt_m, -500.0, 11_000.0) / ISA_T0_K) ** (ISA_EXP - 1.0)
-
-
 def _platform(run: RunResult, i0: int) -> PlatformEffect:
     """Loads, speeds, stall, saturation and impact from sample `i0` (the onset; 0 for a baseline) on."""
     c = run.columns
@@ -44,7 +40,7 @@ def _platform(run: RunResult, i0: int) -> PlatformEffect:
     airborne = c["alt_agl_m"][sl] > AIRBORNE_AGL_M  # the ground's reaction at impact is not a flight load
     n_g = -c["az_mps2"][sl][airborne] / G0_MPS2  # body-z specific force: 1 g in level flight
     v = c["airspeed_mps"][sl]
-    q = 0.5 * _density_kgpm3(c["alt_m"][sl]) * v * v
+    q = 0.5 * isa_density_kgpm3_array(c["alt_m"][sl]) * v * v
     alpha = c["alpha_rad"][sl]
     pos = np.abs(np.stack([c[f"pos_{n}"][sl] for n in SERVO_NAMES[:4]]))
     saturated = np.any(pos >= SATURATION_SHARE * SERVO_TRAVEL_RAD, axis=0)

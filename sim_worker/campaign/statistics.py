@@ -140,7 +140,8 @@ def _curves(rows: list[dict[str, Any]]) -> list[SensitivityCurve]:
                 d = _distribution([r["metrics"].get(m) for r in sel])
                 curve.median.setdefault(m, []).append(d.median if d else math.nan)
         out.append(curve)
-    return sorted(out, key=lambda c: (_catalog_rank(c.fault), c.param, phase_order([c.phase])))
+    flight = phase_order(c.phase for c in out)
+    return sorted(out, key=lambda c: (_catalog_rank(c.fault), c.param, flight.index(c.phase)))
 
 
 def _summary(fault: str, cells: list[Cell]) -> str:

@@ -40,7 +40,7 @@ from sim_worker.diagnosis.windows import (
     WindowSum,
     wrap_pi,
 )
-from sim_worker.units import G0_MPS2, ISA_EXP, ISA_LAPSE_KPM, ISA_RHO0_KGPM3, ISA_T0_K, metres_per_degree
+from sim_worker.units import G0_MPS2, ISA_RHO0_KGPM3, isa_density_kgpm3_array, metres_per_degree
 
 AXES = ("x", "y", "z")
 SURFACES = ("front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator")
@@ -456,6 +456,5 @@ class SignalStream:
 def _airspeeds(diff_pressure_pa: np.ndarray, baro_alt_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(indicated, true) airspeed from the pitot and the baro altitude (ISA density)."""
     ias = np.sqrt(2.0 * np.maximum(diff_pressure_pa, 0.0) / ISA_RHO0_KGPM3)
-    h = np.clip(baro_alt_m, -500.0, 11000.0)
-    rho = ISA_RHO0_KGPM3 * (1.0 - ISA_LAPSE_KPM * h / ISA_T0_K) ** (ISA_EXP - 1.0)
+    rho = isa_density_kgpm3_array(baro_alt_m)
     return ias, ias * np.sqrt(ISA_RHO0_KGPM3 / rho)
