@@ -42,9 +42,15 @@ def step_response_run(
     if link.t_step_s is None:
         raise RuntimeError("the aircraft never reached level flight; no step was commanded")
     c = result.columns
+    # `should_stop` is polled on the wall clock, so the run may go on past the window under load: cut the
+    # record at the window's end so that the figures depend on the seed alone, not on the machine's load.
+    t_end_s = link.t_step_s + run_s
+    if float(c["t_s"][-1]) < t_end_s:
+        raise RuntimeError(f"the run ended at {float(c['t_s'][-1]):.1f} s, before the window's end {t_end_s:.1f} s")
+    keep = c["t_s"] <= t_end_s
     return {
-        "t_s": c["t_s"],
-        "y": c["alt_agl_m"],
+        "t_s": c["t_s"][keep],
+        "y": c["alt_agl_m"][keep],
         "y0": cruise_alt_agl_m,
         "y_final_cmd": cruise_alt_agl_m + step_m,
         "t_step_s": link.t_step_s,
