@@ -19,11 +19,13 @@ from sqlalchemy.orm import Session
 from backend.runs.models import Run, RunStatus
 from backend.runs.service import load_result
 from sim_worker.campaign.output import relative, run_file, write_summary
+from sim_worker.engine.columns import MODE_NAMES, PHASE_NAMES
 from sim_worker.engine.parquet import write_run_parquet
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.results import Metrics, RunSummary
 
 CHUNK = 1 << 20
+LABEL_NAMES: dict[str, tuple[str, ...]] = {"phase": PHASE_NAMES, "mode": MODE_NAMES}
 
 
 class ExportFormat(StrEnum):
@@ -62,12 +64,19 @@ def _csv_rows(meta: dict[str, Any], cols: dict[str, np.ndarray], *, header: bool
         yield (",".join((["run_id"] if with_run else []) + names) + "\n").encode()
     if not names:
         return
-    mat = np.column_stack([np.asarray(cols[n], dtype=np.float64) for n in names])
+    # the integer-coded labels are written as their names: a CSV carries no key to decode them with
+    named = {n: np.asarray(LABEL_NAMES[n]) for n in names if n in LABEL_NAMES}
+    fmt = ["%s" if n in named else "%.10g" for n in names]
     prefix = f"{meta['run_id']}," if with_run else ""
     step = 5000
-    for i in range(0, mat.shape[0], step):
+    n_rows = len(cols[names[0]])
+    for i in range(0, n_rows, step):
+        mat = np.empty((min(step, n_rows - i), len(names)), dtype=object if named else np.float64)
+        for j, n in enumerate(names):
+            chunk = np.asarray(cols[n][i : i + step])
+            mat[:, j] = named[n][chunk.astype(np.int64)] if n in named else chunk.astype(np.float64)
         buf = io.StringIO()
-        np.savetxt(buf, mat[i : i + step], delimiter=",", fmt="%.10g")
+        np.savetxt(buf, mat, delimiter=",", fmt=fmt)
         text = buf.getvalue()
         if prefix:
             text = "".join(prefix + line + "\n" for line in text.splitlines())
@@ -120,6 +129,7 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
         yield from _stream_file(write_parquet)
         return
     if fmt is ExportFormat.hdf5:
+
         def write_h5(fh: Any) -> None:
             with h5py.File(fh, "w") as f:
                 if many:
@@ -132,6 +142,7 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
 
         yield from _stream_file(write_h5)
         return
+
     def write_mat(fh: Any) -> None:
         data: dict[str, Any] = {}
         for meta, cols in runs():

@@ -311,6 +311,10 @@ def test_rest_only_campaign_report_and_exports(svc: Service) -> None:
     rows = list(csv.reader(io.StringIO(get(base, "csv").decode())))
     assert rows[0][:2] == ["run_id", "t_s"] and len(rows) == 1 + n_total
     assert {int(row[0]) for row in rows[1:]} == {run["id"] for run in runs}
+    # the coded labels are written as names (docs/api.md, exports)
+    i_phase, i_mode = rows[0].index("phase"), rows[0].index("mode")
+    assert {row[i_phase] for row in rows[1:]} >= {"launch", "climb", "level"}
+    assert all(row[i_mode].isidentifier() for row in rows[1:])
     table = pq.read_table(io.BytesIO(get(base, "parquet")))
     assert table.num_rows == n_total and "alt_m" in table.column_names
     assert set(table.column("run_id").to_pylist()) == {run["id"] for run in runs}
