@@ -18,9 +18,7 @@ users_router = APIRouter(prefix="/users", tags=["users"])
 
 
 @router.post("/token", response_model=TokenOut)
-def login(
-    session: SessionDep, request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()]
-) -> TokenOut:
+def login(session: SessionDep, request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()]) -> TokenOut:
     """OAuth2 password flow: exchange username/password for a JWT. Repeated failures of a user name or from
     an address are throttled (429 with Retry-After)."""
     client = client_address(request)

@@ -19,6 +19,7 @@ from backend.campaigns.schemas import (
     Progress,
     SpecCheck,
 )
+from backend.core.bigint import seed_as_string
 from backend.core.db import new_session
 from backend.runs import service as runs_service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
@@ -35,7 +36,7 @@ def _out(session: Any, c: Campaign, detail: bool = False, progress: Progress | N
     base = CampaignOut.model_validate(c)
     base.progress = progress or service.progress(session=session, campaign_id=c.id)
     if detail:
-        return CampaignDetail(**base.model_dump(), description=c.description, spec=c.spec)
+        return CampaignDetail(**base.model_dump(), description=c.description, spec=seed_as_string(c.spec))
     return base
 
 

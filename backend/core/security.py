@@ -41,9 +41,7 @@ def burn_verify(password: str) -> None:
     verify_password(password, _dummy_hash())
 
 
-def create_access_token(
-    *, user_id: int, version: int, kind: str = "access", expires_minutes: int | None = None
-) -> str:
+def create_access_token(*, user_id: int, version: int, kind: str = "access", expires_minutes: int | None = None) -> str:
     """A signed JWT of user `user_id` at token version `version` (`kind`: access, or viewer for the 3D view)."""
     settings = get_settings()
     minutes = expires_minutes if expires_minutes is not None else settings.ACCESS_TOKEN_EXPIRE_MINUTES

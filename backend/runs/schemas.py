@@ -5,6 +5,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
+from backend.core.bigint import Int64Str
 from backend.runs.models import RunStatus
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.diagnosis import Diagnosis
@@ -38,7 +39,7 @@ class RunOut(BaseModel):
     fault: dict[str, Any] | None
     phase: str | None
     repetition: int
-    seed: int
+    seed: Int64Str
     status: RunStatus
     attempt: int
     worker_name: str | None
@@ -125,7 +126,7 @@ class RunReport(BaseModel):
     key: str
     fault: dict[str, Any] | None
     phase: str | None
-    seed: int
+    seed: Int64Str
     repetition: int
     outcome: Outcome | None
     metrics: StoredMetrics

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
 from backend.api.deps import MAX_ID, CurrentUser, IdPath, OffsetQuery, SessionDep
+from backend.core.bigint import seed_as_string
 from backend.core.db import new_session
 from backend.core.errors import APIError, BadRequest
 from backend.runs import service
@@ -54,7 +55,7 @@ def get_run(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunDetail:
     base = RunOut.model_validate(run).model_dump()
     return RunDetail(
         **base,
-        spec=run.spec,
+        spec=seed_as_string(run.spec),
         events=[EventOut.model_validate(e) for e in service.events_of(session=session, run_id=run_id)],
         channels=service.channel_names(session=session, run_id=run_id),
         extra=run.extra,

@@ -359,3 +359,22 @@ def test_event_sequence_numbers_come_from_the_run_counter(client: Any, operator:
             ("mode", "inertial"),
         ]
         assert s.get(Run, run_id).event_seq == max(seqs) + 1  # type: ignore[union-attr]
+
+
+def test_64_bit_seeds_travel_as_strings_and_reproduce_their_run(client: Any, operator: dict[str, str]) -> None:
+    """A JavaScript number keeps 53 bits: seeds leave the API as decimal strings, exact to the last digit, and a
+    run's spec taken from the API validates back into the same spec (docs/api.md, 64-bit integers)."""
+    big = 2**63 - 1  # the largest seed a spec accepts, far above 2**53
+    c = _create(client, operator, {**SMALL_SPEC, "seed": big})
+    assert client.get(f"/api/v1/campaigns/{c['id']}", headers=operator).json()["spec"]["seed"] == str(big)
+    runs = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=operator).json()["items"]
+    assert all(isinstance(r["seed"], str) and r["seed"].isdigit() for r in runs)
+    assert any(int(r["seed"]) > 2**53 for r in runs)  # derived seeds are 64-bit: they would lose digits as numbers
+    for r in runs:
+        detail = client.get(f"/api/v1/runs/{r['id']}", headers=operator).json()
+        assert detail["seed"] == r["seed"] == detail["spec"]["seed"]
+        with session_scope() as s:
+            stored = s.get(Run, r["id"])
+            assert stored is not None
+            assert int(r["seed"]) == stored.seed
+            assert RunSpec.model_validate(detail["spec"]) == RunSpec.model_validate(stored.spec)

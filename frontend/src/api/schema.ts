@@ -2635,8 +2635,11 @@ export interface components {
             queued_at: string | null;
             /** Repetition */
             repetition: number;
-            /** Seed */
-            seed: number;
+            /**
+             * Seed
+             * @description a 64-bit integer as a decimal string
+             */
+            seed: string;
             /** Spec */
             spec: {
                 [key: string]: unknown;
@@ -2721,8 +2724,11 @@ export interface components {
             queued_at: string | null;
             /** Repetition */
             repetition: number;
-            /** Seed */
-            seed: number;
+            /**
+             * Seed
+             * @description a 64-bit integer as a decimal string
+             */
+            seed: string;
             /** Started At */
             started_at: string | null;
             status: components["schemas"]["RunStatus"];
@@ -2774,8 +2780,11 @@ export interface components {
             repetition: number;
             /** Run Id */
             run_id: number;
-            /** Seed */
-            seed: number;
+            /**
+             * Seed
+             * @description a 64-bit integer as a decimal string
+             */
+            seed: string;
             status: components["schemas"]["RunStatus"];
             /** Wall Time S */
             wall_time_s: number | null;

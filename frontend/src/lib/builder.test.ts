@@ -71,6 +71,13 @@ describe("campaign builder", () => {
     expect(e["faults[0].params.gain_x"]).toMatch(/maximum/);
     expect(e["faults[0].sweep.gain_x"]).toMatch(/maximum/);
   });
+  it("refuses a seed a browser number cannot carry exactly", () => {
+    const s = base();
+    s.seed = "9007199254740991";
+    expect(validate(s, catalog).seed).toBeUndefined();
+    s.seed = "6569863346532939966";
+    expect(validate(s, catalog).seed).toMatch(/at most 9007199254740991/);
+  });
   it("validates phases, repetitions, random onset and picked channels", () => {
     const s = base();
     s.phases = [];

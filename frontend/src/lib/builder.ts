@@ -172,6 +172,8 @@ export function validate(s: BuilderState, catalog: FaultInfo[]): Errors {
   else if (s.name.length > 200) e.name = "at most 200 characters";
   const seed = parseNum(s.seed);
   if (seed === null || Number.isNaN(seed) || !Number.isInteger(seed) || seed < 0) e.seed = "a whole number ≥ 0";
+  // a browser number keeps 53 bits: a larger seed would be sent with other digits (the API and CLI take it)
+  else if (seed > Number.MAX_SAFE_INTEGER) e.seed = `at most ${Number.MAX_SAFE_INTEGER} here (larger: API or CLI)`;
   const reps = parseNum(s.repetitions);
   if (reps === null || Number.isNaN(reps) || !Number.isInteger(reps) || reps < 1 || reps > 1000)
     e.repetitions = "a whole number from 1 to 1000";
