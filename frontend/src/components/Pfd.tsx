@@ -148,9 +148,9 @@ function Pfd({ s }: { s: PfdState | null }) {
         roll {fmt(rollDeg)}° pitch {fmt(pitchDeg)}°
       </text>
       {/* airspeed tape */}
-      <Tape x={60} width={72} value={s.airspeed_mps} pxPerUnit={4} step={5} halfRange={32} clip="spd-clip" label="IAS m/s" align="right" digits={1} />
+      <Tape x={60} width={72} value={s.airspeed_mps} pxPerUnit={4} step={5} halfRange={32} clip="spd-clip" label="IAS m/s" align="right" digits={1} min={0} />
       {/* altitude tape */}
-      <Tape x={424} width={78} value={s.alt_agl_m} pxPerUnit={1} step={20} halfRange={125} clip="alt-clip" label="ALT m AGL" align="left" digits={0} />
+      <Tape x={424} width={78} value={s.alt_agl_m} pxPerUnit={1} step={20} halfRange={125} clip="alt-clip" label="ALT m AGL" align="left" digits={0} min={0} />
       {/* vertical speed */}
       <g>
         <rect x={508} y={CY - 90} width={28} height={180} fill="#1b232c" rx="4" />
@@ -219,15 +219,17 @@ function Tape(props: {
   label: string;
   align: "left" | "right";
   digits: number;
+  /** no tick below this (no negative height above ground, no negative airspeed) */
+  min?: number;
 }) {
-  const { x, width, value, pxPerUnit, step, halfRange, clip, label, align, digits } = props;
+  const { x, width, value, pxPerUnit, step, halfRange, clip, label, align, digits, min } = props;
   const tickX = align === "right" ? x + width : x;
   const dir = align === "right" ? -1 : 1;
   return (
     <g>
       <rect x={x} y={CY - HALF} width={width} height={HALF * 2} fill="#1b232c" />
       <g clipPath={`url(#${clip})`}>
-        {tapeTicks(value, halfRange, step).map((v) => {
+        {tapeTicks(value, halfRange, step, min).map((v) => {
           const y = CY + tapeOffset(v, value, pxPerUnit);
           return (
             <g key={v}>
@@ -241,7 +243,7 @@ function Tape(props: {
       </g>
       <rect x={x - 2} y={CY - 13} width={width + 4} height={26} fill="#000" stroke="#ffd400" />
       <text x={x + width / 2} y={CY + 5} fill="#ffd400" fontSize="15" textAnchor="middle">
-        {value.toFixed(digits)}
+        {fmt(value, digits)}
       </text>
       <text x={x + width / 2} y={CY - HALF - 6} fill="#90a4ae" fontSize="11" textAnchor="middle">
         {label}

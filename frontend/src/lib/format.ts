@@ -2,7 +2,9 @@ export const RAD2DEG = 180 / Math.PI;
 
 export function fmt(v: number | null | undefined, digits = 1): string {
   if (v === null || v === undefined || !Number.isFinite(v)) return "—";
-  return v.toFixed(digits);
+  const text = v.toFixed(digits);
+  // a value that rounds to zero reads "0.0", not "−0.0"
+  return /^-0(\.0*)?$/.test(text) ? text.slice(1) : text;
 }
 
 export function fmtTime(iso: string | null | undefined): string {

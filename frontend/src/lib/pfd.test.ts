@@ -25,6 +25,8 @@ describe("PFD maths", () => {
   });
   it("tape ticks and offsets", () => {
     expect(tapeTicks(42, 10, 5)).toEqual([35, 40, 45, 50]);
+    // the altitude tape near the ground: no negative height above ground
+    expect(tapeTicks(12, 125, 20, 0)).toEqual([0, 20, 40, 60, 80, 100, 120]);
     expect(tapeOffset(45, 42, 4)).toBe(-12); // above the centre
     expect(tapeOffset(40, 42, 4)).toBe(8);
   });

@@ -37,9 +37,9 @@ export function pitchLadder(pitchDeg: number, span = 25, step = 5): number[] {
 export const ROLL_SCALE_TICKS = [-60, -45, -30, -20, -10, 0, 10, 20, 30, 45, 60];
 
 /** Tick values of a vertical tape (airspeed, altitude) visible around `value`, every `step`. */
-export function tapeTicks(value: number, halfRange: number, step: number): number[] {
+export function tapeTicks(value: number, halfRange: number, step: number, min = -Infinity): number[] {
   const out: number[] = [];
-  const lo = Math.ceil((value - halfRange) / step) * step;
+  const lo = Math.max(Math.ceil((value - halfRange) / step) * step, Math.ceil(min / step) * step);
   for (let v = lo; v <= value + halfRange + 1e-9; v += step) out.push(Math.round(v * 1000) / 1000);
   return out;
 }

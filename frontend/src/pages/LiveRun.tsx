@@ -13,6 +13,10 @@ import { ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../compon
 import { type LiveCol, SERVOS, appendFrames, modeBands, newBuffers, noteEvent } from "../lib/live";
 import { RunStream, type StreamState } from "../lib/stream";
 
+function isFinal(status: string): boolean {
+  return finalRunStatusValues.some((s) => s === status);
+}
+
 const WINDOW_S = 90;
 
 const PANELS: { title: string; cols: LiveCol[]; series: SeriesDef[] }[] = [
@@ -84,9 +88,17 @@ export default function LiveRun() {
   const r = run.data;
   const mission = (r?.spec as { mission?: { target_north_m: number; target_east_m: number; strike_radius_m: number } } | undefined)?.mission;
   const baselineId = r?.baseline_run_id ?? null;
+  // the baseline's path exists once it has finished: poll its status until then, then fetch the path once
+  const baselineRun = useQuery({
+    queryKey: ["run", baselineId],
+    enabled: !!baselineId,
+    queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}", { params: { path: { run_id: baselineId! } } })),
+    refetchInterval: (q) => (q.state.data && isFinal(q.state.data.status) ? false : 3000),
+  });
+  const baselineDone = baselineRun.data?.status === "completed";
   const baseline = useQuery({
     queryKey: ["baseline-path", baselineId],
-    enabled: !!baselineId,
+    enabled: !!baselineId && baselineDone,
     queryFn: async () => {
       const ts = unwrap(
         await api.GET("/api/v1/runs/{run_id}/timeseries", {
@@ -133,7 +145,7 @@ export default function LiveRun() {
 
   if (run.isLoading) return <Loading what="loading run" />;
   if (run.error) return <ErrorBox error={run.error} retry={() => run.refetch()} />;
-  const finished = r && finalRunStatusValues.some((s) => s === r.status);
+  const finished = r && isFinal(r.status);
   return (
     <div className="page live">
       <div className="titlebar">
@@ -158,7 +170,13 @@ export default function LiveRun() {
           )}
         </div>
       </div>
-      {r && (r.status === "pending" || r.status === "queued") && (
+      {r && r.status === "pending" && baselineId && !baselineDone && (
+        <div className="state empty">
+          This fault run waits for its baseline, <Link to={`/runs/${baselineId}/live`}>run #{baselineId}</Link>
+          {baselineRun.data ? ` (${baselineRun.data.status})` : ""}: it is queued when the baseline has flown.
+        </div>
+      )}
+      {r && (r.status === "queued" || (r.status === "pending" && (!baselineId || baselineDone))) && (
         <div className="state empty">This run is {r.status}: the display starts when a worker picks it up.</div>
       )}
       {finished && !last && <div className="state empty">This run has finished; its live stream is over. Open the analysis for the full record.</div>}
