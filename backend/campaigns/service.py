@@ -227,7 +227,7 @@ def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
         name=campaign.name,
         status=CampaignStatus(campaign.status),
         progress=progress(session=session, campaign_id=campaign.id),
-        faults=sorted(matrix.worst),
+        faults=list(matrix.worst),  # catalog order, as the matrix holds them
         phases=matrix.phases,
         matrix=matrix.worst,
         cells=cells,

@@ -10,12 +10,24 @@ from pathlib import Path
 from typing import Any
 
 from sim_worker.campaign.expand import PlannedRun
+from sim_worker.faults.catalog import CATALOG
 from sim_worker.pipeline import RunRecord
 from sim_worker.specs.campaign import CampaignSpec
 from sim_worker.specs.common import OUTCOME_SEVERITY, PHASE_ORDER, Outcome
 from sim_worker.specs.results import Metrics, RunSummary
 
 _PHASE_RANK = {p.value: i for i, p in enumerate(PHASE_ORDER)}
+_CATALOG_RANK = {fault_id: i for i, fault_id in enumerate(CATALOG)}
+
+
+def catalog_rank(fault_id: str) -> tuple[int, str]:
+    """Sort key of a fault id in catalog order (unknown ids last, by name)."""
+    return (_CATALOG_RANK.get(fault_id, len(_CATALOG_RANK)), fault_id)
+
+
+def fault_order(fault_ids: Iterable[str]) -> list[str]:
+    """Fault ids in catalog order (the order of docs/faults.md), each once."""
+    return sorted(set(fault_ids), key=catalog_rank)
 
 
 def phase_order(phases: Iterable[str]) -> list[str]:
@@ -38,7 +50,7 @@ class FaultPhaseMatrix:
 
 
 def fault_phase_matrix(entries: Iterable[tuple[str, str, Outcome | None]]) -> FaultPhaseMatrix:
-    """The matrix of (fault id, phase, outcome or None) entries; faults in first-seen order, phases in flight order."""
+    """The matrix of (fault id, phase, outcome or None) entries; faults in catalog order, phases in flight order."""
     cells: dict[str, dict[str, list[Outcome]]] = {}
     for fault_id, phase, outcome in entries:
         cell = cells.setdefault(fault_id, {}).setdefault(phase, [])
@@ -47,7 +59,8 @@ def fault_phase_matrix(entries: Iterable[tuple[str, str, Outcome | None]]) -> Fa
     phases = phase_order(p for by_phase in cells.values() for p in by_phase)
     matrix: dict[str, dict[str, Outcome | None]] = {}
     counts: dict[str, dict[str, dict[Outcome, int]]] = {}
-    for fault_id, by_phase in cells.items():
+    for fault_id in fault_order(cells):
+        by_phase = cells[fault_id]
         matrix[fault_id], counts[fault_id] = {}, {}
         for p in (p for p in phases if p in by_phase):
             outs = by_phase[p]

@@ -13,9 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from sim_worker.campaign.report import phase_order
+from sim_worker.campaign.report import catalog_rank, phase_order
 from sim_worker.diagnosis import evaluate
-from sim_worker.faults.catalog import CATALOG
 from sim_worker.specs.common import OUTCOME_SEVERITY, Outcome
 from sim_worker.specs.diagnosis import Diagnosis
 
@@ -110,11 +109,6 @@ def _distribution(values: list[float]) -> Distribution | None:
     )
 
 
-def _catalog_rank(fault_id: str) -> tuple[int, str]:
-    ids = list(CATALOG)
-    return (ids.index(fault_id) if fault_id in ids else len(ids), fault_id)
-
-
 def _numeric_sweep(row: dict[str, Any]) -> dict[str, float]:
     sweep = (row.get("fault") or {}).get("sweep") or {}
     return {k: float(v) for k, v in sweep.items() if isinstance(v, int | float) and not isinstance(v, bool)}
@@ -141,7 +135,7 @@ def _curves(rows: list[dict[str, Any]]) -> list[SensitivityCurve]:
                 curve.median.setdefault(m, []).append(d.median if d else math.nan)
         out.append(curve)
     flight = phase_order(c.phase for c in out)
-    return sorted(out, key=lambda c: (_catalog_rank(c.fault), c.param, flight.index(c.phase)))
+    return sorted(out, key=lambda c: (catalog_rank(c.fault), c.param, flight.index(c.phase)))
 
 
 def _summary(fault: str, cells: list[Cell]) -> str:
@@ -172,7 +166,7 @@ def campaign_statistics(rows: list[dict[str, Any]]) -> CampaignStatistics:
     by_cell: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in fault_rows:
         by_cell[(r["fault"]["id"], r.get("phase") or "absolute")].append(r)
-    faults = sorted({f for f, _ in by_cell}, key=_catalog_rank)
+    faults = sorted({f for f, _ in by_cell}, key=catalog_rank)
     phases = phase_order(p for _, p in by_cell)
     cells: dict[tuple[str, str], Cell] = {}
     for key, sel in by_cell.items():
