@@ -10,7 +10,8 @@ Seeds and draws, all derived from the campaign seed so the same spec always give
 
 Run ids: `baseline-r<r>` and `r<r>-<line:03d>-<fault id>-<phase>[-s<sweep index>]`, e.g.
 `r0-003-gps.spoofing-level` or `r1-007-imu.bias-glide-s02`; `absolute` replaces the phase for an onset
-given as a time.
+given as a time. A line with a `critical` search is not expanded here: its probes are planned one round at
+a time (`probe_run`, ids ending `-c<probe index>`) by `sim_worker.campaign.critical_runs`.
 """
 
 import math
@@ -225,10 +226,53 @@ def _slots(spec: CampaignSpec) -> list[Slot]:
     """(line, phase) pairs of a repetition in plan order, each with its number of sweep combinations."""
     out: list[Slot] = []
     for li, line in enumerate(spec.faults):
-        phases: list[Phase | None] = [None] if line.onset_time_s is not None else list(line.phases or spec.phases)
+        if line.critical is not None:
+            continue  # searched, not planned: sim_worker.campaign.critical_runs
+        phases = line_phases(spec, line)
         n = sweep_count(line)
         out.extend((li, pi, phase, n) for pi, phase in enumerate(phases))
     return out
+
+
+def line_phases(spec: CampaignSpec, line: CampaignFault) -> list[Phase | None]:
+    """The phases a line's onsets are tied to ([None] for an absolute onset time)."""
+    return [None] if line.onset_time_s is not None else list(line.phases or spec.phases)
+
+
+def probe_run(
+    spec: CampaignSpec, *, line_index: int, phase_index: int, amplitude: float, probe: int, repetition: int
+) -> PlannedRun:
+    """One run of a critical-amplitude probe: the line's fault with its searched parameter at `amplitude`.
+
+    Every probe of a cell draws its random choices from the same stream (sweep index 0) and flies the
+    repetition's seed and weather, so two probes differ by the amplitude alone. Id: `...-<phase>-cNN`.
+    """
+    line = spec.faults[line_index]
+    assert line.critical is not None
+    phase = line_phases(spec, line)[phase_index]
+    planned = _fault_run(
+        spec=spec,
+        line=line,
+        line_index=line_index,
+        phase=phase,
+        phase_index=phase_index,
+        combo={line.critical.param: amplitude},
+        sweep_index=0,
+        repetition=repetition,
+        seed=repetition_seed(spec.seed, repetition),
+        mission=repetition_mission(spec, repetition),
+        baseline_id=f"baseline-r{repetition}",
+        catalog=catalog,
+    )
+    run_id = f"{planned.id}-c{probe:02d}"
+    assert planned.fault is not None
+    return planned.model_copy(
+        update={
+            "id": run_id,
+            "run": planned.run.model_copy(update={"id": run_id}),
+            "fault": {**planned.fault, "probe": probe},
+        }
+    )
 
 
 def _combo(line: CampaignFault, index: int) -> dict[str, Any]:

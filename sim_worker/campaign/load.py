@@ -145,16 +145,21 @@ def sweep_count(line: CampaignFault) -> int:
 
 
 def line_runs(spec: CampaignSpec, line: CampaignFault) -> int:
-    """Fault runs of one line per repetition: phases (1 for an absolute onset) x sweep combinations."""
+    """Fault runs of one line per repetition: phases (1 for an absolute onset) x sweep combinations, or x the
+    most probes its critical-amplitude search may fly."""
     phases = 1 if line.onset_time_s is not None else len(line.phases or spec.phases)
+    if line.critical is not None:
+        return phases * line.critical.probe_bound()
     return phases * sweep_count(line)
 
 
 def count_runs(spec: CampaignSpec) -> int:
-    """How many runs `expand_campaign` would plan, without resolving or building anything."""
-    faults = sum(line_runs(spec, line) for line in spec.faults)
+    """How many runs the campaign may fly at most, without resolving or building anything: what
+    `expand_campaign` plans, plus the most its critical-amplitude searches may fly."""
+    faults = sum(line_runs(spec, line) for line in spec.faults if line.critical is None)
     if spec.sample is not None:
         faults = min(faults, spec.sample)  # a sampled design flies `sample` of its runs per repetition
+    faults += sum(line_runs(spec, line) for line in spec.faults if line.critical is not None)
     return spec.repetitions * (faults + (1 if spec.baselines else 0))
 
 
@@ -167,7 +172,7 @@ def check_run_count(spec: CampaignSpec, *, max_runs: int = MAX_RUNS_PER_CAMPAIGN
     sizes = [(line_runs(spec, line) * spec.repetitions, i, line) for i, line in enumerate(spec.faults)]
     biggest, i, line = max(sizes, key=lambda t: t[0], default=(0, -1, None))
     if line is not None and biggest > max_runs:
-        part = "sweep" if sweep_count(line) > 1 else "phases"
+        part = "critical.max_probes" if line.critical is not None else "sweep" if sweep_count(line) > 1 else "phases"
         raise SpecError(f"faults[{i}].{part}", f"{message} ({biggest:,} from this line)")
     if spec.repetitions > 1:
         raise SpecError("repetitions", f"{message} ({n // spec.repetitions:,} per repetition)")
@@ -204,6 +209,9 @@ def _check_fault(prefix: str, id_field: str, fault_id: str, line: CampaignFault,
                         f"{prefix}.channels[{k}]",
                         f"{ch!r} is not a channel of {fault_id} (allowed: {', '.join(allowed)})",
                     )
+    if line.critical is not None:
+        _check_critical(prefix, fault_id, line, channels, catalog)
+        return
     for combo in sweep_combinations(line):
         fs = FaultSpec(
             id=fault_id,
@@ -216,6 +224,35 @@ def _check_fault(prefix: str, id_field: str, fault_id: str, line: CampaignFault,
             catalog.resolve_fault(fs, rng=np.random.default_rng(0), path=prefix)
         except FaultSpecError as exc:
             raise SpecError(_catalog_field(prefix, exc.field, line, combo), exc.message) from None
+
+
+def _check_critical(prefix: str, fault_id: str, line: CampaignFault, channels: list[str] | None, catalog: Any) -> None:
+    """The searched parameter is a numeric parameter of the fault, and both ends of the range are in its range."""
+    assert line.critical is not None
+    search = line.critical
+    field = f"{prefix}.critical"
+    params = {p.name: p for p in catalog.CATALOG[fault_id].params}
+    pdef = params.get(search.param)
+    if pdef is None:
+        raise SpecError(
+            f"{field}.param", f"{search.param!r} is not a parameter of {fault_id} (known: {', '.join(params)})"
+        )
+    if pdef.choices is not None or pdef.integer:
+        raise SpecError(f"{field}.param", f"{search.param} is not a continuous parameter; a search bisects a float")
+    for end in ("lower", "upper"):
+        fs = FaultSpec(
+            id=fault_id,
+            channels=channels,
+            params={**line.params, search.param: getattr(search, end)},
+            onset=Onset(time_s=0.0),
+            duration_s=line.duration_s,
+        )
+        try:
+            catalog.resolve_fault(fs, rng=np.random.default_rng(0), path=prefix)
+        except FaultSpecError as exc:
+            rel = exc.field.removeprefix(prefix).lstrip(".")
+            where = f"{field}.{end}" if rel == f"params.{search.param}" else f"{prefix}.{rel}" if rel else prefix
+            raise SpecError(where, exc.message) from None
 
 
 def validate_campaign(spec: CampaignSpec) -> None:

@@ -1,4 +1,5 @@
-"""A campaign's output folder: `campaign.json`, `runs/<id>.parquet` (+ `.tlog` on a bench), `summary.json`."""
+"""A campaign's output folder: `campaign.json`, `runs/<id>.parquet` (+ `.tlog` on a bench), `summary.json`,
+`critical.json` (critical-amplitude searches)."""
 
 import json
 import os
@@ -9,6 +10,7 @@ from sim_worker.campaign.expand import PlannedRun
 from sim_worker.specs.campaign import CampaignSpec
 
 RUNS_DIR = "runs"
+CRITICAL_FILE = "critical.json"  # the critical-amplitude searches (sim_worker.campaign.critical_runs)
 
 
 def run_file(out: Path, run_id: str, suffix: str = ".parquet") -> Path:
@@ -28,9 +30,22 @@ def prepare(out: Path, spec: CampaignSpec, plan: list[PlannedRun]) -> None:
     """
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
+    (out / CRITICAL_FILE).unlink(missing_ok=True)
+    forget(out, plan)
+    (out / "campaign.json").write_text(json.dumps(spec.model_dump(mode="json"), indent=2) + "\n")
+
+
+def forget(out: Path, plan: list[PlannedRun]) -> None:
+    """Remove files an earlier campaign left for these runs (a stale baseline must never judge a new run)."""
     for p in plan:
         run_file(out, p.id).unlink(missing_ok=True)
-    (out / "campaign.json").write_text(json.dumps(spec.model_dump(mode="json"), indent=2) + "\n")
+
+
+def write_critical(out: Path, doc: dict[str, Any]) -> None:
+    """Write `critical.json` atomically."""
+    tmp = out / (CRITICAL_FILE + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    os.replace(tmp, out / CRITICAL_FILE)
 
 
 def write_summary(out: Path, doc: dict[str, Any]) -> None:

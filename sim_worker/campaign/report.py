@@ -106,6 +106,7 @@ class CampaignReport:
     matrix: dict[str, dict[str, str]] = field(default_factory=dict)
     matrix_counts: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
+    critical: dict[str, Any] | None = None  # the critical-amplitude searches (CriticalReport as JSON)
 
     def __post_init__(self) -> None:
         if not self.matrix:
@@ -140,4 +141,5 @@ class CampaignReport:
             "n_runs": len(self.runs),
             "wall_time_s": self.wall_time_s,
             "workers": self.workers,
+            **({"critical": self.critical} if self.critical is not None else {}),
         }

@@ -24,7 +24,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from sim_worker.campaign.expand import PlannedRun, expand_campaign
-from sim_worker.campaign.output import prepare, relative, run_file, write_summary
+from sim_worker.campaign.output import prepare, relative, run_file, write_critical, write_summary
 from sim_worker.campaign.report import CampaignReport, summary_of
 from sim_worker.engine.parquet import read_run_parquet, write_run_parquet
 from sim_worker.engine.result import RunResult
@@ -155,8 +155,16 @@ class RunScheduler:
     """Flies a plan on a process pool and keeps the state between tasks: which baselines are done, which
     fault runs wait for theirs, how often each run was attempted, the final summaries."""
 
-    def __init__(self, plan: list[PlannedRun], out: Path, n_workers: int, on_done: Callable[[RunSummary], None]):
+    def __init__(
+        self,
+        plan: list[PlannedRun],
+        out: Path,
+        n_workers: int,
+        on_done: Callable[[RunSummary], None],
+        stored_baselines: frozenset[str] = frozenset(),
+    ):
         self.by_id = {p.id: p for p in plan}
+        self.stored_baselines = stored_baselines  # flown earlier into `out` (a search's later rounds)
         self.out = out
         self.n_workers = n_workers
         self.on_done = on_done
@@ -213,7 +221,8 @@ class RunScheduler:
         fut: Future[RunRecord]
         if task.kind == "fly":
             self.attempts[task.run_id] = self.attempts.get(task.run_id, 0) + 1
-            in_plan = planned.baseline_id is not None and planned.baseline_id in self.by_id
+            bid = planned.baseline_id
+            in_plan = bid is not None and (bid in self.by_id or bid in self.stored_baselines)
             fut = self._pool.submit(fly_task, planned, str(self.out), in_plan)
         else:
             bid = planned.baseline_id
@@ -288,7 +297,9 @@ def run_campaign(
 ) -> CampaignReport:
     """Fly every planned run of `spec` on `workers` processes (default: all cores) and write the results.
 
-    Writes `out_dir/campaign.json` (the spec as run), `out_dir/runs/<id>.parquet` and `out_dir/summary.json`.
+    Writes `out_dir/campaign.json` (the spec as run), `out_dir/runs/<id>.parquet` and `out_dir/summary.json`;
+    lines with a `critical` search are searched after the plan (sharing its baselines) and their result goes
+    to `out_dir/critical.json` and `critical` in summary.json (sim_worker.campaign.critical_runs).
     `planned` (default: `expand_campaign(spec)`) lets a caller run a subset; `on_run` is called in the
     parent as each run's summary is final.
     """
@@ -308,12 +319,30 @@ def run_campaign(
         done = RunScheduler(plan, out, n_workers, on_done).run()
     finally:
         bar.stop()
+    runs = [done[p.id] for p in plan]
+    critical = None
+    if any(line.critical is not None for line in spec.faults):
+        from sim_worker.campaign.critical_runs import run_critical  # imports the scheduler: not at module level
+
+        stored = frozenset(r.id for r in runs if r.fault is None and r.timeseries is not None)
+        critical, probe_runs = run_critical(
+            spec=spec,
+            out=out,
+            n_workers=max(1, workers or os.cpu_count() or 1),
+            stored_baselines=stored,
+            baseline_runs=sum(1 for r in runs if r.fault is None),
+            on_run=on_run,
+            progress=progress,
+        )
+        runs += probe_runs
+        write_critical(out, critical.model_dump(mode="json"))
     report = CampaignReport(
         spec=spec,
-        runs=[done[p.id] for p in plan],
+        runs=runs,
         out_dir=out,
         wall_time_s=time.perf_counter() - t_start,
         workers=n_workers,
+        critical=critical.model_dump(mode="json") if critical is not None else None,
     )
     write_summary(out, report.to_json())
     return report

@@ -5,6 +5,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, Field, model_validator
 
 from sim_worker.specs.common import SPEC_CONFIG, Phase
+from sim_worker.specs.critical import CriticalSearch
 from sim_worker.specs.faults import ParamValue, RunTime, UniformRange, Window
 from sim_worker.specs.mission import BUILTIN_MISSIONS, MissionSpec, Turbulence
 from sim_worker.specs.run import ExecutionSpec, check_run_size
@@ -35,6 +36,10 @@ class CampaignFault(BaseModel):
     onset_offset_s: RunTime | UniformRange | None = None
     onset_time_s: RunTime | UniformRange | None = Field(default=None, description="absolute onset instead of a phase")
     duration_s: Window | None = None
+    critical: CriticalSearch | None = Field(
+        default=None,
+        description="instead of a sweep: bisect one parameter for the amplitude at which the outcome class changes",
+    )
 
     @model_validator(mode="after")
     def _one_kind(self) -> "CampaignFault":
@@ -42,6 +47,13 @@ class CampaignFault(BaseModel):
             raise ValueError("give exactly one of id or random_of")
         if self.random_of is not None and len(self.random_of) == 0:
             raise ValueError("random_of must list at least one catalog id")
+        if self.critical is not None:
+            if self.random_of is not None:
+                raise ValueError("critical: searches one fault; give id, not random_of")
+            if self.sweep:
+                raise ValueError("critical: a line either sweeps or searches; drop sweep or critical")
+            if self.critical.param in self.params:
+                raise ValueError(f"critical: {self.critical.param} is searched; drop it from params")
         for name, values in self.sweep.items():
             if not values:
                 raise ValueError(f"sweep.{name} must list at least one value")
@@ -111,6 +123,8 @@ class CampaignSpec(BaseModel):
             known = ", ".join(sorted(BUILTIN_MISSIONS))
             raise ValueError(f"mission: unknown mission {self.mission!r} (known: {known})")
         check_run_size(mission=self.mission_spec(), execution=self.execution)
+        if not self.baselines and any(line.critical is not None for line in self.faults):
+            raise ValueError("baselines: a critical-amplitude search judges its probes against the baselines")
         return self
 
     def mission_spec(self) -> MissionSpec:
