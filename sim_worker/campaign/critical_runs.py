@@ -8,6 +8,7 @@ workers.
 
 import sys
 from collections.abc import Callable
+from concurrent.futures import Executor
 from pathlib import Path
 
 import numpy as np
@@ -87,10 +88,14 @@ def run_critical(
     baseline_runs: int,
     on_run: Callable[[RunSummary], None] | None = None,
     progress: bool = False,
+    pool: Executor | None = None,
 ) -> tuple[CriticalReport, list[RunSummary]]:
-    """Search every critical line x phase; returns the report and the probe runs' summaries in flown order."""
+    """Search every critical line x phase; returns the report and the probe runs' summaries in flown order.
+
+    `pool`: the caller's executor, reused by every round (warm workers) until it breaks."""
     cells = search_cells(spec)
     flown: list[RunSummary] = []
+    shared = [pool]
 
     def on_done(summary: RunSummary) -> None:
         if on_run is not None:
@@ -113,8 +118,10 @@ def run_critical(
         ]
         flat = [p for ps in plans for p in ps]
         forget(out, flat)
-        workers = max(1, min(n_workers, len(flat)))
-        done = RunScheduler(flat, out, workers, on_done, stored_baselines=stored_baselines).run()
+        scheduler = RunScheduler(flat, out, n_workers, on_done, stored_baselines=stored_baselines, pool=shared[0])
+        done = scheduler.run()
+        if scheduler.pool_broke:
+            shared[0] = None  # the later rounds make their own pools
         if progress:
             print(f"critical search: {len(batch)} probe(s), {len(flat)} runs", file=sys.stderr, flush=True)
         results = []

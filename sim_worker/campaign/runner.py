@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -162,9 +163,13 @@ class RunScheduler:
         n_workers: int,
         on_done: Callable[[RunSummary], None],
         stored_baselines: frozenset[str] = frozenset(),
+        pool: Executor | None = None,
     ):
         self.by_id = {p.id: p for p in plan}
         self.stored_baselines = stored_baselines  # flown earlier into `out` (a search's later rounds)
+        # a caller's pool, kept open across plans (warm workers); a retry after it broke gets a fresh one
+        self._shared_pool = pool
+        self.pool_broke = False
         self.out = out
         self.n_workers = n_workers
         self.on_done = on_done
@@ -187,7 +192,8 @@ class RunScheduler:
     def _round(self, tasks: list[_Task]) -> list[_Task]:
         """Run tasks in one pool; returns the tasks to retry in a fresh pool if a worker process died."""
         retry: list[_Task] = []
-        with _make_pool(self.n_workers) as pool:
+        shared, self._shared_pool = self._shared_pool, None
+        with nullcontext(shared) if shared is not None else _make_pool(self.n_workers) as pool:
             self._pool = pool
             for task in tasks:
                 self._submit(task)
@@ -213,6 +219,8 @@ class RunScheduler:
                     retry.append(task)
                 self._futures.clear()
         self._pool = None
+        if retry and shared is not None:
+            self.pool_broke = True
         return self._after_broken_pool(retry) if retry else []
 
     def _submit(self, task: _Task) -> None:
@@ -307,7 +315,10 @@ def run_campaign(
     out = Path(out_dir)
     plan = planned if planned is not None else expand_campaign(spec)
     prepare(out, spec, plan)
-    n_workers = max(1, min(workers or os.cpu_count() or 1, max(1, len(plan))))
+    searching = any(line.critical is not None for line in spec.faults)
+    n_workers = max(1, workers or os.cpu_count() or 1)
+    if not searching:  # a search flies more runs than the plan (its baselines) holds
+        n_workers = min(n_workers, max(1, len(plan)))
     bar = _Progress(progress, len(plan), spec.name)
 
     def on_done(summary: RunSummary) -> None:
@@ -315,27 +326,30 @@ def run_campaign(
         if on_run is not None:
             on_run(summary)
 
-    try:
-        done = RunScheduler(plan, out, n_workers, on_done).run()
-    finally:
-        bar.stop()
-    runs = [done[p.id] for p in plan]
-    critical = None
-    if any(line.critical is not None for line in spec.faults):
-        from sim_worker.campaign.critical_runs import run_critical  # imports the scheduler: not at module level
+    with _make_pool(n_workers) as pool:
+        scheduler = RunScheduler(plan, out, n_workers, on_done, pool=pool)
+        try:
+            done = scheduler.run()
+        finally:
+            bar.stop()
+        runs = [done[p.id] for p in plan]
+        critical = None
+        if searching:
+            from sim_worker.campaign.critical_runs import run_critical  # imports this module: not at its top
 
-        stored = frozenset(r.id for r in runs if r.fault is None and r.timeseries is not None)
-        critical, probe_runs = run_critical(
-            spec=spec,
-            out=out,
-            n_workers=max(1, workers or os.cpu_count() or 1),
-            stored_baselines=stored,
-            baseline_runs=sum(1 for r in runs if r.fault is None),
-            on_run=on_run,
-            progress=progress,
-        )
-        runs += probe_runs
-        write_critical(out, critical.model_dump(mode="json"))
+            stored = frozenset(r.id for r in runs if r.fault is None and r.timeseries is not None)
+            critical, probe_runs = run_critical(
+                spec=spec,
+                out=out,
+                n_workers=n_workers,
+                stored_baselines=stored,
+                baseline_runs=sum(1 for r in runs if r.fault is None),
+                on_run=on_run,
+                progress=progress,
+                pool=None if scheduler.pool_broke else pool,
+            )
+            runs += probe_runs
+            write_critical(out, critical.model_dump(mode="json"))
     report = CampaignReport(
         spec=spec,
         runs=runs,
