@@ -190,7 +190,7 @@ class CellSearch:
             ]
         if status == "found":
             out.message = (
-                f"{b.boundary} from {s.param} ≈ {out.estimate:.6g} {unit} "
+                f"{b.boundary} from {s.param} = {out.estimate:.6g} {unit} "
                 f"(between {out.bracket_low:.6g} and {out.bracket_high:.6g}, {need}, {len(b.asked)} probes)"
             )
         elif status == "max_probes":

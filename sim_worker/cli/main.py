@@ -146,11 +146,13 @@ def faults_cmd(
 def campaign_validate(
     spec: Annotated[str, typer.Argument(help="campaign spec, YAML or JSON")], max_runs: MaxRuns = None
 ) -> None:
-    """Check a campaign spec (contract and catalog); prints the number of runs it expands to."""
+    """Check a campaign spec (contract and catalog); prints the number of runs it expands to (at most, with a
+    critical-amplitude search)."""
     from sim_worker.campaign.expand import count_runs
 
     cs = _load(spec, max_runs)
-    print(f"ok: {spec}: {count_runs(cs)} runs")
+    searching = any(line.critical is not None for line in cs.faults)
+    print(f"ok: {spec}: {'at most ' if searching else ''}{count_runs(cs)} runs")
 
 
 @campaign_app.command("expand")
@@ -176,6 +178,14 @@ def campaign_expand(
     n_base = sum(1 for p in plan if p.is_baseline)
     out.print(plan_table(plan, f"{cs.name}: {len(plan)} runs ({n_base} baselines)"))
     print(f"{len(plan)} runs ({n_base} baselines, {len(plan) - n_base} fault runs)")
+    searched = [i for i, line in enumerate(cs.faults) if line.critical is not None]
+    if searched:
+        from sim_worker.campaign.expand import count_runs
+
+        print(
+            f"+ critical-amplitude search on line(s) {', '.join(map(str, searched))}: probes are planned while "
+            f"flying (the campaign flies at most {count_runs(cs)} runs)"
+        )
 
 
 @campaign_app.command("run")
@@ -196,7 +206,8 @@ def campaign_run(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar, no matrix")] = False,
     max_runs: MaxRuns = None,
 ) -> None:
-    """Run a campaign locally on all cores; write DIR/summary.json and DIR/runs/<id>.parquet."""
+    """Run a campaign locally on all cores; write DIR/summary.json and DIR/runs/<id>.parquet (and DIR/critical.json
+    for lines with a critical-amplitude search)."""
     from sim_worker.campaign.runner import run_campaign
     from sim_worker.specs.common import Outcome
 
@@ -215,11 +226,18 @@ def campaign_run(
         baselines = [r for r in report.runs if r.fault is None]
         if baselines:
             out.print("baselines: " + ", ".join(f"{r.id} {r.outcome.value}" for r in baselines))
+        if report.critical is not None:
+            from sim_worker.cli.render import critical_line, critical_table
+
+            out.print(critical_table(report.critical))
+            out.print(critical_line(report.critical))
         out.print(f"summary: {out_dir / 'summary.json'}")
     else:
-        from sim_worker.cli.render import counts_line
+        from sim_worker.cli.render import counts_line, critical_line
 
         print(counts_line(report))
+        if report.critical is not None:
+            print(critical_line(report.critical))
     for r in report.runs:
         if r.error:
             first = (r.error.splitlines() or [""])[0]

@@ -172,3 +172,24 @@ def _kv_table(title: str, data: dict[str, Any]) -> Table:
     for k, v in data.items():
         t.add_row(str(k), _fmt_value(v) if not isinstance(v, dict | list) else str(v))
     return t
+
+
+def critical_table(critical: dict[str, Any]) -> Table:
+    """`uavsim campaign run` with a critical search: the critical amplitudes, their brackets and the runs."""
+    from sim_worker.reports.campaign import critical_table as rows_of
+
+    head, body = rows_of(critical)
+    table = Table(title="Critical amplitudes (bisection)")
+    for h in head:
+        table.add_column(h, justify="right" if h in ("probes", "runs", "grid runs") else "left")
+    for row in body:
+        table.add_row(*row)
+    return table
+
+
+def critical_line(critical: dict[str, Any]) -> str:
+    """The search's run count against the equivalent grids'."""
+    return (
+        f"critical search: {critical['total_runs']} runs ({critical['runs']} probe runs + "
+        f"{critical['baseline_runs']} baselines); the grids of the same resolution: {critical['grid_total_runs']}"
+    )

@@ -25,7 +25,7 @@ def report_cmd(
     ] = None,
 ) -> None:
     """Fault x phase matrix with 95 % intervals over repetitions, metric distributions, sensitivity curves,
-    the diagnosis's confusion matrix and a summary per fault."""
+    critical amplitudes (when searched), the diagnosis's confusion matrix and a summary per fault."""
     from sim_worker.campaign.statistics import campaign_statistics, diagnosis_scores
     from sim_worker.reports.campaign import render_html, render_pdf, write_csv
 
@@ -54,12 +54,13 @@ def report_cmd(
         f"faults (catalog order): {', '.join(st.faults)}; phases (mission order): {', '.join(st.phases)}",
         f"source: {path}",
     ]
+    critical = summary.get("critical")  # the critical-amplitude searches, when the campaign had any
     if out.suffix.lower() == ".html":
-        out.write_text(render_html(st, title=title, meta=meta, scores=scores))
+        out.write_text(render_html(st, title=title, meta=meta, scores=scores, critical=critical))
     else:
-        out.write_bytes(render_pdf(st, title=title, meta=meta, scores=scores))
+        out.write_bytes(render_pdf(st, title=title, meta=meta, scores=scores, critical=critical))
     if csv_dir is not None:
-        write_csv(st, csv_dir)
+        write_csv(st, csv_dir, critical)
     print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
 
 

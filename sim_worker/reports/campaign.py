@@ -119,7 +119,76 @@ def cell_table(st: CampaignStatistics) -> tuple[list[str], list[list[str]]]:
     return head, body
 
 
-def write_csv(st: CampaignStatistics, out_dir: Path) -> list[Path]:
+def _g(x: Any) -> str:
+    return "–" if x is None else f"{x:.6g}"
+
+
+def critical_table(critical: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """One row per searched fault x phase x boundary: the critical amplitude with its bracket, runs vs the grid."""
+    head = ["fault", "phase", "parameter", "reaches", "critical", "bracket", "status", "probes", "runs", "grid runs"]
+    body = []
+    for c in critical.get("cells", []):
+        for b in c["boundaries"]:
+            bracket = "–" if b["bracket_low"] is None else f"{_g(b['bracket_low'])}–{_g(b['bracket_high'])}"
+            status = b["status"] + (" (non-monotone)" if b["contradictions"] else "")
+            body.append(
+                [
+                    f"{c['fault']} [{','.join(c['channels'])}]",
+                    c["phase"],
+                    f"{c['param']} ({c['unit']})" if c["unit"] else c["param"],
+                    b["boundary"],
+                    _g(b["estimate"]) if b["status"] == "found" else "–",
+                    bracket,
+                    status,
+                    str(len(c["probes"])),
+                    str(c["runs"]),
+                    str(c["grid_runs"]),
+                ]
+            )
+    return head, body
+
+
+def critical_lines(critical: dict[str, Any]) -> list[str]:
+    """The search's cost against the equivalent grids, and what a crossing means."""
+    runs, grid, base = critical["runs"], critical["grid_runs"], critical["baseline_runs"]
+    cells = critical.get("cells", [])
+    reps = cells[0]["repetitions"] if cells else 0
+    saved = 1.0 - critical["total_runs"] / critical["grid_total_runs"] if critical["grid_total_runs"] else 0.0
+    return [
+        f"{runs} fault runs + {base} baselines = {critical['total_runs']} runs; a grid of the same resolution "
+        f"(spacing = tolerance) flies {grid} + {base} = {critical['grid_total_runs']} "
+        f"({saved:.0%} fewer by bisection).",
+        f"Each probe flies {reps} repetition(s); it has crossed when at least "
+        f"{cells[0]['fraction'] if cells else 0.5:.0%} of them reach the class or worse. "
+        "The bracket holds the change; 'critical' is its midpoint.",
+    ]
+
+
+def critical_figure(critical: dict[str, Any]) -> bytes | None:
+    """Per searched cell: each probe's share of runs reaching each boundary, with the brackets shaded."""
+    cells = critical.get("cells", [])
+    if not cells:
+        return None
+    fig, axes = plt.subplots(len(cells), 1, figsize=(6.5, 1.9 * len(cells)), squeeze=False)
+    for ax, c in zip(axes[:, 0], cells, strict=True):
+        for b in c["boundaries"]:
+            colour = OUTCOME_COLOURS[b["boundary"]]
+            xs = [sh["amplitude"] for sh in b["shares"] if sh["n"]]
+            ys = [sh["k"] / sh["n"] for sh in b["shares"] if sh["n"]]
+            ax.plot(xs, ys, "o-", color=colour, label=f"reaches {b['boundary']}", ms=4)
+            if b["bracket_low"] is not None:
+                ax.axvspan(b["bracket_low"], b["bracket_high"], color=colour, alpha=0.25)
+        ax.axhline(c["fraction"], color="grey", lw=0.8, ls=":")
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel("share", fontsize=8)
+        ax.set_xlabel(f"{c['param']} ({c['unit']})" if c["unit"] else c["param"], fontsize=8)
+        ax.set_title(f"{c['fault']}, onset in {c['phase']}: {len(c['probes'])} probes", fontsize=9)
+        ax.legend(fontsize=7, loc="center right")
+    fig.tight_layout()
+    return _png(fig)
+
+
+def write_csv(st: CampaignStatistics, out_dir: Path, critical: dict[str, Any] | None = None) -> list[Path]:
     """The report's tables as CSV: cells (fractions and intervals, metric distributions) and curves."""
     out_dir.mkdir(parents=True, exist_ok=True)
     cells = out_dir / "cells.csv"
@@ -153,14 +222,37 @@ def write_csv(st: CampaignStatistics, out_dir: Path) -> list[Path]:
             for i, a in enumerate(cv.amplitude):
                 miss = cv.median.get("miss_distance_m", [math.nan] * len(cv.amplitude))[i]
                 w.writerow([cv.fault, cv.param, cv.phase, a, cv.n[i], cv.worse_than_nominal[i], miss])
-    return [cells, curves]
+    if not critical:
+        return [cells, curves]
+    crit = out_dir / "critical.csv"
+    with crit.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(
+            ["fault", "channels", "phase", "param", "unit", "boundary", "status", "direction", "estimate",
+             "bracket_low", "bracket_high", "probes", "runs", "grid_points", "grid_runs", "contradictions"]
+        )  # fmt: skip
+        for c in critical.get("cells", []):
+            for b in c["boundaries"]:
+                w.writerow(
+                    [c["fault"], " ".join(c["channels"]), c["phase"], c["param"], c["unit"], b["boundary"],
+                     b["status"], b["direction"] or "", b["estimate"] if b["status"] == "found" else "",
+                     "" if b["bracket_low"] is None else b["bracket_low"],
+                     "" if b["bracket_high"] is None else b["bracket_high"], len(c["probes"]), c["runs"],
+                     c["grid_points"], c["grid_runs"], " ".join(f"{a:.6g}" for a in b["contradictions"])]
+                )  # fmt: skip
+    return [cells, curves, crit]
 
 
-def _figures(st: CampaignStatistics, scores: dict[str, Any] | None) -> list[tuple[str, bytes]]:
+def _figures(
+    st: CampaignStatistics, scores: dict[str, Any] | None, critical: dict[str, Any] | None = None
+) -> list[tuple[str, bytes]]:
     figs = [("Fault x phase matrix", matrix_figure(st))]
     curve = curve_figure(st)
     if curve is not None:
         figs.append(("Sensitivity curves", curve))
+    crit = critical_figure(critical) if critical else None
+    if crit is not None:
+        figs.append(("Critical-amplitude probes", crit))
     conf = confusion_figure(scores) if scores else None
     if conf is not None:
         figs.append(("Diagnosis confusion matrix", conf))
@@ -184,7 +276,14 @@ def _score_lines(scores: dict[str, Any] | None) -> list[str]:
     ]
 
 
-def render_html(st: CampaignStatistics, *, title: str, meta: list[str], scores: dict[str, Any] | None) -> str:
+def render_html(
+    st: CampaignStatistics,
+    *,
+    title: str,
+    meta: list[str],
+    scores: dict[str, Any] | None,
+    critical: dict[str, Any] | None = None,
+) -> str:
     """A self-contained HTML page (figures inline)."""
     e = html.escape
     head, body = cell_table(st)
@@ -202,17 +301,33 @@ def render_html(st: CampaignStatistics, *, title: str, meta: list[str], scores: 
         *["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in body],
         "</table>",
     ]
+    if critical:
+        chead, cbody = critical_table(critical)
+        parts += [
+            "<h2>Critical amplitudes</h2>",
+            *[f"<p>{e(x)}</p>" for x in critical_lines(critical)],
+            "<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in chead) + "</tr>",
+            *["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in cbody],
+            "</table>",
+        ]
     lines = _score_lines(scores)
     if lines:
         parts += ["<h2>Diagnosis</h2><ul>", *[f"<li>{e(x)}</li>" for x in lines], "</ul>"]
-    for name, png in _figures(st, scores):
+    for name, png in _figures(st, scores, critical):
         parts.append(f"<h2>{e(name)}</h2><img alt='{e(name)}' src='data:image/png;base64,"
                      f"{base64.b64encode(png).decode()}'>")
     parts.append("</body></html>")
     return "\n".join(parts)
 
 
-def render_pdf(st: CampaignStatistics, *, title: str, meta: list[str], scores: dict[str, Any] | None) -> bytes:
+def render_pdf(
+    st: CampaignStatistics,
+    *,
+    title: str,
+    meta: list[str],
+    scores: dict[str, Any] | None,
+    critical: dict[str, Any] | None = None,
+) -> bytes:
     """The same content as a PDF (A4, landscape)."""
     pdf = FPDF(orientation="L", format="A4")
     pdf.set_auto_page_break(auto=True, margin=12)
@@ -241,6 +356,21 @@ def render_pdf(st: CampaignStatistics, *, title: str, meta: list[str], scores: d
             r = table.row()
             for c in row:
                 r.cell(_latin(c))
+    if critical:
+        pdf.add_page()
+        pdf.set_font("Helvetica", "B", 11)
+        pdf.cell(0, 7, "Critical amplitudes", new_x="LMARGIN", new_y="NEXT")
+        pdf.set_font("Helvetica", size=8)
+        for x in critical_lines(critical):
+            pdf.multi_cell(0, 4.5, _latin(x), new_x="LMARGIN", new_y="NEXT")
+        pdf.ln(1)
+        chead, cbody = critical_table(critical)
+        pdf.set_font("Helvetica", size=7)
+        with pdf.table(col_widths=(44, 14, 32, 24, 20, 36, 34, 14, 12, 16), text_align="LEFT") as table:
+            for row in [chead, *cbody]:
+                r = table.row()
+                for c in row:
+                    r.cell(_latin(c))
     lines = _score_lines(scores)
     if lines:
         pdf.ln(3)
@@ -249,7 +379,7 @@ def render_pdf(st: CampaignStatistics, *, title: str, meta: list[str], scores: d
         pdf.set_font("Helvetica", size=9)
         for x in lines:
             pdf.multi_cell(0, 5, _latin(x), new_x="LMARGIN", new_y="NEXT")
-    for name, png in _figures(st, scores):
+    for name, png in _figures(st, scores, critical):
         pdf.add_page()
         pdf.set_font("Helvetica", "B", 11)
         pdf.cell(0, 7, _latin(name), new_x="LMARGIN", new_y="NEXT")
