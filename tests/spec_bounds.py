@@ -22,6 +22,8 @@ FAULT_LINE: dict[str, Any] = {"id": "imu.bias"}
 BASE: dict[str, Any] = {"name": "bounds", "mission": {"name": "m"}, "faults": [dict(FAULT_LINE)]}
 # A valid item of each list of models a path may go through (the bad value then replaces one field of it).
 LIST_ITEMS: dict[str, dict[str, Any]] = {"gusts": {"start_s": 10.0}}
+# A valid value of each optional model a path may go through (the bad value then replaces one field of it).
+MODEL_ITEMS: dict[str, dict[str, Any]] = {"critical": {"param": "bias_x", "lower": 0.0, "upper": 8.0, "tolerance": 1.0}}
 
 
 def _args(annotation: Any) -> tuple[Any, ...]:
@@ -97,7 +99,7 @@ def spec_with(path: tuple[Any, ...], value: Any) -> dict[str, Any]:
             node = node[key]
             continue
         nxt = path[i + 1]
-        node = node.setdefault(key, [] if isinstance(nxt, int) else {})
+        node = node.setdefault(key, [] if isinstance(nxt, int) else dict(MODEL_ITEMS.get(key, {})))
         if isinstance(nxt, int) and len(node) <= nxt:
             node.append(dict(LIST_ITEMS.get(key, {})))
     if path[-1] in ("min", "max"):

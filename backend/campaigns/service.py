@@ -38,11 +38,19 @@ def _spec_error(exc: SpecError) -> BadRequest:
 
 def validate_spec(*, data: Any) -> CampaignSpec:
     """Validate a campaign spec (plain JSON data) against the contract, the run-count limit
-    (UAVSIM_MAX_CAMPAIGN_RUNS, counted before anything is expanded) and the fault catalog."""
+    (UAVSIM_MAX_CAMPAIGN_RUNS, counted before anything is expanded) and the fault catalog; a critical-amplitude
+    search is refused (422 naming the line's `critical`)."""
     try:
-        return campaign_from_data(data, max_runs=get_settings().MAX_CAMPAIGN_RUNS)
+        spec = campaign_from_data(data, max_runs=get_settings().MAX_CAMPAIGN_RUNS)
     except SpecError as exc:
         raise _spec_error(exc) from None
+    searched = spec.searched_lines()
+    if searched:  # refused, not ignored: the service's task queue has no search rounds yet
+        raise BadRequest(
+            f"faults[{searched[0]}].critical",
+            "the critical-amplitude search runs with `uavsim campaign run` only; the service cannot run it yet",
+        )
+    return spec
 
 
 def create_campaign(*, session: Session, spec: CampaignSpec, queue: str, user: User | None = None) -> Campaign:

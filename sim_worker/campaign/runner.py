@@ -315,7 +315,7 @@ def run_campaign(
     out = Path(out_dir)
     plan = planned if planned is not None else expand_campaign(spec)
     prepare(out, spec, plan)
-    searching = any(line.critical is not None for line in spec.faults)
+    searching = bool(spec.searched_lines())
     n_workers = max(1, workers or os.cpu_count() or 1)
     if not searching:  # a search flies more runs than the plan (its baselines) holds
         n_workers = min(n_workers, max(1, len(plan)))

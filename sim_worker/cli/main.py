@@ -151,7 +151,7 @@ def campaign_validate(
     from sim_worker.campaign.expand import count_runs
 
     cs = _load(spec, max_runs)
-    searching = any(line.critical is not None for line in cs.faults)
+    searching = bool(cs.searched_lines())
     print(f"ok: {spec}: {'at most ' if searching else ''}{count_runs(cs)} runs")
 
 
@@ -178,7 +178,7 @@ def campaign_expand(
     n_base = sum(1 for p in plan if p.is_baseline)
     out.print(plan_table(plan, f"{cs.name}: {len(plan)} runs ({n_base} baselines)"))
     print(f"{len(plan)} runs ({n_base} baselines, {len(plan) - n_base} fault runs)")
-    searched = [i for i, line in enumerate(cs.faults) if line.critical is not None]
+    searched = cs.searched_lines()
     if searched:
         from sim_worker.campaign.expand import count_runs
 

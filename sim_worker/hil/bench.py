@@ -240,6 +240,12 @@ def run_bench_campaign(
     runs/<id>.parquet (+ .tlog) and summary.json."""
     say = log or (lambda _m: None)
     out = Path(out_dir)
+    searched = campaign.searched_lines()
+    if searched:  # refused, not skipped: a bench flies its plan in order and has no search rounds yet
+        raise ValueError(
+            f"faults[{searched[0]}].critical: a critical-amplitude search is flown by `uavsim campaign run`, "
+            "not on a bench yet"
+        )
     planned = sorted(expand_campaign(campaign), key=lambda r: not r.is_baseline)
     refused = link_refusals((pr.run for pr in planned), bench_spec.link)
     if refused:

@@ -123,9 +123,13 @@ class CampaignSpec(BaseModel):
             known = ", ".join(sorted(BUILTIN_MISSIONS))
             raise ValueError(f"mission: unknown mission {self.mission!r} (known: {known})")
         check_run_size(mission=self.mission_spec(), execution=self.execution)
-        if not self.baselines and any(line.critical is not None for line in self.faults):
+        if not self.baselines and self.searched_lines():
             raise ValueError("baselines: a critical-amplitude search judges its probes against the baselines")
         return self
+
+    def searched_lines(self) -> list[int]:
+        """Indices of the fault lines with a critical-amplitude search."""
+        return [i for i, line in enumerate(self.faults) if line.critical is not None]
 
     def mission_spec(self) -> MissionSpec:
         """The mission as a full spec, resolving a built-in name."""
