@@ -223,3 +223,150 @@ def test_probe_counts_and_grid_sizes() -> None:
         assert probes_needed(lo, hi, tol) == 2 + math.ceil(math.log2((hi - lo) / tol))
         assert probes_needed(lo, hi, tol) < grid_points(lo, hi, tol)
     assert OUTCOME_SEVERITY[Outcome.degraded] < OUTCOME_SEVERITY[Outcome.mission_failed]
+
+
+# --------------------------------------------------------------------------------------- through the runner
+
+
+@pytest.fixture
+def fake_flights(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str | None]]:
+    """Threads and a fake flight whose class is a step of the searched amplitude (different per phase)."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    from sim_worker import pipeline
+    from sim_worker.campaign import runner
+    from sim_worker.engine.result import RunResult
+    from sim_worker.specs.results import EndReason, Metrics
+
+    judged: list[tuple[str, str | None]] = []
+    lock = threading.Lock()
+    edges = {"level": (2.2, 6.6), "glide": (1.1, 3.3)}
+
+    def fake_flight(spec: Any) -> RunResult:
+        t = np.arange(0.0, 5.0, 0.02)
+        cols = {"t_s": t, "alt_m": np.full_like(t, 100.0), "mode": np.zeros(t.size, np.int8)}
+        return RunResult(spec=spec, columns=cols, events=[], end_reason=EndReason.impact)
+
+    def fake_assess(*, run: Any, baseline: Any, mission: Any) -> tuple[Outcome, Metrics]:
+        with lock:
+            judged.append((run.spec.id, baseline.spec.id if baseline is not None else None))
+        if not run.spec.faults:
+            return Outcome.nominal, Metrics()
+        fault = run.spec.faults[0]
+        if fault.id == "servo.stuck":
+            return Outcome.lost_control, Metrics()
+        degraded, failed = edges[fault.onset_phase.value]
+        a = float(fault.params["bias_x"]) + 0.05 * (run.spec.seed % 3)  # the repetitions differ a little
+        cls = Outcome.mission_failed if a >= failed else Outcome.degraded if a >= degraded else Outcome.nominal
+        return cls, Metrics()
+
+    monkeypatch.setattr(pipeline, "run_flight", fake_flight)
+    monkeypatch.setattr(pipeline, "assess_run", fake_assess)
+    monkeypatch.setattr(runner, "_make_pool", lambda n: ThreadPoolExecutor(max_workers=n))
+    return judged
+
+
+def test_the_search_through_the_runner_is_the_same_on_one_and_two_workers(
+    fake_flights: list[tuple[str, str | None]], tmp_path: Path
+) -> None:
+    from sim_worker.campaign.expand import repetition_seed
+    from sim_worker.campaign.runner import run_campaign
+    from sim_worker.specs.critical import CriticalReport
+
+    data = _spec(lower=0.0, upper=8.0, tolerance=0.25, boundaries=["degraded", "mission_failed"])
+    data["repetitions"] = 2
+    data["faults"].append({"id": "servo.stuck"})  # an ordinary line beside the search
+    spec = campaign_from_data(data)
+    one = run_campaign(spec=spec, out_dir=tmp_path / "one", workers=1, progress=False)
+    judged = dict(fake_flights)
+    two = run_campaign(spec=spec, out_dir=tmp_path / "two", workers=2, progress=False)
+    assert one.critical is not None and one.critical == two.critical
+    assert [r.id for r in one.runs] == [r.id for r in two.runs]
+    assert [r.outcome for r in one.runs] == [r.outcome for r in two.runs]
+
+    report = CriticalReport.model_validate(json.loads((tmp_path / "one" / "critical.json").read_text()))
+    summary = json.loads((tmp_path / "one" / "summary.json").read_text())
+    assert summary["critical"] == report.model_dump(mode="json") == one.critical
+    probes = [r for r in one.runs if r.fault is not None and r.fault["id"] == "imu.bias"]
+    assert len(probes) == report.runs == sum(len(c.probes) * 2 for c in report.cells)
+    assert report.baseline_runs == 2 and report.total_runs == report.runs + 2
+    assert report.grid_runs == 2 * 2 * 33 and report.runs < report.grid_runs
+    # every probe, in every round, judged against its repetition's baseline (flown before the first round)
+    for r in probes:
+        assert judged[r.id] == f"baseline-r{r.repetition}"
+        assert r.fault is not None and r.id.endswith(f"-c{r.fault['probe']:02d}")
+    by_cell = {c.phase: c for c in report.cells}
+    # repetition r crosses at edge - shift_r; with half of the two needed, the earlier one decides
+    shift = max(0.05 * (repetition_seed(spec.seed, r) % 3) for r in range(2))
+    for phase, (degraded, failed) in {"level": (2.2, 6.6), "glide": (1.1, 3.3)}.items():
+        deg, fail = by_cell[phase].boundaries
+        assert deg.bracket_low <= degraded - shift < deg.bracket_high  # type: ignore[operator]
+        assert fail.bracket_low <= failed - shift < fail.bracket_high  # type: ignore[operator]
+        assert deg.bracket_high - deg.bracket_low <= 0.25  # type: ignore[operator]
+    stuck = [r for r in one.runs if r.fault is not None and r.fault["id"] == "servo.stuck"]
+    assert len(stuck) == 4 and all(r.outcome is Outcome.lost_control for r in stuck)
+
+
+# Metres per degree of latitude on WGS84 at latitude phi (the meridian arc series).
+def _m_per_deg_lat(phi_deg: float) -> float:
+    phi = math.radians(phi_deg)
+    return 111132.92 - 559.82 * math.cos(2 * phi) + 1.175 * math.cos(4 * phi)
+
+
+def test_a_flown_search_brackets_the_spoofing_offset_that_moves_the_impact_out_of_the_strike_radius(
+    tmp_path: Path,
+) -> None:
+    """A GPS jump north the flight computer does not reject moves the impact point north by the jump: the
+    mission fails once the jump exceeds the strike radius (give or take the baseline's own miss)."""
+    from sim_worker.campaign.runner import run_campaign
+    from sim_worker.specs.mission import BUILTIN_MISSIONS
+
+    data = {
+        "name": "flown-critical",
+        "mission": "short",
+        "seed": 3,
+        "phases": ["level"],
+        "onset_offset_s": 5.0,
+        "faults": [
+            {
+                "id": "gps.spoofing",
+                "params": {"lon_offset_deg": 0.0},
+                "critical": {
+                    "param": "lat_offset_deg", "lower": 0.0, "upper": 0.0008, "tolerance": 0.0002,
+                    "boundaries": ["mission_failed"],
+                },
+            }
+        ],
+    }  # fmt: skip
+    spec = campaign_from_data(data)
+    report = run_campaign(spec=spec, out_dir=tmp_path, workers=1, progress=False)
+    assert report.critical is not None
+    cell = report.critical["cells"][0]
+    b = cell["boundaries"][0]
+    assert b["status"] == "found" and b["direction"] == "increasing"
+    assert len(cell["probes"]) == probes_needed(0.0, 0.0008, 0.0002) == 4 < cell["grid_points"] == 5
+    lo, hi = b["bracket_low"], b["bracket_high"]
+    assert hi - lo <= 0.0002 * (1 + 1e-9)
+    rows = {r.id: r for r in report.runs}
+    assert all(r.outcome is not Outcome.error for r in report.runs), [r.error for r in report.runs]
+    # the bracket agrees with every flown probe's outcome
+    for p in cell["probes"]:
+        failed = [rows[i].outcome is Outcome.mission_failed for i in p["run_ids"]]
+        if p["amplitude"] >= hi:
+            assert all(failed), p
+        if p["amplitude"] <= lo:
+            assert not any(failed), p
+    # and with the geometry: undetected jumps shift the impact by the jump
+    m_per_deg = _m_per_deg_lat(BUILTIN_MISSIONS["short"].launch_lat_deg)
+    base_miss = rows["baseline-r0"].metrics.miss_distance_m
+    assert base_miss is not None
+    for p in cell["probes"]:
+        r = rows[p["run_ids"][0]]
+        if r.metrics.detection_time_s is None:
+            assert r.metrics.miss_distance_m == pytest.approx(p["amplitude"] * m_per_deg, abs=base_miss + 1.0)
+    radius = BUILTIN_MISSIONS["short"].strike_radius_m
+    assert lo <= (radius + base_miss) / m_per_deg and (radius - base_miss) / m_per_deg <= hi
+    assert (tmp_path / "critical.json").is_file()
