@@ -171,7 +171,8 @@ class CellSearch:
         )
 
     def _boundary(self, b: _Bisection) -> BoundaryResult:
-        s, unit = self.spec, self.unit
+        s = self.spec
+        unit = "" if self.unit in ("", "1") else f" {self.unit}"  # a ratio ("1") reads better bare
         shares = []
         for amp in sorted(self.probes):
             k, n, c = crossed(self.probes[amp], b.boundary, s.fraction)
@@ -179,7 +180,7 @@ class CellSearch:
             shares.append(ProbeShare(amplitude=amp, k=k, n=n, low95=lo, high95=hi, crossed=c))
         status = b.status or "max_probes"
         out = BoundaryResult(boundary=b.boundary, status=status, probes=len(b.asked), shares=shares, message="")
-        rng = f"[{s.lower:g}, {s.upper:g}] {unit}".rstrip()
+        rng = f"[{s.lower:g}, {s.upper:g}]{unit}"
         need = f"at least {s.fraction:.0%} of the runs"
         if b.safe is not None and b.hit is not None:
             out.direction = "increasing" if b.hit > b.safe else "decreasing"
@@ -190,13 +191,13 @@ class CellSearch:
             ]
         if status == "found":
             out.message = (
-                f"{b.boundary} from {s.param} = {out.estimate:.6g} {unit} "
+                f"{b.boundary} from {s.param} = {out.estimate:.6g}{unit} "
                 f"(between {out.bracket_low:.6g} and {out.bracket_high:.6g}, {need}, {len(b.asked)} probes)"
             )
         elif status == "max_probes":
             out.message = (
                 f"{b.boundary}: stopped after {len(b.asked)} probes, bracket {out.bracket_low:.6g}–"
-                f"{out.bracket_high:.6g} {unit} still wider than {s.tolerance:g}"
+                f"{out.bracket_high:.6g}{unit} still wider than {s.tolerance:g}"
             )
         elif status in ("not_crossed", "crossed_throughout"):
             ends = "neither end" if status == "not_crossed" else "both ends"
@@ -204,7 +205,7 @@ class CellSearch:
             end_c = status == "crossed_throughout"
             out.contradictions = [sh.amplitude for sh in shares if sh.crossed is not None and sh.crossed != end_c]
         else:
-            out.message = f"{b.boundary}: no run at {b.error_at:g} {unit} was judged (all errors); search stopped"
+            out.message = f"{b.boundary}: no run at {b.error_at:g}{unit} was judged (all errors); search stopped"
         if out.contradictions:
             amps = ", ".join(f"{a:.6g}" for a in out.contradictions)
             out.message += f"; non-monotone: the probes at {amps} disagree"
