@@ -370,3 +370,116 @@ def test_a_flown_search_brackets_the_spoofing_offset_that_moves_the_impact_out_o
     radius = BUILTIN_MISSIONS["short"].strike_radius_m
     assert lo <= (radius + base_miss) / m_per_deg and (radius - base_miss) / m_per_deg <= hi
     assert (tmp_path / "critical.json").is_file()
+
+
+# --------------------------------------------------------------------------------------- example, report, CLI
+
+
+def test_the_example_searches_the_three_faults_in_level_and_glide_in_their_units() -> None:
+    from sim_worker.campaign.critical_runs import search_cells
+    from sim_worker.campaign.expand import expand_campaign
+    from sim_worker.campaign.load import load_campaign
+
+    spec = load_campaign(Path(__file__).resolve().parents[1] / "examples" / "critical.yaml")
+    cells = search_cells(spec)
+    got = {(c.fault, c.spec.param, c.unit, c.phase, tuple(c.channels)) for c in cells}
+    surfaces = ("front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator")
+    want = {
+        *{("imu.bias", "bias_x", "deg", p, ("x",)) for p in ("level", "glide")},
+        *{("servo.damage", "gain", "1", p, surfaces) for p in ("level", "glide")},
+        *{("gps.spoofing", "lat_offset_deg", "deg", p, ("lat", "lon")) for p in ("level", "glide")},
+    }
+    assert got == want
+    assert [p.id for p in expand_campaign(spec)] == ["baseline-r0", "baseline-r1", "baseline-r2"]  # probes: later
+    for c in cells:
+        s = c.spec
+        assert probes_needed(s.lower, s.upper, s.tolerance) < grid_points(s.lower, s.upper, s.tolerance)
+
+
+def _report_of(response: Response, **kw: Any) -> dict[str, Any]:
+    from sim_worker.campaign.critical_runs import critical_report
+
+    spec = CriticalSearch.model_validate({"param": "bias_x", **kw})
+    cell = CellSearch(spec, line=0, fault="imu.bias", channels=["x"], unit="deg", phase="glide", repetitions=2)
+
+    def fly(batch: list[ProbeRequest]) -> list[ProbeRuns]:
+        return [ProbeRuns(run_ids=["a", "b"], outcomes=[response(q.amplitude, r) for r in range(2)]) for q in batch]
+
+    run_searches([cell], fly)
+    return critical_report([cell], baseline_runs=2).model_dump(mode="json")
+
+
+def test_the_report_shows_brackets_statuses_and_the_grid_comparison(tmp_path: Path) -> None:
+    import csv
+
+    from sim_worker.campaign.statistics import campaign_statistics
+    from sim_worker.reports.campaign import critical_table, render_html, render_pdf, write_csv
+
+    def bump(a: float, r: int) -> Outcome:
+        return Outcome.mission_failed if 3.0 <= a < 6.0 else Outcome.degraded if a >= 6.0 else Outcome.nominal
+
+    crit = _report_of(bump, lower=0.0, upper=10.0, tolerance=0.5, boundaries=["degraded", "mission_failed"])
+    head, body = critical_table(crit)
+    assert body[0][head.index("status")] == "found" and body[0][head.index("critical")] != "–"
+    assert body[1][head.index("status")] == "not_crossed (non-monotone)" and body[1][head.index("critical")] == "–"
+    assert body[0][head.index("grid runs")] == str(21 * 2) and int(body[0][head.index("runs")]) < 21 * 2
+    st = campaign_statistics([])
+    html = render_html(st, title="t", meta=[], scores=None, critical=crit)
+    assert "<h2>Critical amplitudes</h2>" in html and "Critical-amplitude probes" in html
+    assert f"= {crit['total_runs']} runs" in html and f"= {crit['grid_total_runs']} (" in html
+    assert "Critical amplitudes" not in render_html(st, title="t", meta=[], scores=None)
+    pdf = render_pdf(st, title="t", meta=[], scores=None, critical=crit)
+    plain = render_pdf(st, title="t", meta=[], scores=None)
+    pages = (
+        pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page "),
+        plain.count(b"/Type /Page\n") + plain.count(b"/Type /Page "),
+    )
+    assert pdf.startswith(b"%PDF") and pages[0] >= pages[1] + 2  # the table page and the probe figure
+    paths = write_csv(st, tmp_path, crit)
+    rows = list(csv.DictReader((tmp_path / "critical.csv").open()))
+    assert tmp_path / "critical.csv" in paths and len(rows) == 2
+    assert rows[0]["status"] == "found" and float(rows[0]["bracket_low"]) <= 3.0 < float(rows[0]["bracket_high"])
+    assert rows[1]["estimate"] == "" and rows[1]["contradictions"]
+
+
+def test_cli_validate_expand_and_a_bad_search(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+
+    def uavsim(*args: str) -> subprocess.CompletedProcess[str]:
+        env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(root), "COLUMNS": "200", "NO_COLOR": "1"}
+        return subprocess.run(
+            [sys.executable, "-m", "sim_worker.cli", *args], cwd=root, env=env, capture_output=True, text=True,
+            timeout=300,
+        )  # fmt: skip
+
+    spec = campaign_from_data(json.loads(json.dumps(_load_example())))
+    proc = uavsim("campaign", "validate", "examples/critical.yaml")
+    assert (
+        proc.returncode == 0 and proc.stdout.strip() == f"ok: examples/critical.yaml: at most {count_runs(spec)} runs"
+    )
+    proc = uavsim("campaign", "expand", "examples/critical.yaml")
+    assert proc.returncode == 0 and "critical-amplitude search on line(s) 0, 1, 2" in proc.stdout
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(_spec(tolerance=1e-9)))
+    proc = uavsim("campaign", "run", str(bad), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and not (tmp_path / "out").exists()
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: faults[0].critical.tolerance: bracketing 16 to")
+
+
+def _load_example() -> dict[str, Any]:
+    import yaml
+
+    return dict(yaml.safe_load((Path(__file__).resolve().parents[1] / "examples" / "critical.yaml").read_text()))
+
+
+def test_a_bench_refuses_a_search_rather_than_skip_it(tmp_path: Path) -> None:
+    from sim_worker.hil.bench import run_bench_campaign
+
+    spec = campaign_from_data(_spec())
+    with pytest.raises(ValueError, match=r"faults\[0\]\.critical: a critical-amplitude search is flown by"):
+        run_bench_campaign(spec, None, out_dir=tmp_path)  # type: ignore[arg-type]  # refused before the bench
+    assert not any(tmp_path.iterdir())
