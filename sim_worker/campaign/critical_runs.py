@@ -1,22 +1,20 @@
-"""Fly a campaign's critical-amplitude searches through the local pool (docs/campaigns.md).
+"""Fly a campaign's critical-amplitude searches (docs/campaigns.md).
 
-Each round of `run_searches` becomes one `RunScheduler` plan: every wanted amplitude x every repetition, in
-request order, judged against the repetition baselines the campaign flew first (`baseline-r<r>`). Results
-are read back in plan order, so the probes, the brackets and `summary.json` do not depend on the number of
-workers.
+Each round of `run_searches` becomes one plan: every wanted amplitude x every repetition, in request order,
+judged against the repetition baselines the campaign flew first (`baseline-r<r>`). `fly_plan` flies it (the
+local runner's pool); results are read back in plan order, so the probes, the brackets and `summary.json`
+do not depend on the number of workers.
 """
 
 import sys
 from collections.abc import Callable
-from concurrent.futures import Executor
 from pathlib import Path
 
 import numpy as np
 
 from sim_worker.campaign.critical import CellSearch, ProbeRequest, ProbeRuns, run_searches
-from sim_worker.campaign.expand import line_phases, probe_run
+from sim_worker.campaign.expand import PlannedRun, line_phases, probe_run
 from sim_worker.campaign.output import forget
-from sim_worker.campaign.runner import RunScheduler
 from sim_worker.faults import catalog
 from sim_worker.specs.campaign import CampaignFault, CampaignSpec
 from sim_worker.specs.critical import CriticalReport
@@ -79,27 +77,15 @@ def _phase_index(spec: CampaignSpec, cell: CellSearch) -> int:
     return next(i for i, p in enumerate(phases) if (p.value if p is not None else "absolute") == cell.phase)
 
 
-def run_critical(
-    *,
-    spec: CampaignSpec,
-    out: Path,
-    n_workers: int,
-    stored_baselines: frozenset[str],
-    baseline_runs: int,
-    on_run: Callable[[RunSummary], None] | None = None,
-    progress: bool = False,
-    pool: Executor | None = None,
-) -> tuple[CriticalReport, list[RunSummary]]:
-    """Search every critical line x phase; returns the report and the probe runs' summaries in flown order.
+FlyPlan = Callable[[list[PlannedRun]], dict[str, RunSummary]]  # a plan -> its summaries by run id
 
-    `pool`: the caller's executor, reused by every round (warm workers) until it breaks."""
+
+def run_critical(
+    *, spec: CampaignSpec, out: Path, fly_plan: FlyPlan, baseline_runs: int, progress: bool = False
+) -> tuple[CriticalReport, list[RunSummary]]:
+    """Search every critical line x phase; returns the report and the probe runs' summaries in flown order."""
     cells = search_cells(spec)
     flown: list[RunSummary] = []
-    shared = [pool]
-
-    def on_done(summary: RunSummary) -> None:
-        if on_run is not None:
-            on_run(summary)
 
     def fly(batch: list[ProbeRequest]) -> list[ProbeRuns]:
         plans = [
@@ -118,10 +104,7 @@ def run_critical(
         ]
         flat = [p for ps in plans for p in ps]
         forget(out, flat)
-        scheduler = RunScheduler(flat, out, n_workers, on_done, stored_baselines=stored_baselines, pool=shared[0])
-        done = scheduler.run()
-        if scheduler.pool_broke:
-            shared[0] = None  # the later rounds make their own pools
+        done = fly_plan(flat)
         if progress:
             print(f"critical search: {len(batch)} probe(s), {len(flat)} runs", file=sys.stderr, flush=True)
         results = []
@@ -132,8 +115,7 @@ def run_critical(
         return results
 
     run_searches(cells, fly)
-    report = critical_report(cells, baseline_runs=baseline_runs)
-    return report, flown
+    return critical_report(cells, baseline_runs=baseline_runs), flown
 
 
 def critical_report(cells: list[CellSearch], *, baseline_runs: int) -> CriticalReport:

@@ -24,6 +24,7 @@ from typing import Any, Literal
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from sim_worker.campaign.critical_runs import run_critical
 from sim_worker.campaign.expand import PlannedRun, expand_campaign
 from sim_worker.campaign.output import prepare, relative, run_file, write_critical, write_summary
 from sim_worker.campaign.report import CampaignReport, summary_of
@@ -31,6 +32,7 @@ from sim_worker.engine.parquet import read_run_parquet, write_run_parquet
 from sim_worker.engine.result import RunResult
 from sim_worker.pipeline import BaselineNotReady, BaselineSource, RunRecord, error_text, judge_stored, run_pipeline
 from sim_worker.specs.campaign import CampaignSpec
+from sim_worker.specs.critical import CriticalReport
 from sim_worker.specs.results import RunSummary
 
 MAX_ATTEMPTS = 2  # a run whose worker process died is retried once in a fresh pool
@@ -294,6 +296,31 @@ class RunScheduler:
         return again
 
 
+def _search(
+    spec: CampaignSpec,
+    out: Path,
+    n_workers: int,
+    runs: list[RunSummary],
+    pool: Executor | None,
+    on_run: Callable[[RunSummary], None] | None,
+    progress: bool,
+) -> tuple[CriticalReport, list[RunSummary]]:
+    """The campaign's critical-amplitude searches, each round on `pool` (kept warm) against the stored baselines."""
+    stored = frozenset(r.id for r in runs if r.fault is None and r.timeseries is not None)
+    shared: list[Executor | None] = [pool]
+
+    def fly_plan(probes: list[PlannedRun]) -> dict[str, RunSummary]:
+        report_run = on_run or (lambda _s: None)
+        rounds = RunScheduler(probes, out, n_workers, report_run, stored_baselines=stored, pool=shared[0])
+        done = rounds.run()
+        if rounds.pool_broke:
+            shared[0] = None  # the later rounds make their own pools
+        return done
+
+    baselines = sum(1 for r in runs if r.fault is None)
+    return run_critical(spec=spec, out=out, fly_plan=fly_plan, baseline_runs=baselines, progress=progress)
+
+
 def run_campaign(
     *,
     spec: CampaignSpec,
@@ -335,18 +362,8 @@ def run_campaign(
         runs = [done[p.id] for p in plan]
         critical = None
         if searching:
-            from sim_worker.campaign.critical_runs import run_critical  # imports this module: not at its top
-
-            stored = frozenset(r.id for r in runs if r.fault is None and r.timeseries is not None)
-            critical, probe_runs = run_critical(
-                spec=spec,
-                out=out,
-                n_workers=n_workers,
-                stored_baselines=stored,
-                baseline_runs=sum(1 for r in runs if r.fault is None),
-                on_run=on_run,
-                progress=progress,
-                pool=None if scheduler.pool_broke else pool,
+            critical, probe_runs = _search(
+                spec, out, n_workers, runs, None if scheduler.pool_broke else pool, on_run, progress
             )
             runs += probe_runs
             write_critical(out, critical.model_dump(mode="json"))

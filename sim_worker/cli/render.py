@@ -5,6 +5,7 @@ from typing import Any
 
 from rich.table import Table
 
+from sim_worker.campaign.critical_table import critical_table as critical_rows
 from sim_worker.campaign.expand import PlannedRun
 from sim_worker.campaign.report import CampaignReport, matrix_phases
 from sim_worker.specs.common import Outcome
@@ -176,9 +177,7 @@ def _kv_table(title: str, data: dict[str, Any]) -> Table:
 
 def critical_table(critical: dict[str, Any]) -> Table:
     """`uavsim campaign run` with a critical search: the critical amplitudes, their brackets and the runs."""
-    from sim_worker.reports.campaign import critical_table as rows_of
-
-    head, body = rows_of(critical)
+    head, body = critical_rows(critical)
     table = Table(title="Critical amplitudes (bisection)")
     for h in head:
         table.add_column(h, justify="right" if h in ("probes", "runs", "grid runs") else "left")
