@@ -48,7 +48,7 @@ class _Bisection:
 
     boundary: BoundaryClass
     spec: CriticalSearch
-    asked: list[float] = field(default_factory=list)
+    asked: list[float] = field(default_factory=list)  # amplitudes it wanted (the max_probes budget)
     safe: float | None = None  # the uncrossed end of the bracket
     hit: float | None = None  # the crossed end
     status: SearchStatus | None = None  # None while searching
@@ -179,24 +179,28 @@ class CellSearch:
             lo, hi = wilson_interval(k, n)
             shares.append(ProbeShare(amplitude=amp, k=k, n=n, low95=lo, high95=hi, crossed=c))
         status = b.status or "max_probes"
-        out = BoundaryResult(boundary=b.boundary, status=status, probes=len(b.asked), shares=shares, message="")
+        used = len(b.asked)
+        out = BoundaryResult(boundary=b.boundary, status=status, probes=used, shares=shares, message="")
         rng = f"[{s.lower:g}, {s.upper:g}]{unit}"
         need = f"at least {s.fraction:.0%} of the runs"
         if b.safe is not None and b.hit is not None:
             out.direction = "increasing" if b.hit > b.safe else "decreasing"
             out.bracket_low, out.bracket_high = min(b.safe, b.hit), max(b.safe, b.hit)
             out.estimate = (b.safe + b.hit) / 2.0
+            expected = {sh.amplitude: _side_crosses(b, sh.amplitude) for sh in shares}
             out.contradictions = [
-                sh.amplitude for sh in shares if sh.crossed is not None and sh.crossed != _side_crosses(b, sh.amplitude)
+                sh.amplitude
+                for sh in shares
+                if None not in (sh.crossed, expected[sh.amplitude]) and sh.crossed != expected[sh.amplitude]
             ]
         if status == "found":
             out.message = (
                 f"{b.boundary} from {s.param} = {out.estimate:.6g}{unit} "
-                f"(between {out.bracket_low:.6g} and {out.bracket_high:.6g}, {need}, {len(b.asked)} probes)"
+                f"(between {out.bracket_low:.6g} and {out.bracket_high:.6g}, {need}, {used} probes)"
             )
         elif status == "max_probes":
             out.message = (
-                f"{b.boundary}: stopped after {len(b.asked)} probes, bracket {out.bracket_low:.6g}–"
+                f"{b.boundary}: stopped after {used} probes, bracket {out.bracket_low:.6g}–"
                 f"{out.bracket_high:.6g}{unit} still wider than {s.tolerance:g}"
             )
         elif status in ("not_crossed", "crossed_throughout"):
@@ -212,12 +216,13 @@ class CellSearch:
         return out
 
 
-def _side_crosses(b: _Bisection, amplitude: float) -> bool:
-    """Whether a monotone response would have crossed at `amplitude`, given the bracket of `b`."""
+def _side_crosses(b: _Bisection, amplitude: float) -> bool | None:
+    """Whether a monotone response crosses at `amplitude`, given the bracket of `b` (None: inside it)."""
     assert b.safe is not None and b.hit is not None
-    if b.hit > b.safe:
-        return amplitude >= b.hit
-    return amplitude <= b.hit
+    lo, hi = min(b.safe, b.hit), max(b.safe, b.hit)
+    if lo < amplitude < hi:
+        return None
+    return (amplitude >= b.hit) if b.hit > b.safe else (amplitude <= b.hit)
 
 
 @dataclass(frozen=True)
