@@ -227,10 +227,11 @@ def campaign_run(
         if baselines:
             out.print("baselines: " + ", ".join(f"{r.id} {r.outcome.value}" for r in baselines))
         if report.critical is not None:
-            from sim_worker.cli.render import critical_line, critical_table
+            from sim_worker.cli.render import critical_line, critical_results
 
-            out.print(critical_table(report.critical))
-            out.print(critical_line(report.critical))
+            for line in critical_results(report.critical):
+                print(line)
+            print(critical_line(report.critical))
         out.print(f"summary: {out_dir / 'summary.json'}")
     else:
         from sim_worker.cli.render import counts_line, critical_line

@@ -5,7 +5,6 @@ from typing import Any
 
 from rich.table import Table
 
-from sim_worker.campaign.critical_table import critical_table as critical_rows
 from sim_worker.campaign.expand import PlannedRun
 from sim_worker.campaign.report import CampaignReport, matrix_phases
 from sim_worker.specs.common import Outcome
@@ -175,15 +174,13 @@ def _kv_table(title: str, data: dict[str, Any]) -> Table:
     return t
 
 
-def critical_table(critical: dict[str, Any]) -> Table:
-    """`uavsim campaign run` with a critical search: the critical amplitudes, their brackets and the runs."""
-    head, body = critical_rows(critical)
-    table = Table(title="Critical amplitudes (bisection)")
-    for h in head:
-        table.add_column(h, justify="right" if h in ("probes", "runs", "grid runs") else "left")
-    for row in body:
-        table.add_row(*row)
-    return table
+def critical_results(critical: dict[str, Any]) -> list[str]:
+    """`uavsim campaign run` with a critical search: one line per fault x phase x boundary (fits a log)."""
+    out = []
+    for c in critical.get("cells", []):
+        for b in c["boundaries"]:
+            out.append(f"{c['fault']} {c['phase']}: {b['message']}")
+    return out
 
 
 def critical_line(critical: dict[str, Any]) -> str:
