@@ -4,6 +4,9 @@ flown probes and with the geometry of a GPS position offset."""
 
 import json
 import math
+import os
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -59,6 +62,7 @@ def test_monotone_step_gives_the_exact_bracket_in_fewer_runs_than_the_grid() -> 
     assert [p.amplitude for p in cell.probes] == [0.0, 10.0, 5.0, 2.5, 3.75, 3.125, 3.4375]
     assert rounds == [[0.0, 10.0], [5.0], [2.5], [3.75], [3.125], [3.4375]]
     assert (b.bracket_low, b.bracket_high) == (3.125, 3.4375)
+    assert b.bracket_low is not None and b.bracket_high is not None
     assert b.bracket_low <= 3.3 < b.bracket_high and b.bracket_high - b.bracket_low <= 0.5
     assert b.estimate == pytest.approx((3.125 + 3.4375) / 2)
     assert len(cell.probes) == probes_needed(0.0, 10.0, 0.5) == 7
@@ -310,6 +314,13 @@ def test_the_search_through_the_runner_is_the_same_on_one_and_two_workers(
     assert len(stuck) == 4 and all(r.outcome is Outcome.lost_control for r in stuck)
 
 
+def _uavsim(*args: str) -> subprocess.CompletedProcess[str]:
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root), "COLUMNS": "200", "NO_COLOR": "1"}
+    cmd = [sys.executable, "-m", "sim_worker.cli", *args]
+    return subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=600)
+
+
 # Metres per degree of latitude on WGS84 at latitude phi (the meridian arc series).
 def _m_per_deg_lat(phi_deg: float) -> float:
     phi = math.radians(phi_deg)
@@ -321,8 +332,8 @@ def test_a_flown_search_brackets_the_spoofing_offset_that_moves_the_impact_out_o
 ) -> None:
     """A GPS jump north the flight computer does not reject moves the impact point north by the jump: the
     mission fails once the jump exceeds the strike radius (give or take the baseline's own miss)."""
-    from sim_worker.campaign.runner import run_campaign
     from sim_worker.specs.mission import BUILTIN_MISSIONS
+    from sim_worker.specs.results import RunSummary
 
     data = {
         "name": "flown-critical",
@@ -341,17 +352,24 @@ def test_a_flown_search_brackets_the_spoofing_offset_that_moves_the_impact_out_o
             }
         ],
     }  # fmt: skip
-    spec = campaign_from_data(data)
-    report = run_campaign(spec=spec, out_dir=tmp_path, workers=1, progress=False)
-    assert report.critical is not None
-    cell = report.critical["cells"][0]
+    spec_file = tmp_path / "flown.json"
+    spec_file.write_text(json.dumps(data))
+    out = tmp_path / "out"
+    proc = _uavsim("campaign", "run", str(spec_file), "--out", str(out), "--workers", "1", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "critical search: 5 runs (4 probe runs + 1 baselines); the grids of the same resolution: 6" in proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    critical = json.loads((out / "critical.json").read_text())
+    assert summary["critical"] == critical
+    cell = critical["cells"][0]
     b = cell["boundaries"][0]
     assert b["status"] == "found" and b["direction"] == "increasing"
     assert len(cell["probes"]) == probes_needed(0.0, 0.0008, 0.0002) == 4 < cell["grid_points"] == 5
     lo, hi = b["bracket_low"], b["bracket_high"]
     assert hi - lo <= 0.0002 * (1 + 1e-9)
-    rows = {r.id: r for r in report.runs}
-    assert all(r.outcome is not Outcome.error for r in report.runs), [r.error for r in report.runs]
+    runs = [RunSummary.model_validate(r) for r in summary["runs"]]
+    rows = {r.id: r for r in runs}
+    assert all(r.outcome is not Outcome.error for r in runs), [r.error for r in runs]
     # the bracket agrees with every flown probe's outcome
     for p in cell["probes"]:
         failed = [rows[i].outcome is Outcome.mission_failed for i in p["run_ids"]]
@@ -369,7 +387,11 @@ def test_a_flown_search_brackets_the_spoofing_offset_that_moves_the_impact_out_o
             assert r.metrics.miss_distance_m == pytest.approx(p["amplitude"] * m_per_deg, abs=base_miss + 1.0)
     radius = BUILTIN_MISSIONS["short"].strike_radius_m
     assert lo <= (radius + base_miss) / m_per_deg and (radius - base_miss) / m_per_deg <= hi
-    assert (tmp_path / "critical.json").is_file()
+    # the campaign report of the folder carries the result
+    proc = _uavsim("campaign", "report", str(out), "--out", str(tmp_path / "r.html"))
+    assert proc.returncode == 0, proc.stderr
+    html = (tmp_path / "r.html").read_text()
+    assert "<h2>Critical amplitudes</h2>" in html and f"<td>{lo:.6g}–{hi:.6g}</td>" in html
 
 
 # --------------------------------------------------------------------------------------- example, report, CLI
@@ -443,18 +465,7 @@ def test_the_report_shows_brackets_statuses_and_the_grid_comparison(tmp_path: Pa
 
 
 def test_cli_validate_expand_and_a_bad_search(tmp_path: Path) -> None:
-    import subprocess
-    import sys
-
-    root = Path(__file__).resolve().parents[1]
-
-    def uavsim(*args: str) -> subprocess.CompletedProcess[str]:
-        env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(root), "COLUMNS": "200", "NO_COLOR": "1"}
-        return subprocess.run(
-            [sys.executable, "-m", "sim_worker.cli", *args], cwd=root, env=env, capture_output=True, text=True,
-            timeout=300,
-        )  # fmt: skip
-
+    uavsim = _uavsim
     spec = campaign_from_data(json.loads(json.dumps(_load_example())))
     proc = uavsim("campaign", "validate", "examples/critical.yaml")
     assert (
