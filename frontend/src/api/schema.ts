@@ -1193,6 +1193,8 @@ export interface components {
              * @description channels hit; 'random': one allowed channel drawn per run
              */
             channels?: (string[] | "random") | null;
+            /** @description instead of a sweep: bisect one parameter for the amplitude at which the outcome class changes */
+            critical?: components["schemas"]["CriticalSearch"] | null;
             /** Duration S */
             duration_s?: number | null;
             /**
@@ -1449,6 +1451,49 @@ export interface components {
             min: number | null;
             /** N */
             n: number;
+        };
+        /**
+         * CriticalSearch
+         * @description Search one parameter of a campaign line for the amplitude at which its outcome class changes.
+         */
+        CriticalSearch: {
+            /**
+             * Boundaries
+             * @description classes to find the onset of: where the outcome first reaches this class or worse
+             */
+            boundaries?: ("degraded" | "mission_failed" | "lost_control")[];
+            /**
+             * Fraction
+             * @description a probe has crossed when at least this share of its repetitions has
+             * @default 0.5
+             */
+            fraction: number;
+            /**
+             * Lower
+             * @description low end of the searched range, in the parameter's unit
+             */
+            lower: number;
+            /**
+             * Max Probes
+             * @description probes per boundary at most (the two ends included)
+             * @default 16
+             */
+            max_probes: number;
+            /**
+             * Param
+             * @description the numeric catalog parameter to search, e.g. bias_x (its catalog unit)
+             */
+            param: string;
+            /**
+             * Tolerance
+             * @description stop when the bracket is this narrow, in the parameter's unit
+             */
+            tolerance: number;
+            /**
+             * Upper
+             * @description high end of the searched range, in the parameter's unit
+             */
+            upper: number;
         };
         /**
          * DelayFigures
@@ -5120,6 +5165,7 @@ export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: Reado
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
 export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
+export const criticalSearchBoundariesValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CriticalSearch"]["boundaries"]> = ["degraded", "mission_failed", "lost_control"];
 export const diagnoserStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["DiagnoserStatus"]> = ["pending", "training", "ready", "failed"];
 export const diagnosisComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Diagnosis"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
 export const endReasonValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EndReason"]> = ["impact", "timeout", "cancelled", "link_lost"];
