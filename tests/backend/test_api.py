@@ -281,12 +281,13 @@ def test_validate_endpoint(client: Any, viewer: dict[str, str]) -> None:
 def test_a_critical_amplitude_search_is_refused_not_ignored(client: Any, operator: dict[str, str]) -> None:
     """The service has no search rounds: a spec with `critical` is a 422 naming the line, nothing is stored."""
     search = {"param": "gain", "lower": 0.0, "upper": 1.0, "tolerance": 0.1}
-    spec = {**SMALL_SPEC, "faults": [{"id": "servo.stuck"}, {"id": "servo.damage", "critical": search}]}
+    faults = [{"id": "servo.stuck"}, {"id": "servo.damage", "critical": search}]
+    spec = {**SMALL_SPEC, "name": "critical-refused", "faults": faults}
     for url in ("/api/v1/campaigns/validate", "/api/v1/campaigns"):
         r = client.post(url, json=spec, headers=operator)
         assert r.status_code == 422, r.text
         assert r.json()["field"] == "faults[1].critical" and "uavsim campaign run" in r.json()["message"]
-    assert client.get("/api/v1/campaigns", headers=operator).json()["total"] == 0
+    assert client.get("/api/v1/campaigns", params={"q": "critical-refused"}, headers=operator).json()["total"] == 0
     assert client.post("/api/v1/campaigns/validate", json=SMALL_SPEC, headers=operator).json()["valid"]
 
 
