@@ -3,9 +3,9 @@
 from datetime import datetime
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, computed_field
 
-from backend.campaigns.models import CampaignStatus
+from backend.campaigns.models import FINAL_CAMPAIGN, CampaignStatus
 from backend.runs.models import RunStatus
 from backend.runs.schemas import StoredMetrics
 from sim_worker.specs.campaign import CampaignSpec
@@ -41,6 +41,12 @@ class CampaignOut(BaseModel):
     cancel_reason: str | None
     cloned_from_id: int | None
     progress: Progress = Progress()
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def ended(self) -> bool:
+        """The campaign is in a final status (completed, failed, cancelled): nothing will change any more."""
+        return self.status in FINAL_CAMPAIGN
 
 
 class CampaignDetail(CampaignOut):

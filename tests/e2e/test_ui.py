@@ -117,8 +117,18 @@ def test_operator_flow(server: str, page: Any, tmp_path: Path) -> None:
     shot(page, "04-live-view", full_page=True)
     # stop the real-time copy
     page.goto(f"{base}/#/campaigns/{live_campaign}")
+    asked: list[str] = []
+    page.once("dialog", lambda d: (asked.append(d.message), d.dismiss()))
+    page.get_by_role("button", name="Cancel").click()  # dismissed: nothing happens
+    page.wait_for_timeout(500)
+    assert asked and "Cancel campaign" in asked[0], asked
+    assert "cancelled" not in page.locator(".titlebar").inner_text()
+    page.once("dialog", lambda d: d.accept())
     page.get_by_role("button", name="Cancel").click()
     wait_campaign_status(page, {"cancelled"}, 60)
+    # the bar shows the cancelled runs as such, not as a full green bar
+    page.wait_for_function("document.querySelector('.progress').getAttribute('aria-label').includes('cancelled')")
+    assert page.locator(".progress .bar.cancelled").evaluate("e => e.getBoundingClientRect().width") > 0
 
     # -- run analysis of a fault run -----------------------------------------------------------------------
     tok = api_token(base)

@@ -40,6 +40,7 @@ export function useCampaign(id: number, refetchMs: number | false = false) {
     queryKey: ["campaign", id],
     enabled: id > 0,
     queryFn: async () => unwrap(await api.GET("/api/v1/campaigns/{campaign_id}", { params: { path: { campaign_id: id } } })),
-    refetchInterval: refetchMs,
+    // an ended campaign changes no more: stop polling it
+    refetchInterval: (q) => (q.state.data?.ended ? false : refetchMs),
   });
 }

@@ -1059,6 +1059,11 @@ export interface components {
             created_at: string;
             /** Description */
             description: string;
+            /**
+             * Ended
+             * @description The campaign is in a final status (completed, failed, cancelled): nothing will change any more.
+             */
+            readonly ended: boolean;
             /** Finished At */
             finished_at: string | null;
             /** Id */
@@ -1245,6 +1250,11 @@ export interface components {
              * Format: date-time
              */
             created_at: string;
+            /**
+             * Ended
+             * @description The campaign is in a final status (completed, failed, cancelled): nothing will change any more.
+             */
+            readonly ended: boolean;
             /** Finished At */
             finished_at: string | null;
             /** Id */

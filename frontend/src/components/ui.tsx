@@ -60,13 +60,37 @@ export function StatusBadge({ status }: { status: string }) {
   );
 }
 
-export function Progress({ done, total, running = 0 }: { done: number; total: number; running?: number }) {
-  const pct = total > 0 ? (100 * done) / total : 0;
-  const rpct = total > 0 ? (100 * running) / total : 0;
+/** Runs done (completed green, failed red, cancelled grey) and running, out of the total. */
+export function Progress({
+  done,
+  total,
+  running = 0,
+  failed = 0,
+  cancelled = 0,
+}: {
+  done: number;
+  total: number;
+  running?: number;
+  failed?: number;
+  cancelled?: number;
+}) {
+  const pct = (n: number) => (total > 0 ? (100 * n) / total : 0);
+  const completed = Math.max(0, done - failed - cancelled);
+  const failedLabel = failed ? `, ${failed} failed` : "";
+  const cancelledLabel = cancelled ? `, ${cancelled} cancelled` : "";
   return (
-    <div className="progress" role="progressbar" aria-valuemin={0} aria-valuemax={total} aria-valuenow={done} aria-label={`${done} of ${total} runs done`}>
-      <div className="bar done" style={{ width: `${pct}%` }} />
-      <div className="bar running" style={{ width: `${rpct}%` }} />
+    <div
+      className="progress"
+      role="progressbar"
+      aria-valuemin={0}
+      aria-valuemax={total}
+      aria-valuenow={done}
+      aria-label={`${done} of ${total} runs done${failedLabel}${cancelledLabel}`}
+    >
+      <div className="bar done" style={{ width: `${pct(completed)}%` }} />
+      <div className="bar failed" style={{ width: `${pct(failed)}%` }} />
+      <div className="bar cancelled" style={{ width: `${pct(cancelled)}%` }} />
+      <div className="bar running" style={{ width: `${pct(running)}%` }} />
       <span className="label">
         {done}/{total}
       </span>

@@ -24,7 +24,7 @@ export default function CampaignDetail() {
   const runs = useQuery({
     queryKey: ["runs", "campaign", id, offset],
     queryFn: async () => unwrap(await api.GET("/api/v1/runs", { params: { query: { campaign_id: id, offset, limit: PAGE } } })),
-    refetchInterval: 2000,
+    refetchInterval: campaign.data?.ended ? false : 2000,
     placeholderData: keepPreviousData,
   });
   const act = useMutation({
@@ -70,7 +70,9 @@ export default function CampaignDetail() {
             </button>
           )}
           {canOperate && active && (
-            <button type="button" className="danger" onClick={() => act.mutate("cancel")} disabled={act.isPending}>
+            <button type="button" className="danger" onClick={() => {
+                if (confirm(`Cancel campaign #${c.id}? Runs in flight stop; finished runs are kept.`)) act.mutate("cancel");
+              }} disabled={act.isPending}>
               Cancel
             </button>
           )}
@@ -104,7 +106,7 @@ export default function CampaignDetail() {
       {msg && <ErrorBox error={msg} />}
       <div className="grid2">
         <Section title="Progress">
-          <Progress done={p.done} total={p.total} running={p.running} />
+          <Progress done={p.done} total={p.total} running={p.running} failed={p.failed} cancelled={p.cancelled} />
           <dl className="kv">
             <dt>runs</dt>
             <dd>

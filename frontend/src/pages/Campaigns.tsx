@@ -92,7 +92,7 @@ export default function Campaigns() {
                     <td>{c.queue}</td>
                     <td>{c.n_runs}</td>
                     <td>
-                      <Progress done={c.progress.done} total={c.progress.total} running={c.progress.running} />
+                      <Progress done={c.progress.done} total={c.progress.total} running={c.progress.running} failed={c.progress.failed} cancelled={c.progress.cancelled} />
                     </td>
                     <td>{fmtTime(c.created_at)}</td>
                   </tr>

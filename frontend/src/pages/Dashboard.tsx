@@ -138,7 +138,7 @@ export default function Dashboard() {
                   </td>
                   <td>{c.queue}</td>
                   <td>
-                    <Progress done={c.progress.done} total={c.progress.total} running={c.progress.running} />
+                    <Progress done={c.progress.done} total={c.progress.total} running={c.progress.running} failed={c.progress.failed} cancelled={c.progress.cancelled} />
                   </td>
                   <td>
                     {Object.entries(c.progress.outcomes ?? {}).map(([o, n]) => (
