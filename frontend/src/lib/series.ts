@@ -28,3 +28,25 @@ export function joinSeries(list: (Series | undefined)[], scale: number[] = []): 
   const data: uPlot.AlignedData = [Array.from(xs), ...ys];
   return data;
 }
+
+/**
+ * An angle series made continuous: a step of more than half a turn between samples is taken as a wrap
+ * (heading from 359° to 1° is +2°, not −358°), so a plot draws no walls. Nulls are kept and do not reset it.
+ */
+export function unwrapSeries(s: Series | undefined, period = 2 * Math.PI): Series | undefined {
+  if (!s) return s;
+  const out: (number | null)[] = new Array(s.values.length);
+  let prev: number | null = null;
+  let offset = 0;
+  for (let i = 0; i < s.values.length; i++) {
+    const v = s.values[i];
+    if (v === null || v === undefined) {
+      out[i] = null;
+      continue;
+    }
+    if (prev !== null) offset -= period * Math.round((v + offset - prev) / period);
+    out[i] = v + offset;
+    prev = out[i];
+  }
+  return { ...s, values: out };
+}

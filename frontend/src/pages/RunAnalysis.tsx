@@ -10,13 +10,14 @@ import Trajectory from "../components/Trajectory";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { RAD2DEG, fmtDuration, fmtTime, metricDisplay } from "../lib/format";
 import { MODE_COLORS } from "../lib/live";
-import { joinSeries } from "../lib/series";
+import { joinSeries, unwrapSeries } from "../lib/series";
 import { interp } from "./LiveRun";
 
 const D = RAD2DEG;
-const PANELS: { title: string; ch: string[]; labels: string[]; scale: number[]; colors: string[] }[] = [
+// `unwrap`: an angle made continuous (heading through north draws no wall)
+const PANELS: { title: string; ch: string[]; labels: string[]; scale: number[]; colors: string[]; unwrap?: boolean }[] = [
   { title: "roll / pitch (°)", ch: ["roll_rad", "pitch_rad"], labels: ["roll", "pitch"], scale: [D, D], colors: ["#4fc3f7", "#ffb74d"] },
-  { title: "heading (°)", ch: ["yaw_rad"], labels: ["yaw"], scale: [D], colors: ["#aed581"] },
+  { title: "heading (°, unwrapped)", ch: ["yaw_rad"], labels: ["yaw"], scale: [D], colors: ["#aed581"], unwrap: true },
   { title: "rates (°/s)", ch: ["p_radps", "q_radps", "r_radps"], labels: ["p", "q", "r"], scale: [D, D, D], colors: ["#4fc3f7", "#ffb74d", "#aed581"] },
   { title: "airspeed (m/s)", ch: ["airspeed_mps"], labels: ["airspeed"], scale: [1], colors: ["#ba68c8"] },
   { title: "altitude AGL (m)", ch: ["alt_agl_m"], labels: ["altitude"], scale: [1], colors: ["#81c784"] },
@@ -245,11 +246,12 @@ export default function RunAnalysis() {
           <div className="charts" data-testid="analysis-charts">
             {PANELS.map((p) => {
               const defs: SeriesDef[] = p.labels.map((l, i) => ({ label: l, color: p.colors[i] }));
-              const list = p.ch.map((c) => s[c]);
+              const pick = (from: typeof s, c: string) => (p.unwrap ? unwrapSeries(from[c]) : from[c]);
+              const list = p.ch.map((c) => pick(s, c));
               const scale = [...p.scale];
               if (b) {
                 p.labels.forEach((l, i) => defs.push({ label: `${l} baseline`, color: p.colors[i] + "99", dash: [6, 4], width: 1 }));
-                list.push(...p.ch.map((c) => b[c]));
+                list.push(...p.ch.map((c) => pick(b, c)));
                 scale.push(...p.scale);
               }
               return (
