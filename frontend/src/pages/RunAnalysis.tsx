@@ -11,6 +11,7 @@ import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "..
 import { RAD2DEG, fmtDuration, fmtTime, metricDisplay } from "../lib/format";
 import { MODE_COLORS } from "../lib/live";
 import { joinSeries, unwrapSeries } from "../lib/series";
+import { assignLanes, niceStep } from "../lib/timeline";
 import { interp } from "./LiveRun";
 
 const D = RAD2DEG;
@@ -285,12 +286,21 @@ function judgedMarker(d: Diagnosis | null | undefined): Marker[] {
 
 function Timeline({ events, tEnd }: { events: RunEvent[]; tEnd: number }) {
   const W = 1000;
-  const H = 54;
-  const x = (t: number) => 10 + ((W - 20) * t) / Math.max(1, tEnd);
+  const LANES = 3;
+  const H = 40 + LANES * 13 + 22;
+  const span = Math.max(1, tEnd);
+  const x = (t: number) => 10 + ((W - 20) * t) / span;
   const phases = events.filter((e) => e.kind === "phase");
+  const marks = events.filter((e) => e.kind !== "phase");
   const shades = ["#263238", "#2c3e50", "#1b3a4b", "#3e2f4f", "#4a2c2c"];
+  const labels = marks.map((e) => `${e.kind === "mode" ? "mode " : ""}${e.name}`);
+  // about 5.6 px per character at font size 10
+  const lanes = assignLanes(marks.map((e) => x(e.t_s)), labels.map((l) => l.length * 5.6 + 4), LANES);
+  const step = niceStep(span);
+  const ticks = Array.from({ length: Math.floor(span / step) + 1 }, (_, i) => i * step);
+  const axisY = H - 16;
   return (
-    <svg className="timeline" viewBox={`0 0 ${W} ${H}`} role="img" aria-label="event timeline" preserveAspectRatio="none">
+    <svg className="timeline" viewBox={`0 0 ${W} ${H}`} role="img" aria-label="event timeline" data-testid="timeline">
       {phases.map((p, i) => (
         <g key={i}>
           <rect x={x(p.t_s)} y={4} width={Math.max(1, x(phases[i + 1]?.t_s ?? tEnd) - x(p.t_s))} height={20} fill={shades[i % shades.length]} />
@@ -299,16 +309,33 @@ function Timeline({ events, tEnd }: { events: RunEvent[]; tEnd: number }) {
           </text>
         </g>
       ))}
-      {events
-        .filter((e) => e.kind !== "phase")
-        .map((e, i) => (
+      {marks.map((e, i) => {
+        const color = EVENT_COLOR[e.kind] ?? "#9e9e9e";
+        const lane = lanes[i];
+        const y = 38 + Math.max(0, lane) * 13;
+        return (
           <g key={i}>
-            <line x1={x(e.t_s)} x2={x(e.t_s)} y1={26} y2={46} stroke={EVENT_COLOR[e.kind] ?? "#9e9e9e"} strokeWidth="2" />
-            <title>{`${e.t_s.toFixed(1)} s ${e.kind} ${e.name}: ${e.reason}`}</title>
+            <line x1={x(e.t_s)} x2={x(e.t_s)} y1={26} y2={lane >= 0 ? y + 2 : 34} stroke={color} strokeWidth="2" />
+            {lane >= 0 && (
+              <text x={x(e.t_s) + 3} y={y} fill={color} fontSize="10" data-testid="timeline-label">
+                {labels[i]}
+              </text>
+            )}
+            <title>{`${e.t_s.toFixed(1)} s ${e.kind} ${e.name}${e.reason ? `: ${e.reason}` : ""}`}</title>
           </g>
-        ))}
-      <text x={W - 10} y={H - 2} fill="#78909c" fontSize="10" textAnchor="end">
-        {tEnd.toFixed(0)} s
+        );
+      })}
+      <line x1={x(0)} x2={x(span)} y1={axisY} y2={axisY} stroke="#546e7a" />
+      {ticks.map((t) => (
+        <g key={t}>
+          <line x1={x(t)} x2={x(t)} y1={axisY} y2={axisY + 4} stroke="#546e7a" />
+          <text x={x(t)} y={axisY + 14} fill="#78909c" fontSize="10" textAnchor="middle">
+            {t}
+          </text>
+        </g>
+      ))}
+      <text x={W - 10} y={axisY - 3} fill="#78909c" fontSize="10" textAnchor="end">
+        t (s)
       </text>
     </svg>
   );
