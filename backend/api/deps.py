@@ -55,6 +55,28 @@ def get_current_user(session: SessionDep, token: TokenDep) -> User:
 
 CurrentUser = Annotated[User, Depends(get_current_user)]
 
+DownloadToken = Annotated[
+    str | None,
+    Query(
+        max_length=2000,
+        description="a download token for this path (POST /auth/download-token), for a plain "
+        "link; the Authorization header works as everywhere",
+    ),
+]
+
+
+def get_download_user(request: Request, session: SessionDep, token: TokenDep, dl: DownloadToken = None) -> User:
+    """The authenticated user of a download route: a bearer token, else a download token for this very path."""
+    user = user_from_token(session=session, token=token) if token else None
+    if user is None and dl and not token:
+        user = auth_service.user_for_jwt(session=session, token=dl, kind="download", scope=request.url.path)
+    if user is None:
+        raise _UNAUTHORIZED
+    return user
+
+
+DownloadUser = Annotated[User, Depends(get_download_user)]
+
 _RANK = {Role.viewer.value: 0, Role.operator.value: 1, Role.admin.value: 2}
 
 

@@ -67,3 +67,22 @@ class ApiTokenOut(BaseModel):
     expires_at: datetime | None
     revoked: bool
     token: str | None = None
+
+
+# the GET routes a download token may open (the browser fetches them by a plain link, without a header)
+DOWNLOAD_PATH = r"^/api/v1/(runs/[1-9][0-9]{0,9}/report|campaigns/[1-9][0-9]{0,9}/(report|dataset))$"
+
+
+class DownloadTokenCreate(BaseModel):
+    """What a download token is for: one path (its query is free)."""
+
+    model_config = ConfigDict(extra="forbid")
+    path: Annotated[str, Field(max_length=200, pattern=DOWNLOAD_PATH, description="e.g. /api/v1/runs/7/report")]
+
+
+class DownloadTokenOut(BaseModel):
+    """A short-lived token for `path`: pass it as `?dl=` on a plain link."""
+
+    path: str
+    token: str
+    expires_in_s: int

@@ -68,16 +68,18 @@ def authenticate(*, session: Session, username: str, password: str) -> User | No
     return user
 
 
-def access_token(*, user: User, kind: str = "access", expires_minutes: int | None = None) -> str:
+def access_token(
+    *, user: User, kind: str = "access", expires_minutes: int | None = None, scope: str | None = None
+) -> str:
     """A JWT for `user` at its current token version."""
     return security.create_access_token(
-        user_id=user.id, version=user.token_version or 0, kind=kind, expires_minutes=expires_minutes
+        user_id=user.id, version=user.token_version or 0, kind=kind, expires_minutes=expires_minutes, scope=scope
     )
 
 
-def user_for_jwt(*, session: Session, token: str, kind: str = "access") -> User | None:
-    """The active user a JWT of `kind` belongs to, if it is valid and not revoked."""
-    decoded = security.decode_access_token(token, kind=kind)
+def user_for_jwt(*, session: Session, token: str, kind: str = "access", scope: str | None = None) -> User | None:
+    """The active user a JWT of `kind` (and `scope`) belongs to, if it is valid and not revoked."""
+    decoded = security.decode_access_token(token, kind=kind, scope=scope)
     if decoded is None:
         return None
     user = session.get(User, decoded[0])

@@ -10,7 +10,17 @@ from backend.api.deps import AdminUser, AuditDep, CurrentUser, IdPath, SessionDe
 from backend.audit import service as audit_service
 from backend.auth import service, throttle
 from backend.auth.models import ApiToken, Role, User
-from backend.auth.schemas import ApiTokenCreate, ApiTokenOut, TokenOut, UserCreate, UserOut, UserUpdate
+from backend.auth.schemas import (
+    ApiTokenCreate,
+    ApiTokenOut,
+    DownloadTokenCreate,
+    DownloadTokenOut,
+    TokenOut,
+    UserCreate,
+    UserOut,
+    UserUpdate,
+)
+from backend.core.config import get_settings
 from backend.core.errors import Conflict, NotFound
 
 router = APIRouter(prefix="/auth", tags=["auth"])
@@ -18,9 +28,7 @@ users_router = APIRouter(prefix="/users", tags=["users"])
 
 
 @router.post("/token", response_model=TokenOut)
-def login(
-    session: SessionDep, request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()]
-) -> TokenOut:
+def login(session: SessionDep, request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()]) -> TokenOut:
     """OAuth2 password flow: exchange username/password for a JWT. Repeated failures of a user name or from
     an address are throttled (429 with Retry-After)."""
     client = client_address(request)
@@ -45,6 +53,15 @@ def login(
     throttle.record_success(session=session, username=form.username)
     audit_service.record(session=session, action="auth.login", actor=user, client=client)
     return TokenOut(access_token=service.access_token(user=user))
+
+
+@router.post("/download-token", response_model=DownloadTokenOut)
+def download_token(user: CurrentUser, body: DownloadTokenCreate) -> DownloadTokenOut:
+    """A short-lived token that opens one report or data-set path by a plain link (`?dl=`), so the browser
+    downloads it itself; revoked with the user's other JWTs."""
+    minutes = get_settings().DOWNLOAD_TOKEN_MINUTES
+    token = service.access_token(user=user, kind="download", expires_minutes=minutes, scope=body.path)
+    return DownloadTokenOut(path=body.path, token=token, expires_in_s=minutes * 60)
 
 
 @router.get("/me", response_model=UserOut)

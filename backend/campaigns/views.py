@@ -3,11 +3,11 @@
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, Query
-from fastapi.responses import StreamingResponse
+from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import select
 
 from backend import flows
-from backend.api.deps import AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
+from backend.api.deps import AuditDep, CurrentUser, DownloadUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
 from backend.campaigns.models import Campaign, CampaignStatus
 from backend.campaigns.schemas import (
@@ -20,11 +20,15 @@ from backend.campaigns.schemas import (
     SpecCheck,
 )
 from backend.core.db import new_session
+from backend.reports import service as reports
+from backend.reports.schemas import DATASET_RESPONSES, REPORT_RESPONSES, ZIP, DatasetFormat, ReportFormat
+from backend.reports.views import report_response
 from backend.runs import service as runs_service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import Run
 from backend.runs.schemas import CampaignDiagnosis
 from backend.timeseries import service as ts
+from sim_worker.datasets.export import MAX_WINDOW_S
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"])
 
@@ -125,11 +129,39 @@ def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath, a
     audit("campaign.delete", target_type="campaign", target_id=c.id, name=c.name)
 
 
-@router.get("/{campaign_id}/report", response_model=CampaignReport)
-def campaign_report(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> CampaignReport:
-    """The fault x phase -> outcome matrix, with the figures behind every cell."""
-    return service.campaign_report(
-        session=session, campaign=service.get_campaign(session=session, campaign_id=campaign_id)
+@router.get("/{campaign_id}/report", response_model=CampaignReport, responses=REPORT_RESPONSES)
+def campaign_report(
+    session: SessionDep, _: DownloadUser, campaign_id: IdPath, format: ReportFormat = ReportFormat.json
+) -> CampaignReport | Response:
+    """As JSON the fault x phase -> outcome matrix with the figures behind every cell; as html or pdf the
+    campaign report (cells with 95 % intervals, sensitivity curves, diagnosis, a summary per fault); csv: its
+    tables as a zip."""
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    if format is ReportFormat.json:
+        return service.campaign_report(session=session, campaign=c)
+    body = reports.campaign_report_file(session=session, campaign=c, fmt=format)
+    return report_response(body, fmt=format, name=f"campaign_{c.id}_report")
+
+
+@router.get("/{campaign_id}/dataset", response_class=StreamingResponse, responses=DATASET_RESPONSES)
+def campaign_dataset(
+    session: SessionDep,
+    _: DownloadUser,
+    campaign_id: IdPath,
+    format: DatasetFormat = DatasetFormat.parquet,
+    window_s: Annotated[
+        float | None,
+        Query(gt=0, le=MAX_WINDOW_S, allow_inf_nan=False, description="also cut fixed windows this long, s"),
+    ] = None,
+) -> StreamingResponse:
+    """The campaign's completed runs as a labelled fault data set (docs/datasets.md): a zip of per-run
+    observables with per-sample labels, run metadata, optional windows, seed splits and a data card; streamed."""
+    c = service.get_campaign(session=session, campaign_id=campaign_id)
+    reports.check_dataset(session=session, campaign=c)
+    return StreamingResponse(
+        reports.stream_dataset(campaign_id=c.id, spec=c.spec, fmt=format, window_s=window_s),
+        media_type=ZIP,
+        headers={"Content-Disposition": f'attachment; filename="campaign_{c.id}_dataset_{format.value}.zip"'},
     )
 
 

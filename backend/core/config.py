@@ -60,6 +60,11 @@ class Settings(BaseSettings):
     MAX_SPEC_BODY_BYTES: int = 1_048_576  # POST /campaigns, /campaigns/validate
     MAX_INGEST_BODY_BYTES: int = 1_048_576  # a worker's batch of live messages
     MAX_BODY_BYTES: int = 65_536  # every other route
+    # Reports and data sets (docs/reports.md, docs/datasets.md): the most runs one campaign report or one
+    # data-set download covers (both are rendered or written per request), and how long a download link lives.
+    MAX_REPORT_RUNS: int = 2_000
+    MAX_DATASET_RUNS: int = 500
+    DOWNLOAD_TOKEN_MINUTES: int = 10
     # Sign-in throttling: after this many failures in LOGIN_WINDOW_S, each further attempt of that user (or
     # from that address) waits 2^(n - limit) s, up to LOGIN_MAX_DELAY_S, answered 429 with Retry-After.
     LOGIN_MAX_FAILURES_PER_USER: int = 5

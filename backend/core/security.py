@@ -42,18 +42,27 @@ def burn_verify(password: str) -> None:
 
 
 def create_access_token(
-    *, user_id: int, version: int, kind: str = "access", expires_minutes: int | None = None
+    *, user_id: int, version: int, kind: str = "access", expires_minutes: int | None = None, scope: str | None = None
 ) -> str:
-    """A signed JWT of user `user_id` at token version `version` (`kind`: access, or viewer for the 3D view)."""
+    """A signed JWT of user `user_id` at token version `version` (`kind`: access, viewer for the 3D view, or
+    download, valid for the one path `scope`)."""
     settings = get_settings()
     minutes = expires_minutes if expires_minutes is not None else settings.ACCESS_TOKEN_EXPIRE_MINUTES
     now = utcnow()
-    payload = {"sub": str(user_id), "ver": version, "typ": kind, "iat": now, "exp": now + timedelta(minutes=minutes)}
+    payload: dict[str, Any] = {
+        "sub": str(user_id),
+        "ver": version,
+        "typ": kind,
+        "iat": now,
+        "exp": now + timedelta(minutes=minutes),
+    }
+    if scope is not None:
+        payload["scope"] = scope
     return jwt.encode(payload, settings.SECRET_KEY, algorithm=ALGORITHM)
 
 
-def decode_access_token(token: str, *, kind: str = "access") -> tuple[int, int] | None:
-    """(user id, token version) of a valid, unexpired JWT of `kind`, else None."""
+def decode_access_token(token: str, *, kind: str = "access", scope: str | None = None) -> tuple[int, int] | None:
+    """(user id, token version) of a valid, unexpired JWT of `kind` (and of `scope`, when given), else None."""
     try:
         claims: dict[str, Any] = jwt.decode(
             token, get_settings().SECRET_KEY, algorithms=[ALGORITHM], options={"require": ["exp", "sub"]}
@@ -61,6 +70,8 @@ def decode_access_token(token: str, *, kind: str = "access") -> tuple[int, int] 
     except jwt.PyJWTError:
         return None
     sub, ver = claims.get("sub"), claims.get("ver")
+    if scope is not None and claims.get("scope") != scope:
+        return None
     if claims.get("typ") != kind or not isinstance(sub, str) or not sub.isdigit() or not isinstance(ver, int):
         return None
     return int(sub), ver

@@ -17,11 +17,9 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.runs.models import Run, RunStatus
-from backend.runs.service import load_result
+from backend.runs.service import load_result, summary_row
 from sim_worker.campaign.output import relative, run_file, write_summary
 from sim_worker.engine.parquet import write_run_parquet
-from sim_worker.specs.common import Outcome
-from sim_worker.specs.results import Metrics, RunSummary
 
 CHUNK = 1 << 20
 
@@ -120,6 +118,7 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
         yield from _stream_file(write_parquet)
         return
     if fmt is ExportFormat.hdf5:
+
         def write_h5(fh: Any) -> None:
             with h5py.File(fh, "w") as f:
                 if many:
@@ -132,6 +131,7 @@ def stream_export(fmt: ExportFormat, runs: RunLoader, *, campaign: dict[str, Any
 
         yield from _stream_file(write_h5)
         return
+
     def write_mat(fh: Any) -> None:
         data: dict[str, Any] = {}
         for meta, cols in runs():
@@ -173,20 +173,7 @@ def write_campaign_folder(
         if result is not None and result.columns:
             path = run_file(out, run.key)
             write_run_parquet(result, path)
-            summary = RunSummary(
-                id=run.key,
-                fault=run.fault,
-                phase=run.phase,
-                seed=run.seed,
-                repetition=run.repetition,
-                baseline_id=keys.get(run.baseline_run_id) if run.baseline_run_id is not None else None,
-                outcome=Outcome(run.outcome) if run.outcome else Outcome.error,
-                metrics=Metrics.model_validate(run.metrics or {}),
-                events=result.events,
-                wall_time_s=run.wall_time_s or 0.0,
-                timeseries=relative(out, path),
-            )
-            rows.append(summary.model_dump(mode="json"))
+            rows.append(summary_row(run=run, keys=keys, events=result.events, timeseries=relative(out, path)))
             session.expire(run)  # drop what was loaded: one run's series in memory at a time
         if progress is not None:
             progress(run.key, (i + 1) / len(runs))

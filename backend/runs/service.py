@@ -17,7 +17,15 @@ from backend.timeseries import service as ts
 from sim_worker.diagnosis import evaluate, rules
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
-from sim_worker.specs.results import PLATFORM_EVENT_KINDS, EndReason, Event, EventKind, Metrics, RunAnalysis
+from sim_worker.specs.results import (
+    PLATFORM_EVENT_KINDS,
+    EndReason,
+    Event,
+    EventKind,
+    Metrics,
+    RunAnalysis,
+    RunSummary,
+)
 from sim_worker.specs.run import RunSpec
 
 
@@ -142,18 +150,58 @@ def store_result(*, session: Session, run: Run, result: RunResult) -> None:
     run.extra = dict(result.extra) or None
 
 
+def _flight_event(e: RunEvent) -> Event:
+    return Event(t_s=e.t_s, kind=EventKind(e.kind), name=e.name, reason=e.reason, data=e.data)
+
+
+def flight_events_of(*, session: Session, run_ids: list[int]) -> dict[int, list[Event]]:
+    """The flight events of each run (not the platform's retry/cancel/error bookkeeping), in one query."""
+    platform = [k.value for k in PLATFORM_EVENT_KINDS]
+    out: dict[int, list[Event]] = {rid: [] for rid in run_ids}
+    if run_ids:
+        rows = session.scalars(
+            select(RunEvent)
+            .where(RunEvent.run_id.in_(run_ids), RunEvent.kind.notin_(platform))
+            .order_by(RunEvent.run_id, RunEvent.seq)
+        )
+        for e in rows:
+            out[e.run_id].append(_flight_event(e))
+    return out
+
+
+def summary_row(
+    *, run: Run, keys: dict[int, str], events: list[Event], timeseries: str | None = None
+) -> dict[str, Any]:
+    """A stored run as a row of the CLI's `summary.json` (`RunSummary`), the input of the core's reports;
+    `keys` maps run ids to their keys (for the baseline's)."""
+    analysis = _stored_analysis(run)
+    summary = RunSummary(
+        id=run.key,
+        fault=run.fault,
+        phase=run.phase,
+        seed=run.seed,
+        repetition=run.repetition,
+        baseline_id=keys.get(run.baseline_run_id) if run.baseline_run_id is not None else None,
+        outcome=Outcome(run.outcome) if run.outcome else Outcome.error,
+        metrics=Metrics.model_validate(run.metrics or {}),
+        events=events,
+        error=run.error,
+        wall_time_s=run.wall_time_s or 0.0,
+        timeseries=timeseries,
+        diagnosis=analysis.diagnosis if analysis is not None else None,
+        signature=analysis.signature if analysis is not None else None,
+        damage=analysis.damage if analysis is not None else None,
+    )
+    return summary.model_dump(mode="json")
+
+
 def load_result(*, session: Session, run_id: int) -> RunResult | None:
     """A completed run rebuilt from the database as the RunResult it was stored from, else None."""
     run = session.get(Run, run_id)
     if run is None or run.status != RunStatus.completed.value or run.end_reason is None:
         return None
     cols = ts.load_columns(session=session, run_id=run_id)
-    platform = {k.value for k in PLATFORM_EVENT_KINDS}
-    events = [
-        Event(t_s=e.t_s, kind=EventKind(e.kind), name=e.name, reason=e.reason, data=e.data)
-        for e in events_of(session=session, run_id=run_id)
-        if e.kind not in platform
-    ]
+    events = flight_events_of(session=session, run_ids=[run_id])[run_id]
     t = cols.get("t_s")
     return RunResult(
         spec=RunSpec.model_validate(run.spec),

@@ -8,9 +8,12 @@ import numpy as np
 from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
-from backend.api.deps import MAX_ID, CurrentUser, IdPath, OffsetQuery, SessionDep
+from backend.api.deps import MAX_ID, CurrentUser, DownloadUser, IdPath, OffsetQuery, SessionDep
 from backend.core.db import new_session
 from backend.core.errors import APIError, BadRequest
+from backend.reports import service as reports
+from backend.reports.schemas import REPORT_RESPONSES, ReportFormat
+from backend.reports.views import report_response
 from backend.runs import service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import RunStatus
@@ -174,11 +177,19 @@ def get_timeseries(
     return StreamingResponse(body, media_type="application/json")
 
 
-@router.get("/{run_id}/report", response_model=RunReport)
-def get_report(session: SessionDep, _: CurrentUser, run_id: IdPath) -> RunReport:
-    """A run's damage report: outcome, metrics, baseline figures, events, channel stats."""
+@router.get("/{run_id}/report", response_model=RunReport, responses=REPORT_RESPONSES)
+def get_report(
+    session: SessionDep, _: DownloadUser, run_id: IdPath, format: ReportFormat = ReportFormat.json
+) -> RunReport | Response:
+    """A run's damage report: as JSON its outcome, metrics, baseline figures, events, channel stats; as html or
+    pdf the document (judgement and evidence, damage against limits, state figures, timeline, how to reproduce)."""
     run = service.get_run(session=session, run_id=run_id)
-    return service.run_report(session=session, run=run)
+    if format is ReportFormat.json:
+        return service.run_report(session=session, run=run)
+    if format is ReportFormat.csv:
+        raise BadRequest("format", "format: csv is for campaign reports; a run's report is json, html or pdf")
+    body = reports.run_report_file(session=session, run=run, fmt=format)
+    return report_response(body, fmt=format, name=f"run_{run.id}_report")
 
 
 @router.get("/{run_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)

@@ -26,8 +26,8 @@ def report_cmd(
 ) -> None:
     """Fault x phase matrix with 95 % intervals over repetitions, metric distributions, sensitivity curves,
     the diagnosis's confusion matrix and a summary per fault."""
-    from sim_worker.campaign.statistics import campaign_statistics, diagnosis_scores
-    from sim_worker.reports.campaign import render_html, render_pdf, write_csv
+    from sim_worker.campaign.statistics import campaign_statistics
+    from sim_worker.reports.campaign import campaign_report, write_csv
 
     if out.suffix.lower() not in (".html", ".pdf"):
         raise _bad(f"--out: {out} must end in .html or .pdf")
@@ -44,28 +44,18 @@ def report_cmd(
         _run_report(campaign, rows, run_id, out)
         print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
         return
-    st = campaign_statistics(rows)
-    scores = diagnosis_scores(rows)
-    spec = summary.get("campaign", {})
-    title = f"Campaign report: {spec.get('name', campaign.name)}"
-    meta = [
-        f"{st.runs} runs ({st.baselines} baselines), mission {spec.get('mission')}, seed {spec.get('seed')}, "
-        f"{spec.get('repetitions', 1)} repetition(s)",
-        f"faults (catalog order): {', '.join(st.faults)}; phases (mission order): {', '.join(st.phases)}",
-        f"source: {path}",
-    ]
-    if out.suffix.lower() == ".html":
-        out.write_text(render_html(st, title=title, meta=meta, scores=scores))
-    else:
-        out.write_bytes(render_pdf(st, title=title, meta=meta, scores=scores))
+    fmt = out.suffix.lower().lstrip(".")
+    out.write_bytes(
+        campaign_report(rows, spec=summary.get("campaign", {}), name=campaign.name, source=str(path), fmt=fmt)
+    )
     if csv_dir is not None:
-        write_csv(st, csv_dir)
+        write_csv(campaign_statistics(rows), csv_dir)
     print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
 
 
 def _run_report(campaign: Path, rows: list[dict[str, Any]], run_id: str, out: Path) -> None:
     from sim_worker.engine.parquet import read_run_parquet
-    from sim_worker.reports.run import render_run_html, render_run_pdf, state_figures
+    from sim_worker.reports.run import run_report
 
     by_id = {r["id"]: r for r in rows}
     row = by_id.get(run_id)
@@ -76,11 +66,4 @@ def _run_report(campaign: Path, rows: list[dict[str, Any]], run_id: str, out: Pa
     run = read_run_parquet(campaign / row["timeseries"])
     base_row = by_id.get(row.get("baseline_id") or "")
     baseline = read_run_parquet(campaign / base_row["timeseries"]) if base_row and base_row.get("timeseries") else None
-    onset = next((e["t_s"] for e in row.get("events", []) if e["kind"] == "fault_onset"), None)
-    dx = row.get("diagnosis") or {}
-    detected = dx.get("detection_time_s") if dx.get("detected") else None
-    figures = state_figures(run, baseline, onset_s=onset, detected_s=detected)
-    if out.suffix.lower() == ".html":
-        out.write_text(render_run_html(row, run, figures))
-    else:
-        out.write_bytes(render_run_pdf(row, run, figures))
+    out.write_bytes(run_report(row, run, baseline, fmt=out.suffix.lower().lstrip(".")))

@@ -15,7 +15,7 @@ from typing import Any
 
 from fpdf import FPDF
 
-from sim_worker.campaign.statistics import OUTCOMES, CampaignStatistics
+from sim_worker.campaign.statistics import OUTCOMES, CampaignStatistics, campaign_statistics, diagnosis_scores
 from sim_worker.reports.common import latin as _latin
 from sim_worker.reports.common import plt
 from sim_worker.reports.common import png as _png
@@ -113,8 +113,13 @@ def cell_table(st: CampaignStatistics) -> tuple[list[str], list[list[str]]]:
                 continue
             miss = c.metrics.get("miss_distance_m")
             body.append(
-                [f, p, str(c.n), *[_fmt_share(c.shares[o.value]) for o in OUTCOMES],
-                 f"{miss.median:.0f} ({miss.p10:.0f}–{miss.p90:.0f})" if miss else "–"]
+                [
+                    f,
+                    p,
+                    str(c.n),
+                    *[_fmt_share(c.shares[o.value]) for o in OUTCOMES],
+                    f"{miss.median:.0f} ({miss.p10:.0f}–{miss.p90:.0f})" if miss else "–",
+                ]
             )
     return head, body
 
@@ -206,8 +211,9 @@ def render_html(st: CampaignStatistics, *, title: str, meta: list[str], scores: 
     if lines:
         parts += ["<h2>Diagnosis</h2><ul>", *[f"<li>{e(x)}</li>" for x in lines], "</ul>"]
     for name, png in _figures(st, scores):
-        parts.append(f"<h2>{e(name)}</h2><img alt='{e(name)}' src='data:image/png;base64,"
-                     f"{base64.b64encode(png).decode()}'>")
+        parts.append(
+            f"<h2>{e(name)}</h2><img alt='{e(name)}' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
+        )
     parts.append("</body></html>")
     return "\n".join(parts)
 
@@ -255,3 +261,21 @@ def render_pdf(st: CampaignStatistics, *, title: str, meta: list[str], scores: d
         pdf.cell(0, 7, _latin(name), new_x="LMARGIN", new_y="NEXT")
         pdf.image(io.BytesIO(png), w=min(270.0, pdf.epw), keep_aspect_ratio=True, h=pdf.eph - 12)
     return bytes(pdf.output())
+
+
+def campaign_report(rows: list[dict[str, Any]], *, spec: dict[str, Any], name: str, source: str, fmt: str) -> bytes:
+    """The campaign report as `fmt` (html or pdf) bytes from its summary rows and spec (CLI and service)."""
+    st = campaign_statistics(rows)
+    scores = diagnosis_scores(rows)
+    title = f"Campaign report: {spec.get('name', name)}"
+    mission = spec.get("mission")
+    meta = [
+        f"{st.runs} runs ({st.baselines} baselines), mission "
+        f"{mission.get('name') if isinstance(mission, dict) else mission}, seed {spec.get('seed')}, "
+        f"{spec.get('repetitions', 1)} repetition(s)",
+        f"faults (catalog order): {', '.join(st.faults)}; phases (mission order): {', '.join(st.phases)}",
+        f"source: {source}",
+    ]
+    if fmt == "html":
+        return render_html(st, title=title, meta=meta, scores=scores).encode()
+    return render_pdf(st, title=title, meta=meta, scores=scores)

@@ -24,11 +24,22 @@ from sim_worker.reports.common import png as _png
 FIGURES: tuple[tuple[str, tuple[tuple[str, str, float], ...]], ...] = (
     ("Altitude and airspeed", (("alt_agl_m", "height above ground, m", 1.0), ("airspeed_mps", "airspeed, m/s", 1.0))),
     ("Attitude", (("roll_rad", "roll, deg", 180 / math.pi), ("pitch_rad", "pitch, deg", 180 / math.pi))),
-    ("Body rates", (("p_radps", "p, deg/s", 180 / math.pi), ("q_radps", "q, deg/s", 180 / math.pi),
-                    ("r_radps", "r, deg/s", 180 / math.pi))),
-    ("Throttle and surfaces", (("pos_throttle_norm", "throttle", 1.0),
-                               ("pos_front_left_aileron_rad", "left aileron, deg", 180 / math.pi),
-                               ("pos_left_ruddervator_rad", "left ruddervator, deg", 180 / math.pi))),
+    (
+        "Body rates",
+        (
+            ("p_radps", "p, deg/s", 180 / math.pi),
+            ("q_radps", "q, deg/s", 180 / math.pi),
+            ("r_radps", "r, deg/s", 180 / math.pi),
+        ),
+    ),
+    (
+        "Throttle and surfaces",
+        (
+            ("pos_throttle_norm", "throttle", 1.0),
+            ("pos_front_left_aileron_rad", "left aileron, deg", 180 / math.pi),
+            ("pos_left_ruddervator_rad", "left ruddervator, deg", 180 / math.pi),
+        ),
+    ),
 )
 
 
@@ -88,24 +99,33 @@ def sections(row: dict[str, Any], run: RunResult) -> list[tuple[str, list[list[s
     f = row.get("fault") or {}
     m = run.spec.mission
     out: list[tuple[str, list[list[str]]]] = [
-        ("Mission and fault", [
-            ["item", "value"],
-            ["run", row["id"]],
-            ["mission", f"{m.name}: cruise {m.cruise_alt_agl_m:.0f} m AGL, target {m.target_north_m:.0f} m N / "
-                        f"{m.target_east_m:.0f} m E, wind {m.wind_north_mps:.1f} N / {m.wind_east_mps:.1f} E m/s, "
-                        f"turbulence {m.turbulence}"],
-            ["fault", f"{f.get('id', 'none (baseline)')} on {f.get('channel', '-')}"],
-            ["parameters", json.dumps(f.get("params", {}), sort_keys=True)],
-            ["onset", f"{f.get('onset_phase', '-')} + {_fmt(f.get('onset_offset_s'))} s"],
-            ["outcome", str(row.get("outcome"))],
-        ]),
+        (
+            "Mission and fault",
+            [
+                ["item", "value"],
+                ["run", row["id"]],
+                [
+                    "mission",
+                    f"{m.name}: cruise {m.cruise_alt_agl_m:.0f} m AGL, target {m.target_north_m:.0f} m N / "
+                    f"{m.target_east_m:.0f} m E, wind {m.wind_north_mps:.1f} N / {m.wind_east_mps:.1f} E m/s, "
+                    f"turbulence {m.turbulence}",
+                ],
+                ["fault", f"{f.get('id', 'none (baseline)')} on {f.get('channel', '-')}"],
+                ["parameters", json.dumps(f.get("params", {}), sort_keys=True)],
+                ["onset", f"{f.get('onset_phase', '-')} + {_fmt(f.get('onset_offset_s'))} s"],
+                ["outcome", str(row.get("outcome"))],
+            ],
+        ),
         ("Metrics", [["metric", "value"], *[[k, _fmt(v)] for k, v in (row.get("metrics") or {}).items()]]),
     ]
     dx = row.get("diagnosis")
     if dx:
-        rows = [["item", "value"], ["judgement", dx.get("summary", "")],
-                ["component / mode / channel", f"{dx.get('component')} / {dx.get('mode')} / {dx.get('channel')}"],
-                ["detected at", f"{_fmt(dx.get('detection_time_s'))} s"]]
+        rows = [
+            ["item", "value"],
+            ["judgement", dx.get("summary", "")],
+            ["component / mode / channel", f"{dx.get('component')} / {dx.get('mode')} / {dx.get('channel')}"],
+            ["detected at", f"{_fmt(dx.get('detection_time_s'))} s"],
+        ]
         for ev in dx.get("evidence", [])[:8]:
             ref = _fmt(ev.get("reference"))
             value = f"{_fmt(ev['value'])} {ev.get('unit', '')} (fault-free {ref}) {ev.get('text', '')}"
@@ -116,45 +136,83 @@ def sections(row: dict[str, Any], run: RunResult) -> list[tuple[str, list[list[s
         base = dmg.get("baseline_platform") or {}
         rows = [["figure", "run", "baseline", "limit", "exceeded"]]
         limits = {lim["name"]: lim for lim in dmg.get("limits", [])}
-        names = {"peak_load_factor_g": "load factor, positive", "min_load_factor_g": "load factor, negative",
-                 "peak_dynamic_pressure_pa": "dynamic pressure", "peak_airspeed_mps": "airspeed",
-                 "stall_time_s": "time stalled"}
+        names = {
+            "peak_load_factor_g": "load factor, positive",
+            "min_load_factor_g": "load factor, negative",
+            "peak_dynamic_pressure_pa": "dynamic pressure",
+            "peak_airspeed_mps": "airspeed",
+            "stall_time_s": "time stalled",
+        }
         for k, v in dmg["platform"].items():
             lim = limits.get(names.get(k, ""))
-            rows.append([k, _fmt(v), _fmt(base.get(k)), _fmt(lim["limit"]) if lim else "",
-                         ("YES" if lim["exceeded"] else "no") if lim else ""])
+            rows.append(
+                [
+                    k,
+                    _fmt(v),
+                    _fmt(base.get(k)),
+                    _fmt(lim["limit"]) if lim else "",
+                    ("YES" if lim["exceeded"] else "no") if lim else "",
+                ]
+            )
         for k, v in dmg["mission"].items():
             rows.append([f"mission: {k}", _fmt(v), "", "", ""])
         out.append(("Damage effect", rows))
-    out.append(("Event timeline", [["t, s", "kind", "name", "reason"],
-                                   *[[f"{e['t_s']:.2f}", e["kind"], e["name"], e.get("reason", "")]
-                                     for e in row.get("events", [])]]))
-    out.append(("Reproduce", [
-        ["item", "value"],
-        ["seed", str(run.spec.seed)],
-        ["software", f"uavsim {sim_worker.__version__}"],
-        ["command", "uavsim run spec.json --out run.parquet (spec.json: the RunSpec below)"],
-        ["spec", run.spec.model_dump_json()],
-    ]))
+    out.append(
+        (
+            "Event timeline",
+            [
+                ["t, s", "kind", "name", "reason"],
+                *[[f"{e['t_s']:.2f}", e["kind"], e["name"], e.get("reason", "")] for e in row.get("events", [])],
+            ],
+        )
+    )
+    out.append(
+        (
+            "Reproduce",
+            [
+                ["item", "value"],
+                ["seed", str(run.spec.seed)],
+                ["software", f"uavsim {sim_worker.__version__}"],
+                ["command", "uavsim run spec.json --out run.parquet (spec.json: the RunSpec below)"],
+                ["spec", run.spec.model_dump_json()],
+            ],
+        )
+    )
     return out
 
 
 def render_run_html(row: dict[str, Any], run: RunResult, figures: list[tuple[str, bytes]]) -> str:
     """A self-contained HTML page."""
     e = html.escape
-    parts = ["<!doctype html><html><head><meta charset='utf-8'>", f"<title>Run report: {e(row['id'])}</title>",
-             "<style>body{font-family:sans-serif;max-width:1000px;margin:auto}table{border-collapse:collapse;"
-             "font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px;vertical-align:top;word-break:break-word}"
-             "th{background:#eee}</style></head><body>", f"<h1>Run report: {e(row['id'])}</h1>"]
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>Run report: {e(row['id'])}</title>",
+        "<style>body{font-family:sans-serif;max-width:1000px;margin:auto}table{border-collapse:collapse;"
+        "font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px;vertical-align:top;word-break:break-word}"
+        "th{background:#eee}</style></head><body>",
+        f"<h1>Run report: {e(row['id'])}</h1>",
+    ]
     for title, rows in sections(row, run):
         parts.append(f"<h2>{e(title)}</h2><table><tr>" + "".join(f"<th>{e(h)}</th>" for h in rows[0]) + "</tr>")
         parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in rows[1:]]
         parts.append("</table>")
     for title, png in figures:
-        parts.append(f"<h2>{e(title)}</h2><img alt='{e(title)}' src='data:image/png;base64,"
-                     f"{base64.b64encode(png).decode()}'>")
+        parts.append(
+            f"<h2>{e(title)}</h2><img alt='{e(title)}' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
+        )
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def run_report(row: dict[str, Any], run: RunResult, baseline: RunResult | None, *, fmt: str) -> bytes:
+    """The run's damage report as `fmt` (html or pdf) bytes, from its summary row and series (CLI and service)."""
+    onset = next((e["t_s"] for e in row.get("events", []) if e["kind"] == "fault_onset"), None)
+    dx = row.get("diagnosis") or {}
+    detected = dx.get("detection_time_s") if dx.get("detected") else None
+    figures = state_figures(run, baseline, onset_s=onset, detected_s=detected)
+    if fmt == "html":
+        return render_run_html(row, run, figures).encode()
+    return render_run_pdf(row, run, figures)
 
 
 def render_run_pdf(row: dict[str, Any], run: RunResult, figures: list[tuple[str, bytes]]) -> bytes:
