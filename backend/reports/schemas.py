@@ -23,12 +23,12 @@ HTML = "text/html; charset=utf-8"
 PDF = "application/pdf"
 ZIP = "application/zip"
 
-# the 200 response of a report route besides its JSON; and the 404/409/413/422 it may answer
+# the report routes' answers: the 200 lists only JSON, so the generated client keeps the report's type; the
+# files (text/html, application/pdf, application/zip) are named in its description
 REPORT_RESPONSES: dict[int | str, dict[str, object]] = {
     200: {
-        "content": {"text/html": {}, PDF: {}, ZIP: {}},
-        "description": "format=json: the report's figures; html: a page with its figures inline; pdf: the "
-        "same as a PDF; csv (campaigns): a zip of the tables",
+        "description": "format=json: the report's figures; html (text/html): a page with its figures inline; pdf "
+        "(application/pdf): the same as a PDF; csv (application/zip, campaigns only): the tables as CSV files",
     },
     404: {"description": "no such run or campaign"},
     409: {"description": "nothing finished to report yet: `status`"},

@@ -65,6 +65,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/auth/download-token": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Download Token
+         * @description A short-lived token that opens one report or data-set path by a plain link (`?dl=`), so the browser
+         *     downloads it itself; revoked with the user's other JWTs.
+         */
+        post: operations["download_token_api_v1_auth_download_token_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/auth/me": {
         parameters: {
             query?: never;
@@ -258,6 +279,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/campaigns/{campaign_id}/dataset": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Campaign Dataset
+         * @description The campaign's completed runs as a labelled fault data set (docs/datasets.md): a zip of per-run
+         *     observables with per-sample labels, run metadata, optional windows, seed splits and a data card; streamed.
+         */
+        get: operations["campaign_dataset_api_v1_campaigns__campaign_id__dataset_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/campaigns/{campaign_id}/diagnosis": {
         parameters: {
             query?: never;
@@ -307,7 +349,9 @@ export interface paths {
         };
         /**
          * Campaign Report
-         * @description The fault x phase -> outcome matrix, with the figures behind every cell.
+         * @description As JSON the fault x phase -> outcome matrix with the figures behind every cell; as html or pdf the
+         *     campaign report (cells with 95 % intervals, sensitivity curves, diagnosis, a summary per fault); csv: its
+         *     tables as a zip.
          */
         get: operations["campaign_report_api_v1_campaigns__campaign_id__report_get"];
         put?: never;
@@ -655,7 +699,8 @@ export interface paths {
         };
         /**
          * Get Report
-         * @description A run's damage report: outcome, metrics, baseline figures, events, channel stats.
+         * @description A run's damage report: as JSON its outcome, metrics, baseline figures, events, channel stats; as html or
+         *     pdf the document (judgement and evidence, damage against limits, state figures, timeline, how to reproduce).
          */
         get: operations["get_report_api_v1_runs__run_id__report_get"];
         put?: never;
@@ -1451,6 +1496,12 @@ export interface components {
             n: number;
         };
         /**
+         * DatasetFormat
+         * @description The sample files of a labelled data set (docs/datasets.md).
+         * @enum {string}
+         */
+        DatasetFormat: "parquet" | "hdf5";
+        /**
          * DelayFigures
          * @description Detection delay after the onset over the detected runs with a signature, seconds.
          */
@@ -1626,6 +1677,29 @@ export interface components {
              */
             summary: string;
             trend?: components["schemas"]["Trend"] | null;
+        };
+        /**
+         * DownloadTokenCreate
+         * @description What a download token is for: one path (its query is free).
+         */
+        DownloadTokenCreate: {
+            /**
+             * Path
+             * @description e.g. /api/v1/runs/7/report
+             */
+            path: string;
+        };
+        /**
+         * DownloadTokenOut
+         * @description A short-lived token for `path`: pass it as `?dl=` on a plain link.
+         */
+        DownloadTokenOut: {
+            /** Expires In S */
+            expires_in_s: number;
+            /** Path */
+            path: string;
+            /** Token */
+            token: string;
         };
         /**
          * EndReason
@@ -2584,6 +2658,12 @@ export interface components {
             t_s: number;
         };
         /**
+         * ReportFormat
+         * @description A report as JSON (the figures the UI draws), a self-contained HTML page, a PDF, or its tables as CSV.
+         * @enum {string}
+         */
+        ReportFormat: "json" | "html" | "pdf" | "csv";
+        /**
          * Role
          * @description What a user may do: admin everything, operator campaigns and runs, viewer read only.
          * @enum {string}
@@ -3199,6 +3279,50 @@ export interface operations {
             };
         };
     };
+    download_token_api_v1_auth_download_token_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["DownloadTokenCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DownloadTokenOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     me_api_v1_auth_me_get: {
         parameters: {
             query?: never;
@@ -3701,6 +3825,75 @@ export interface operations {
             };
         };
     };
+    campaign_dataset_api_v1_campaigns__campaign_id__dataset_get: {
+        parameters: {
+            query?: {
+                format?: components["schemas"]["DatasetFormat"];
+                /** @description also cut fixed windows this long, s */
+                window_s?: number | null;
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
+            };
+            header?: never;
+            path: {
+                campaign_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the data set's folder (docs/datasets.md) as a zip, streamed */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/zip": unknown;
+                };
+            };
+            /** @description no such campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description no completed run with a time series yet: `status` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the campaign has more runs than one data set covers (UAVSIM_MAX_DATASET_RUNS) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     campaign_diagnosis_api_v1_campaigns__campaign_id__diagnosis_get: {
         parameters: {
             query?: never;
@@ -3799,7 +3992,11 @@ export interface operations {
     };
     campaign_report_api_v1_campaigns__campaign_id__report_get: {
         parameters: {
-            query?: never;
+            query?: {
+                format?: components["schemas"]["ReportFormat"];
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
+            };
             header?: never;
             path: {
                 campaign_id: number;
@@ -3808,7 +4005,7 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description format=json: the report's figures; html (text/html): a page with its figures inline; pdf (application/pdf): the same as a PDF; csv (application/zip, campaigns only): the tables as CSV files */
             200: {
                 headers: {
                     [name: string]: unknown;
@@ -3816,6 +4013,27 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["CampaignReport"];
                 };
+            };
+            /** @description no such run or campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description nothing finished to report yet: `status` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the campaign has more runs than one report covers (UAVSIM_MAX_REPORT_RUNS) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -4620,7 +4838,11 @@ export interface operations {
     };
     get_report_api_v1_runs__run_id__report_get: {
         parameters: {
-            query?: never;
+            query?: {
+                format?: components["schemas"]["ReportFormat"];
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
+            };
             header?: never;
             path: {
                 run_id: number;
@@ -4629,7 +4851,7 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description format=json: the report's figures; html (text/html): a page with its figures inline; pdf (application/pdf): the same as a PDF; csv (application/zip, campaigns only): the tables as CSV files */
             200: {
                 headers: {
                     [name: string]: unknown;
@@ -4637,6 +4859,27 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["RunReport"];
                 };
+            };
+            /** @description no such run or campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description nothing finished to report yet: `status` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the campaign has more runs than one report covers (UAVSIM_MAX_REPORT_RUNS) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -5120,6 +5363,7 @@ export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: Reado
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
 export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
+export const datasetFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["DatasetFormat"]> = ["parquet", "hdf5"];
 export const diagnoserStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["DiagnoserStatus"]> = ["pending", "training", "ready", "failed"];
 export const diagnosisComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Diagnosis"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
 export const endReasonValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EndReason"]> = ["impact", "timeout", "cancelled", "link_lost"];
@@ -5142,6 +5386,7 @@ export const outcomeValues: ReadonlyArray<FlattenedDeepRequired<components>["sch
 export const paramUnitValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ParamUnit"]> = ["", "1", "count", "s", "deg", "m", "m/s", "gauss", "deg | deg/s | m/s\u00B2 (by signal)", "deg | deg/s | m/s\u00B2 (by signal) per s"];
 export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Phase"]> = ["launch", "climb", "level", "glide", "terminal"];
 export const readinessStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Readiness"]["status"]> = ["ready", "unavailable"];
+export const reportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ReportFormat"]> = ["json", "html", "pdf", "csv"];
 export const roleValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Role"]> = ["admin", "operator", "viewer"];
 export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
 export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];

@@ -5,6 +5,7 @@ import { api, download, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import { useCampaign } from "../api/queries";
 import { useAuth } from "../auth";
+import { DatasetLinks, ReportLinks } from "../components/Downloads";
 import RunTable from "../components/RunTable";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Progress, Section, StatusBadge } from "../components/ui";
 import { fmtTime } from "../lib/format";
@@ -177,6 +178,10 @@ export default function CampaignDetail() {
                 {f}
               </button>
             ))}
+            <DatasetLinks campaignId={c.id} ready={c.progress.completed > 0} />
+          </div>
+          <div className="exports" data-testid="reports">
+            report: <ReportLinks path={`/api/v1/campaigns/${c.id}/report`} ready={c.progress.completed > 0} />
           </div>
         </Section>
       </div>

@@ -4,6 +4,7 @@ import { Link, useParams } from "react-router-dom";
 import { api, download, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import DiagnosisScores from "../components/DiagnosisScores";
+import { ReportLinks } from "../components/Downloads";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { metricDisplay } from "../lib/format";
 import { type MatrixEntry, matrixRows, outcomeTotals } from "../lib/matrix";
@@ -43,6 +44,7 @@ export default function CampaignReport() {
           <button type="button" onClick={() => window.print()}>
             Print
           </button>
+          <ReportLinks path={`/api/v1/campaigns/${id}/report`} ready={r.progress.completed > 0} />
           {FORMATS.map((f) => (
             <button key={f} type="button" className="small" onClick={() => download(`/api/v1/campaigns/${id}/export?format=${f}`, `campaign_${id}.${f}`).catch((e) => setMsg(errorMessage(e)))}>
               export {f}

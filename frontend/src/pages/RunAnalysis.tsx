@@ -1,6 +1,7 @@
 import { useQuery } from "@tanstack/react-query";
 import { useMemo, useState } from "react";
 import { Link, useParams } from "react-router-dom";
+import { ReportLinks } from "../components/Downloads";
 import { type Diagnosis, type RunDiagnosis, type RunEvent, api, download, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
@@ -187,6 +188,7 @@ export default function RunAnalysis() {
                 {f}
               </button>
             ))}
+            <ReportLinks path={`/api/v1/runs/${r.id}/report`} ready={r.status === "completed"} />
           </div>
         </Section>
       </div>
