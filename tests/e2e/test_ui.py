@@ -248,3 +248,68 @@ def test_a_finished_fault_run_shows_its_judgement(server: str, page: Any) -> Non
     assert cell.inner_text().strip() == "1"
     assert "servo.stuck" in page.get_by_test_id("per-mode").inner_text()
     shot(page, "10-campaign-diagnosis")
+
+
+def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path: Path) -> None:
+    """The campaign's HTML report opens from the campaign page with every figure drawn, and its PDF (and the
+    run's) arrives by the browser's own download: pages, the campaign's name and faults in their text."""
+    from pypdf import PdfReader
+
+    auth = {"Authorization": f"Bearer {api_token(server)}"}
+    spec = {
+        "name": "e2e report",
+        "mission": {"name": "tiny", "max_duration_s": 8.0},
+        "seed": 4,
+        "faults": [{"id": "servo.stuck", "onset_time_s": 3.0}, {"id": "imu.bias", "onset_time_s": 3.0}],
+        "execution": {"record_rate_hz": 25},
+    }
+    r = httpx.post(f"{server}/api/v1/campaigns", json=spec, params={"start": "true"}, headers=auth)
+    assert r.status_code == 201, r.text
+    cid = r.json()["id"]
+    deadline = time.monotonic() + 180
+    while httpx.get(f"{server}/api/v1/campaigns/{cid}", headers=auth).json()["status"] not in ("completed", "failed"):
+        assert time.monotonic() < deadline, "the campaign did not finish"
+        time.sleep(0.5)
+
+    sign_in(page, server)
+    page.goto(f"{server}/#/campaigns/{cid}")
+    report = page.get_by_test_id("reports").get_by_test_id("report-html")
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=reports] [data-testid=report-html]')?.href?.includes('dl=')"
+    )
+    dataset_href = page.get_by_test_id("dataset-parquet").get_attribute("href") or ""
+    assert dataset_href.startswith(f"/api/v1/campaigns/{cid}/dataset?format=parquet&dl="), dataset_href
+    with page.context.expect_page() as opened:
+        report.click()
+    html = opened.value
+    html.wait_for_load_state("load")
+    body = html.locator("body").inner_text()
+    assert "Campaign report: e2e report" in body and "servo.stuck" in body and "imu.bias" in body
+    sizes = html.evaluate("() => Array.from(document.images).map((i) => [i.complete, i.naturalWidth])")
+    assert len(sizes) >= 1 and all(done and w > 0 for done, w in sizes), sizes
+    shot(html, "11-campaign-report-html")
+    html.close()
+
+    with page.expect_download() as dl:
+        page.get_by_test_id("reports").get_by_test_id("report-pdf").click()
+    assert dl.value.suggested_filename == f"campaign_{cid}_report.pdf"
+    path = tmp_path / "campaign.pdf"
+    dl.value.save_as(path)
+    reader = PdfReader(path)
+    text = "\n".join(p.extract_text() or "" for p in reader.pages)
+    assert len(reader.pages) > 0 and "Campaign report: e2e report" in text and "imu.bias" in text
+
+    # the run analysis page: the run's damage report the same way
+    runs = httpx.get(f"{server}/api/v1/runs", params={"campaign_id": cid}, headers=auth).json()["items"]
+    fault = next(x for x in runs if x["fault_id"] == "servo.stuck")
+    page.goto(f"{server}/#/runs/{fault['id']}")
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=exports] [data-testid=report-pdf]')?.href?.includes('dl=')"
+    )
+    with page.expect_download() as dl:
+        page.get_by_test_id("exports").get_by_test_id("report-pdf").click()
+    path = tmp_path / "run.pdf"
+    dl.value.save_as(path)
+    reader = PdfReader(path)
+    text = "\n".join(p.extract_text() or "" for p in reader.pages)
+    assert len(reader.pages) > 1 and f"Run report: {fault['id']}" in text and "servo.stuck" in text
