@@ -35,7 +35,19 @@ LAZY_ALLOWED = {
     "sim_worker.hil.ardupilot": "pending: HIL rework",
     "sim_worker.hil.px4": "pending: HIL rework",
 }
-DOMAINS = ("auth", "campaigns", "catalog", "runs", "timeseries", "workers", "live", "viewer", "health", "core")
+DOMAINS = (
+    "auth",
+    "campaigns",
+    "catalog",
+    "runs",
+    "timeseries",
+    "workers",
+    "live",
+    "viewer",
+    "health",
+    "core",
+    "reports",
+)
 ORCHESTRATION = ("backend.flows", "backend.taskqueue", "backend.api", "backend.main", "backend.cli")
 
 

@@ -57,10 +57,11 @@ def campaign_rows(*, session: Session, campaign: Campaign) -> list[dict[str, Any
     """The campaign's finished runs as `summary.json` rows (no series loaded); 409 while none has finished,
     413 above UAVSIM_MAX_REPORT_RUNS."""
     _check_size(campaign=campaign, limit=get_settings().MAX_REPORT_RUNS, setting="MAX_REPORT_RUNS", what="a report")
-    runs = run_service.runs_of(session=session, campaign_id=campaign.id, statuses=[RunStatus(s) for s in _REPORTED])
+    every = run_service.runs_of(session=session, campaign_id=campaign.id)
+    runs = [r for r in every if r.status in _REPORTED]
     if not any(r.status == RunStatus.completed.value for r in runs):
         raise Conflict(f"campaign {campaign.id} ({campaign.status}) has no completed run yet: nothing to report")
-    keys = {r.id: r.key for r in run_service.runs_of(session=session, campaign_id=campaign.id)}
+    keys = {r.id: r.key for r in every}
     events = run_service.flight_events_of(session=session, run_ids=[r.id for r in runs])
     return [run_service.summary_row(run=r, keys=keys, events=events[r.id]) for r in runs]
 
