@@ -5,6 +5,7 @@
 import io
 import shutil
 import tempfile
+import threading
 import zipfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -29,6 +30,9 @@ from sim_worker.reports.run import run_report
 CHUNK = 1 << 20
 # the runs a campaign report counts: completed ones, and failed ones as `error` (as the CLI's summary does)
 _REPORTED = (RunStatus.completed.value, RunStatus.failed.value)
+# pyplot's figure registry is global and not thread-safe: one report is drawn at a time (the data is read
+# outside the lock); it also keeps concurrent reports from taking every core of the API
+_DRAWING = threading.Lock()
 
 
 def run_report_file(*, session: Session, run: Run, fmt: ReportFormat) -> bytes:
@@ -41,7 +45,8 @@ def run_report_file(*, session: Session, run: Run, fmt: ReportFormat) -> bytes:
     keys = {base_run.id: base_run.key} if base_run is not None else {}
     row = run_service.summary_row(run=run, keys=keys, events=result.events)
     row["id"] = f"{run.id} ({run.key})"  # the platform's id first: what the UI and the API call the run
-    return run_report(row, result, baseline, fmt=fmt.value)
+    with _DRAWING:
+        return run_report(row, result, baseline, fmt=fmt.value)
 
 
 def _check_size(*, campaign: Campaign, limit: int, setting: str, what: str) -> None:
@@ -76,7 +81,8 @@ def campaign_report_file(*, session: Session, campaign: Campaign, fmt: ReportFor
                 zf.write(path, arcname=f"campaign_{campaign.id}/{path.name}")
         return buf.getvalue()
     source = f"platform campaign {campaign.id}, {len(rows)} finished of {campaign.n_runs} runs ({campaign.status})"
-    return campaign_report(rows, spec=campaign.spec, name=campaign.name, source=source, fmt=fmt.value)
+    with _DRAWING:
+        return campaign_report(rows, spec=campaign.spec, name=campaign.name, source=source, fmt=fmt.value)
 
 
 def check_dataset(*, session: Session, campaign: Campaign) -> None:

@@ -316,6 +316,7 @@ def test_every_route_declares_its_response() -> None:
         "application/vnd.apache.parquet",
         "application/x-hdf5",
         "application/x-ndjson",
+        "application/zip",  # a campaign's data set
     }
     seen = 0
     for path, ops in doc["paths"].items():

@@ -279,6 +279,7 @@ def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path:
     )
     dataset_href = page.get_by_test_id("dataset-parquet").get_attribute("href") or ""
     assert dataset_href.startswith(f"/api/v1/campaigns/{cid}/dataset?format=parquet&dl="), dataset_href
+    shot(page, "11-campaign-downloads")
     with page.context.expect_page() as opened:
         report.click()
     html = opened.value
@@ -287,7 +288,7 @@ def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path:
     assert "Campaign report: e2e report" in body and "servo.stuck" in body and "imu.bias" in body
     sizes = html.evaluate("() => Array.from(document.images).map((i) => [i.complete, i.naturalWidth])")
     assert len(sizes) >= 1 and all(done and w > 0 for done, w in sizes), sizes
-    shot(html, "11-campaign-report-html")
+    shot(html, "12-campaign-report-html")
     html.close()
 
     with page.expect_download() as dl:
