@@ -145,7 +145,7 @@ def test_reports_and_data_set_of_a_flown_campaign(client: Any, admin: dict[str, 
         assert {m["run_id"] for m in meta} == set(by_key) and card["runs"] == len(runs)
         for m in meta:
             run = by_key[m["run_id"]]
-            assert m["outcome"] == run["outcome"] and m["seed"] == run["seed"]
+            assert m["outcome"] == run["outcome"] and m["seed"] == int(run["seed"])
             assert m["fault_id"] == (run["fault_id"] or "none")
             samples = pq.read_table(io.BytesIO(zf.read(f"{root}/{m['file']}"))).to_pydict()
             active = np.asarray(samples["label_fault_active"])
