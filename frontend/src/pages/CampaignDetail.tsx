@@ -181,7 +181,7 @@ export default function CampaignDetail() {
             <DatasetLinks campaignId={c.id} ready={c.progress.completed > 0} />
           </div>
           <div className="exports" data-testid="reports">
-            report: <ReportLinks path={`/api/v1/campaigns/${c.id}/report`} ready={c.progress.completed > 0} />
+            campaign report (document): <ReportLinks path={`/api/v1/campaigns/${c.id}/report`} ready={c.progress.completed > 0} />
           </div>
         </Section>
       </div>
