@@ -5,6 +5,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Body, Query
 from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import select
+from starlette.background import BackgroundTask
 
 from backend import flows
 from backend.api.deps import AuditDep, CurrentUser, DownloadUser, IdPath, OffsetQuery, OperatorUser, SessionDep
@@ -159,8 +160,10 @@ def campaign_dataset(
     observables with per-sample labels, run metadata, optional windows, seed splits and a data card; streamed."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
     reports.check_dataset(session=session, campaign=c)
+    scratch = reports.new_scratch()
     return StreamingResponse(
-        reports.stream_dataset(campaign_id=c.id, spec=c.spec, fmt=format, window_s=window_s),
+        reports.stream_dataset(scratch=scratch, campaign_id=c.id, spec=c.spec, fmt=format, window_s=window_s),
+        background=BackgroundTask(reports.remove_scratch, scratch),
         media_type=ZIP,
         headers={"Content-Disposition": f'attachment; filename="campaign_{c.id}_dataset_{format.value}.zip"'},
     )

@@ -117,12 +117,23 @@ class _Pipe(io.RawIOBase):
         return out
 
 
+def new_scratch() -> Path:
+    """A temporary folder for one data-set download."""
+    return Path(tempfile.mkdtemp(prefix="uavsim-dataset-"))
+
+
+def remove_scratch(path: Path) -> None:
+    """Remove a download's temporary folder (the response's background task: it runs when the download ends,
+    whole or dropped by the client, whatever becomes of the body's generator)."""
+    shutil.rmtree(path, ignore_errors=True)
+
+
 def stream_dataset(
-    *, campaign_id: int, spec: dict[str, Any], fmt: DatasetFormat, window_s: float | None
+    *, scratch: Path, campaign_id: int, spec: dict[str, Any], fmt: DatasetFormat, window_s: float | None
 ) -> Iterator[bytes]:
-    """The campaign's labelled data set (`export_dataset` of its runs written as the CLI's folder) as a zip,
-    yielded in chunks; the temporary folder is removed when the download ends or is dropped."""
-    tmp = Path(tempfile.mkdtemp(prefix="uavsim-dataset-"))
+    """The campaign's labelled data set (`export_dataset` of its runs written as the CLI's folder into
+    `scratch`) as a zip, yielded in chunks."""
+    tmp = scratch
     try:
         with new_session() as s:  # the body outlives the request's session
             folder = write_campaign_folder(session=s, campaign_id=campaign_id, spec=spec, out=tmp / "campaign")

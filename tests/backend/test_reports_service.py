@@ -7,16 +7,23 @@ import base64
 import io
 import json
 import re
+import tempfile
+import threading
 import time
 import uuid
 import zipfile
+from pathlib import Path
 from typing import Any
 
+import httpx
 import numpy as np
 import pyarrow.parquet as pq
+import uvicorn
 from pypdf import PdfReader
+from support.net import free_port
 from support.services import login
 
+from backend.main import create_app
 from backend.taskqueue.service import execute_run
 
 # two repetitions (two seeds) of a stuck servo and a swept IMU bias on a short mission: 2 baselines + 8 fault
@@ -50,6 +57,18 @@ def _fly(client: Any, headers: dict[str, str], dispatched: Any, spec: dict[str, 
     return c
 
 
+def _serve() -> tuple[uvicorn.Server, str]:
+    """The app on a real HTTP server (a thread of this process, the same database)."""
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning"))
+    threading.Thread(target=server.run, daemon=True).start()
+    deadline = time.monotonic() + 10
+    while not server.started:
+        assert time.monotonic() < deadline, "the server did not start"
+        time.sleep(0.05)
+    return server, f"http://127.0.0.1:{port}"
+
+
 def _pdf_text(data: bytes) -> tuple[PdfReader, str]:
     reader = PdfReader(io.BytesIO(data))
     return reader, "\n".join(p.extract_text() or "" for p in reader.pages)
@@ -67,7 +86,9 @@ def _html_figures(text: str) -> list[str]:
     return [title for title, _ in found]
 
 
-def test_reports_and_data_set_of_a_flown_campaign(client: Any, admin: dict[str, str], dispatched: Any) -> None:
+def test_reports_and_data_set_of_a_flown_campaign(
+    client: Any, admin: dict[str, str], dispatched: Any, tmp_path: Path, monkeypatch: Any
+) -> None:
     viewer_headers = _viewer(client, admin)
     c = _fly(client, admin, dispatched, SPEC)
     cid = c["id"]
@@ -159,6 +180,29 @@ def test_reports_and_data_set_of_a_flown_campaign(client: Any, admin: dict[str, 
     splits = {m["seed"]: m["split"] for m in meta}
     assert all(splits[m["seed"]] == m["split"] for m in meta)  # a seed never crosses splits
     assert windows and all(w["t_end_s"] - w["t_start_s"] < 2.0 for w in windows)
+
+    # the temporary folders are gone after a download, whole or dropped after its first chunk
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    assert client.get(f"/api/v1/campaigns/{cid}/dataset", headers=admin).status_code == 200
+    assert list(scratch.iterdir()) == []
+    # ... and when the client drops the download after its first chunk (a real server: the test client does not
+    # tell the app that its client went away)
+    server, base = _serve()
+    try:
+        with httpx.stream("GET", f"{base}/api/v1/campaigns/{cid}/dataset", headers=admin, timeout=60) as resp:
+            assert resp.status_code == 200
+            first = next(resp.iter_raw())
+            assert first.startswith(b"PK")  # a zip's first local header
+            assert list(scratch.iterdir())  # the data set is there while the body streams
+        deadline = time.monotonic() + 20
+        while list(scratch.iterdir()) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert list(scratch.iterdir()) == []
+    finally:
+        server.should_exit = True
+    monkeypatch.undo()
 
     # HDF5 on the same route
     r = client.get(f"/api/v1/campaigns/{cid}/dataset", params={"format": "hdf5"}, headers=admin)
