@@ -3,9 +3,11 @@
 (docs/reports.md, docs/datasets.md). Rendering is synchronous: the routes call it from FastAPI's threadpool."""
 
 import io
+import queue
 import shutil
 import tempfile
 import threading
+import time
 import zipfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -128,27 +130,101 @@ def remove_scratch(path: Path) -> None:
     shutil.rmtree(path, ignore_errors=True)
 
 
+class _Dropped(Exception):
+    """The download was dropped: the export stops at its next run."""
+
+
+class _Export:
+    """One data-set export in a thread of its own, reporting a line per run; whichever of the export and the
+    download ends last removes the temporary folder (the download's end may come from the garbage collector on
+    the event loop's thread, which must not wait for the export)."""
+
+    def __init__(
+        self, *, scratch: Path, campaign_id: int, spec: dict[str, Any], fmt: DatasetFormat, window_s: float | None
+    ) -> None:
+        self.scratch, self.campaign_id, self.spec, self.fmt, self.window_s = scratch, campaign_id, spec, fmt, window_s
+        self.root = f"campaign_{campaign_id}_dataset"
+        self.lines: queue.Queue[str | BaseException | None] = queue.Queue()  # None: done
+        self._lock = threading.Lock()
+        self._dropped = self._finished = False
+        self.thread = threading.Thread(target=self._run, name=f"dataset-{campaign_id}", daemon=True)
+
+    def _progress(self, what: str, t0: float) -> Any:
+        def progress(run_key: str, fraction: float) -> None:
+            if self._dropped:
+                raise _Dropped()
+            self.lines.put(f"{time.perf_counter() - t0:7.1f} s  {what} {fraction:6.1%}  {run_key}\n")
+
+        return progress
+
+    def _run(self) -> None:
+        t0 = time.perf_counter()
+        try:
+            with new_session() as s:  # the body outlives the request's session
+                folder = write_campaign_folder(
+                    session=s,
+                    campaign_id=self.campaign_id,
+                    spec=self.spec,
+                    out=self.scratch / "campaign",
+                    progress=self._progress("read", t0),
+                )
+            out = self.scratch / self.root
+            done = export_dataset(
+                folder, out, fmt=self.fmt.value, window_s=self.window_s, progress=self._progress("export", t0)
+            )
+            shutil.rmtree(folder)  # the intermediate folder: half the disk, no longer needed
+            self.lines.put(
+                f"{time.perf_counter() - t0:7.1f} s  done: {done.runs} runs, {done.samples} samples, "
+                f"{done.windows} windows, {done.bytes / 1e6:.1f} MB, sha256 {done.content_sha256}\n"
+            )
+            self.lines.put(None)
+        except BaseException as exc:  # handed to the body, which ends the log with it
+            self.lines.put(exc)
+        finally:
+            with self._lock:
+                self._finished = True
+                if self._dropped:
+                    shutil.rmtree(self.scratch, ignore_errors=True)
+
+    def drop(self) -> None:
+        """The download ended (whole or not): stop the export, and remove the folder unless it still runs."""
+        with self._lock:
+            self._dropped = True
+            if self._finished or not self.thread.is_alive():
+                shutil.rmtree(self.scratch, ignore_errors=True)
+
+
 def stream_dataset(
     *, scratch: Path, campaign_id: int, spec: dict[str, Any], fmt: DatasetFormat, window_s: float | None
 ) -> Iterator[bytes]:
     """The campaign's labelled data set (`export_dataset` of its runs written as the CLI's folder into
-    `scratch`) as a zip, yielded in chunks."""
-    tmp = scratch
+    `scratch`) as a zip, yielded in chunks. Its first entry, `export-log.txt`, grows by a line per run while the
+    data set is written: the download starts at once, and a proxy never sees a silent connection."""
+    job = _Export(scratch=scratch, campaign_id=campaign_id, spec=spec, fmt=fmt, window_s=window_s)
+    pipe = _Pipe()
+    failed = False
     try:
-        with new_session() as s:  # the body outlives the request's session
-            folder = write_campaign_folder(session=s, campaign_id=campaign_id, spec=spec, out=tmp / "campaign")
-        out = tmp / f"campaign_{campaign_id}_dataset"
-        export_dataset(folder, out, fmt=fmt.value, window_s=window_s)
-        shutil.rmtree(folder)  # the intermediate folder: half the disk, no longer needed
-        pipe = _Pipe()
+        job.thread.start()
         # stored, not deflated: the Parquet/HDF5 files are compressed already
         with zipfile.ZipFile(pipe, "w", compression=zipfile.ZIP_STORED) as zf:
-            for path in sorted(p for p in out.rglob("*") if p.is_file()):
-                arcname = f"{out.name}/{path.relative_to(out).as_posix()}"
+            with zf.open(f"{job.root}/export-log.txt", "w", force_zip64=True) as log:
+                log.write(f"uavsim data set of campaign {campaign_id}, {fmt.value}, window_s {window_s}\n".encode())
+                yield pipe.take()
+                while (item := job.lines.get()) is not None:
+                    if isinstance(item, BaseException):
+                        failed = True
+                        log.write(f"FAILED: {type(item).__name__}: {item}\n".encode())
+                        break
+                    log.write(item.encode())
+                    yield pipe.take()
+            yield pipe.take()
+            out = scratch / job.root
+            for path in [] if failed else sorted(p for p in out.rglob("*") if p.is_file()):
+                arcname = f"{job.root}/{path.relative_to(out).as_posix()}"
                 with path.open("rb") as src, zf.open(arcname, "w", force_zip64=True) as dst:
                     while chunk := src.read(CHUNK):
                         dst.write(chunk)
                         yield pipe.take()
         yield pipe.take()
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        job.drop()

@@ -161,6 +161,10 @@ def test_reports_and_data_set_of_a_flown_campaign(
         names = set(zf.namelist())
         meta = pq.read_table(io.BytesIO(zf.read(f"{root}/runs.parquet"))).to_pylist()
         card = json.loads(zf.read(f"{root}/datacard.json"))
+        assert zf.namelist()[0] == f"{root}/export-log.txt"  # the progress, first, a line per run and step
+        log = zf.read(f"{root}/export-log.txt").decode().splitlines()
+        assert sum(" read " in line for line in log) == sum(" export " in line for line in log) == len(runs)
+        assert f"done: {len(runs)} runs" in log[-1] and card["content_sha256"] in log[-1]
         windows = pq.read_table(io.BytesIO(zf.read(f"{root}/windows.parquet"))).to_pylist()
         by_key = {r["key"]: r for r in runs}
         assert {m["run_id"] for m in meta} == set(by_key) and card["runs"] == len(runs)
