@@ -1,12 +1,15 @@
 """The operator's path through the UI in a real browser: sign in, build and start a campaign, watch a run
 live, open the run analysis and the campaign report, download an export."""
 
+import io
 import re
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import httpx
+import pyarrow.parquet as pq
 import pytest
 from uavsim_e2e import ADMIN_PASSWORD, shot
 
@@ -300,8 +303,18 @@ def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path:
     text = "\n".join(p.extract_text() or "" for p in reader.pages)
     assert len(reader.pages) > 0 and "Campaign report: e2e report" in text and "imu.bias" in text
 
-    # the run analysis page: the run's damage report the same way
+    # the data set from the export area: a zip whose runs are the campaign's
+    with page.expect_download() as dl:
+        page.get_by_test_id("dataset-parquet").click()
+    assert dl.value.suggested_filename == f"campaign_{cid}_dataset_parquet.zip"
+    path = tmp_path / "dataset.zip"
+    dl.value.save_as(path)
+    with zipfile.ZipFile(path) as zf:
+        meta = pq.read_table(io.BytesIO(zf.read(f"campaign_{cid}_dataset/runs.parquet"))).to_pylist()
     runs = httpx.get(f"{server}/api/v1/runs", params={"campaign_id": cid}, headers=auth).json()["items"]
+    assert {m["run_id"] for m in meta} == {x["key"] for x in runs}
+
+    # the run analysis page: the run's damage report the same way
     fault = next(x for x in runs if x["fault_id"] == "servo.stuck")
     page.goto(f"{server}/#/runs/{fault['id']}")
     page.wait_for_function(
