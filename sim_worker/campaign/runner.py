@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -23,13 +24,15 @@ from typing import Any, Literal
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from sim_worker.campaign.critical_runs import run_critical
 from sim_worker.campaign.expand import PlannedRun, expand_campaign
-from sim_worker.campaign.output import prepare, relative, run_file, write_summary
+from sim_worker.campaign.output import prepare, relative, run_file, write_critical, write_summary
 from sim_worker.campaign.report import CampaignReport, summary_of
 from sim_worker.engine.parquet import read_run_parquet, write_run_parquet
 from sim_worker.engine.result import RunResult
 from sim_worker.pipeline import BaselineNotReady, BaselineSource, RunRecord, error_text, judge_stored, run_pipeline
 from sim_worker.specs.campaign import CampaignSpec
+from sim_worker.specs.critical import CriticalReport
 from sim_worker.specs.results import RunSummary
 
 MAX_ATTEMPTS = 2  # a run whose worker process died is retried once in a fresh pool
@@ -155,8 +158,20 @@ class RunScheduler:
     """Flies a plan on a process pool and keeps the state between tasks: which baselines are done, which
     fault runs wait for theirs, how often each run was attempted, the final summaries."""
 
-    def __init__(self, plan: list[PlannedRun], out: Path, n_workers: int, on_done: Callable[[RunSummary], None]):
+    def __init__(
+        self,
+        plan: list[PlannedRun],
+        out: Path,
+        n_workers: int,
+        on_done: Callable[[RunSummary], None],
+        stored_baselines: frozenset[str] = frozenset(),
+        pool: Executor | None = None,
+    ):
         self.by_id = {p.id: p for p in plan}
+        self.stored_baselines = stored_baselines  # flown earlier into `out` (a search's later rounds)
+        # a caller's pool, kept open across plans (warm workers); a retry after it broke gets a fresh one
+        self._shared_pool = pool
+        self.pool_broke = False
         self.out = out
         self.n_workers = n_workers
         self.on_done = on_done
@@ -179,7 +194,8 @@ class RunScheduler:
     def _round(self, tasks: list[_Task]) -> list[_Task]:
         """Run tasks in one pool; returns the tasks to retry in a fresh pool if a worker process died."""
         retry: list[_Task] = []
-        with _make_pool(self.n_workers) as pool:
+        shared, self._shared_pool = self._shared_pool, None
+        with nullcontext(shared) if shared is not None else _make_pool(self.n_workers) as pool:
             self._pool = pool
             for task in tasks:
                 self._submit(task)
@@ -205,6 +221,8 @@ class RunScheduler:
                     retry.append(task)
                 self._futures.clear()
         self._pool = None
+        if retry and shared is not None:
+            self.pool_broke = True
         return self._after_broken_pool(retry) if retry else []
 
     def _submit(self, task: _Task) -> None:
@@ -213,7 +231,8 @@ class RunScheduler:
         fut: Future[RunRecord]
         if task.kind == "fly":
             self.attempts[task.run_id] = self.attempts.get(task.run_id, 0) + 1
-            in_plan = planned.baseline_id is not None and planned.baseline_id in self.by_id
+            bid = planned.baseline_id
+            in_plan = bid is not None and (bid in self.by_id or bid in self.stored_baselines)
             fut = self._pool.submit(fly_task, planned, str(self.out), in_plan)
         else:
             bid = planned.baseline_id
@@ -277,6 +296,31 @@ class RunScheduler:
         return again
 
 
+def _search(
+    spec: CampaignSpec,
+    out: Path,
+    n_workers: int,
+    runs: list[RunSummary],
+    pool: Executor | None,
+    on_run: Callable[[RunSummary], None] | None,
+    progress: bool,
+) -> tuple[CriticalReport, list[RunSummary]]:
+    """The campaign's critical-amplitude searches, each round on `pool` (kept warm) against the stored baselines."""
+    stored = frozenset(r.id for r in runs if r.fault is None and r.timeseries is not None)
+    shared: list[Executor | None] = [pool]
+
+    def fly_plan(probes: list[PlannedRun]) -> dict[str, RunSummary]:
+        report_run = on_run or (lambda _s: None)
+        rounds = RunScheduler(probes, out, n_workers, report_run, stored_baselines=stored, pool=shared[0])
+        done = rounds.run()
+        if rounds.pool_broke:
+            shared[0] = None  # the later rounds make their own pools
+        return done
+
+    baselines = sum(1 for r in runs if r.fault is None)
+    return run_critical(spec=spec, out=out, fly_plan=fly_plan, baseline_runs=baselines, progress=progress)
+
+
 def run_campaign(
     *,
     spec: CampaignSpec,
@@ -288,7 +332,9 @@ def run_campaign(
 ) -> CampaignReport:
     """Fly every planned run of `spec` on `workers` processes (default: all cores) and write the results.
 
-    Writes `out_dir/campaign.json` (the spec as run), `out_dir/runs/<id>.parquet` and `out_dir/summary.json`.
+    Writes `out_dir/campaign.json` (the spec as run), `out_dir/runs/<id>.parquet` and `out_dir/summary.json`;
+    lines with a `critical` search are searched after the plan (sharing its baselines) and their result goes
+    to `out_dir/critical.json` and `critical` in summary.json (sim_worker.campaign.critical_runs).
     `planned` (default: `expand_campaign(spec)`) lets a caller run a subset; `on_run` is called in the
     parent as each run's summary is final.
     """
@@ -296,7 +342,10 @@ def run_campaign(
     out = Path(out_dir)
     plan = planned if planned is not None else expand_campaign(spec)
     prepare(out, spec, plan)
-    n_workers = max(1, min(workers or os.cpu_count() or 1, max(1, len(plan))))
+    searching = bool(spec.searched_lines())
+    n_workers = max(1, workers or os.cpu_count() or 1)
+    if not searching:  # a search flies more runs than the plan (its baselines) holds
+        n_workers = min(n_workers, max(1, len(plan)))
     bar = _Progress(progress, len(plan), spec.name)
 
     def on_done(summary: RunSummary) -> None:
@@ -304,16 +353,27 @@ def run_campaign(
         if on_run is not None:
             on_run(summary)
 
-    try:
-        done = RunScheduler(plan, out, n_workers, on_done).run()
-    finally:
-        bar.stop()
+    with _make_pool(n_workers) as pool:
+        scheduler = RunScheduler(plan, out, n_workers, on_done, pool=pool)
+        try:
+            done = scheduler.run()
+        finally:
+            bar.stop()
+        runs = [done[p.id] for p in plan]
+        critical = None
+        if searching:
+            critical, probe_runs = _search(
+                spec, out, n_workers, runs, None if scheduler.pool_broke else pool, on_run, progress
+            )
+            runs += probe_runs
+            write_critical(out, critical.model_dump(mode="json"))
     report = CampaignReport(
         spec=spec,
-        runs=[done[p.id] for p in plan],
+        runs=runs,
         out_dir=out,
         wall_time_s=time.perf_counter() - t_start,
         workers=n_workers,
+        critical=critical.model_dump(mode="json") if critical is not None else None,
     )
     write_summary(out, report.to_json())
     return report

@@ -172,3 +172,20 @@ def _kv_table(title: str, data: dict[str, Any]) -> Table:
     for k, v in data.items():
         t.add_row(str(k), _fmt_value(v) if not isinstance(v, dict | list) else str(v))
     return t
+
+
+def critical_results(critical: dict[str, Any]) -> list[str]:
+    """`uavsim campaign run` with a critical search: one line per fault x phase x boundary (fits a log)."""
+    out = []
+    for c in critical.get("cells", []):
+        for b in c["boundaries"]:
+            out.append(f"{c['fault']} {c['phase']}: {b['message']}")
+    return out
+
+
+def critical_line(critical: dict[str, Any]) -> str:
+    """The search's run count against the equivalent grids'."""
+    return (
+        f"critical search: {critical['total_runs']} runs ({critical['runs']} probe runs + "
+        f"{critical['baseline_runs']} baselines); the grids of the same resolution: {critical['grid_total_runs']}"
+    )

@@ -25,7 +25,7 @@ def report_cmd(
     ] = None,
 ) -> None:
     """Fault x phase matrix with 95 % intervals over repetitions, metric distributions, sensitivity curves,
-    the diagnosis's confusion matrix and a summary per fault."""
+    critical amplitudes (when searched), the diagnosis's confusion matrix and a summary per fault."""
     from sim_worker.campaign.statistics import campaign_statistics
     from sim_worker.reports.campaign import campaign_report, write_csv
 
@@ -45,11 +45,11 @@ def report_cmd(
         print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
         return
     fmt = out.suffix.lower().lstrip(".")
-    out.write_bytes(
-        campaign_report(rows, spec=summary.get("campaign", {}), name=campaign.name, source=str(path), fmt=fmt)
-    )
+    critical = summary.get("critical")  # the critical-amplitude searches, when the campaign had any
+    spec = summary.get("campaign", {})
+    out.write_bytes(campaign_report(rows, spec=spec, name=campaign.name, source=str(path), fmt=fmt, critical=critical))
     if csv_dir is not None:
-        write_csv(campaign_statistics(rows), csv_dir)
+        write_csv(campaign_statistics(rows), csv_dir, critical)
     print(f"{out}: {out.stat().st_size / 1e3:.0f} kB in {time.perf_counter() - t0:.1f} s")
 
 
