@@ -115,6 +115,18 @@ class BaselineRun(BaseModel):
     metrics: StoredMetrics
 
 
+class SensitivityCurveOut(BaseModel):
+    """A swept fault's effect against its amplitude in one phase (docs/reports.md, sensitivity curves)."""
+
+    fault: str
+    param: str
+    phase: str
+    amplitude: list[float] = Field(description="the swept values, ascending, in the parameter's catalog unit")
+    runs: list[int] = Field(description="judged runs per amplitude")
+    worse_than_nominal: list[float] = Field(description="share of those runs judged worse than nominal")
+    miss_distance_m: list[float | None] = Field(description="median miss distance per amplitude")
+
+
 class CampaignReport(BaseModel):
     """The fault x phase -> outcome matrix of a campaign, with the figures behind every cell."""
 
@@ -127,3 +139,6 @@ class CampaignReport(BaseModel):
     matrix: dict[str, dict[str, Outcome | None]]
     cells: dict[str, dict[str, MatrixCell]]
     baselines: list[BaselineRun]
+    curves: list[SensitivityCurveOut] = Field(
+        default_factory=list, description="one per fault, swept parameter and phase with three amplitudes or more"
+    )

@@ -3,6 +3,7 @@
 Starting, cancelling and advancing campaigns span the runs and the task queue: `backend.flows`.
 """
 
+import math
 from typing import Any
 
 from sqlalchemy import func, select
@@ -17,6 +18,7 @@ from backend.campaigns.schemas import (
     FigureRange,
     MatrixCell,
     Progress,
+    SensitivityCurveOut,
 )
 from backend.core.config import get_settings
 from backend.core.db import utcnow
@@ -26,6 +28,7 @@ from backend.runs.models import FINAL_RUN, METRIC_COLUMNS, Run, RunStatus
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.campaign.load import SpecError, campaign_from_data
 from sim_worker.campaign.report import fault_phase_matrix
+from sim_worker.campaign.statistics import sensitivity_curves
 from sim_worker.specs.campaign import CampaignSpec
 from sim_worker.specs.common import Outcome
 
@@ -246,4 +249,30 @@ def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
             for r in runs
             if r.is_baseline
         ],
+        curves=_curves(faulted),
     )
+
+
+def _finite_or_none(values: list[float]) -> list[float | None]:
+    return [v if math.isfinite(v) else None for v in values]
+
+
+def _curves(faulted: list[Run]) -> list[SensitivityCurveOut]:
+    """The core's sensitivity curves over the judged fault runs (the rows hold what the curves read)."""
+    rows = [
+        {"fault": r.fault or {}, "phase": r.phase, "outcome": r.outcome, "metrics": r.metrics or {}}
+        for r in faulted
+        if r.outcome is not None and r.fault
+    ]
+    return [
+        SensitivityCurveOut(
+            fault=c.fault,
+            param=c.param,
+            phase=c.phase,
+            amplitude=c.amplitude,
+            runs=c.n,
+            worse_than_nominal=c.worse_than_nominal,
+            miss_distance_m=_finite_or_none(c.median.get("miss_distance_m", [])),
+        )
+        for c in sensitivity_curves(rows)
+    ]

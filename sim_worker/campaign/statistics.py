@@ -114,7 +114,7 @@ def _numeric_sweep(row: dict[str, Any]) -> dict[str, float]:
     return {k: float(v) for k, v in sweep.items() if isinstance(v, int | float) and not isinstance(v, bool)}
 
 
-def _curves(rows: list[dict[str, Any]]) -> list[SensitivityCurve]:
+def sensitivity_curves(rows: list[dict[str, Any]]) -> list[SensitivityCurve]:
     """A curve for every (fault, swept parameter, phase) with at least three amplitudes."""
     groups: dict[tuple[str, str, str], dict[float, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
@@ -186,7 +186,7 @@ def campaign_statistics(rows: list[dict[str, Any]]) -> CampaignStatistics:
         f: _summary(f, [cells[(f, p)] for p in phases if (f, p) in cells]) for f in faults
     }
     return CampaignStatistics(
-        faults=faults, phases=phases, cells=cells, curves=_curves(fault_rows), summaries=summaries,
+        faults=faults, phases=phases, cells=cells, curves=sensitivity_curves(fault_rows), summaries=summaries,
         runs=len(rows), baselines=len(rows) - len(fault_rows),
     )
 

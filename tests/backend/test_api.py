@@ -392,3 +392,22 @@ def test_64_bit_seeds_travel_as_strings_and_reproduce_their_run(client: Any, ope
             assert stored is not None
             assert int(r["seed"]) == stored.seed
             assert RunSpec.model_validate(detail["spec"]) == RunSpec.model_validate(stored.spec)
+
+
+def test_the_campaign_report_carries_the_sensitivity_curves(client: Any, operator: dict[str, str]) -> None:
+    """A fault swept over three amplitudes gives one curve per phase in the JSON report: the core's curves
+    (docs/reports.md) from the judged runs, amplitudes ascending, shares counted from the stored outcomes."""
+    spec = {**SMALL_SPEC, "faults": [{"id": "servo.damage", "sweep": {"gain": [0.9, 0.3, 0.6]}}]}
+    c = _create(client, operator, spec)
+    runs = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=operator).json()["items"]
+    judged = {0.3: "mission_failed", 0.6: "degraded", 0.9: "nominal"}
+    for r in runs:
+        if r["is_baseline"]:
+            continue
+        _store_fake(r["id"], judged[float(r["fault"]["sweep"]["gain"])])
+    curves = client.get(f"/api/v1/campaigns/{c['id']}/report", headers=operator).json()["curves"]
+    assert [(k["fault"], k["param"], k["phase"]) for k in curves] == [("servo.damage", "gain", "level")]
+    curve = curves[0]
+    assert curve["amplitude"] == [0.3, 0.6, 0.9] and curve["runs"] == [1, 1, 1]
+    assert curve["worse_than_nominal"] == [1.0, 1.0, 0.0]
+    assert curve["miss_distance_m"] == [12.5, 12.5, 12.5]

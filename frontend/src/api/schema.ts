@@ -1358,6 +1358,11 @@ export interface components {
                 };
             };
             /**
+             * Curves
+             * @description one per fault, swept parameter and phase with three amplitudes or more
+             */
+            curves?: components["schemas"]["SensitivityCurveOut"][];
+            /**
              * Faults
              * @description matrix rows, by fault id
              */
@@ -2930,6 +2935,38 @@ export interface components {
          * @enum {string}
          */
         RunStatus: "pending" | "queued" | "running" | "completed" | "failed" | "cancelled";
+        /**
+         * SensitivityCurveOut
+         * @description A swept fault's effect against its amplitude in one phase (docs/reports.md, sensitivity curves).
+         */
+        SensitivityCurveOut: {
+            /**
+             * Amplitude
+             * @description the swept values, ascending, in the parameter's catalog unit
+             */
+            amplitude: number[];
+            /** Fault */
+            fault: string;
+            /**
+             * Miss Distance M
+             * @description median miss distance per amplitude
+             */
+            miss_distance_m: (number | null)[];
+            /** Param */
+            param: string;
+            /** Phase */
+            phase: string;
+            /**
+             * Runs
+             * @description judged runs per amplitude
+             */
+            runs: number[];
+            /**
+             * Worse Than Nominal
+             * @description share of those runs judged worse than nominal
+             */
+            worse_than_nominal: number[];
+        };
         /**
          * SeriesOut
          * @description One channel of a time-series response (its own time base when decimated).

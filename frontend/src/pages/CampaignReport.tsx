@@ -4,6 +4,7 @@ import { Link, useParams } from "react-router-dom";
 import { api, download, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import DiagnosisScores from "../components/DiagnosisScores";
+import SensitivityChart from "../components/SensitivityChart";
 import { ReportLinks } from "../components/Downloads";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { metricDisplay } from "../lib/format";
@@ -153,6 +154,15 @@ export default function CampaignReport() {
                 </tbody>
               </table>
             </div>
+          </div>
+        </Section>
+      )}
+      {(r.curves ?? []).length > 0 && (
+        <Section title="Sensitivity: share of runs worse than nominal (red) and median miss distance (blue) against the amplitude">
+          <div className="sensitivity-grid">
+            {(r.curves ?? []).map((c) => (
+              <SensitivityChart key={`${c.fault}-${c.param}-${c.phase}`} curve={c} />
+            ))}
           </div>
         </Section>
       )}
