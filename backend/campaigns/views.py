@@ -180,7 +180,7 @@ def campaign_diagnosis(session: SessionDep, _: CurrentUser, campaign_id: IdPath)
 
 @router.get("/{campaign_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)
 def export_campaign(
-    session: SessionDep, _: CurrentUser, campaign_id: IdPath, format: ExportFormat = ExportFormat.csv
+    session: SessionDep, _: DownloadUser, campaign_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:
     """Every run's time series in one file (a run_id column, or one group per run), streamed."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)

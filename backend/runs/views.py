@@ -195,7 +195,7 @@ def get_report(
 
 @router.get("/{run_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)
 def export_run(
-    session: SessionDep, _: CurrentUser, run_id: IdPath, format: ExportFormat = ExportFormat.csv
+    session: SessionDep, _: DownloadUser, run_id: IdPath, format: ExportFormat = ExportFormat.csv
 ) -> StreamingResponse:
     """The run's time series as a file (csv, parquet, hdf5, mat), streamed."""
     run = service.get_run(session=session, run_id=run_id)

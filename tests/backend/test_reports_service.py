@@ -227,6 +227,14 @@ def test_reports_and_data_set_of_a_flown_campaign(
     assert client.get(f"/api/v1/runs/{fault['id']}/report", params={"dl": dl}).status_code == 401
     assert client.get(f"/api/v1/campaigns/{cid}", params={"dl": dl}).status_code == 401
     assert client.get(f"/api/v1/campaigns/{cid}", headers={"Authorization": f"Bearer {dl}"}).status_code == 401
+    assert client.get(f"/api/v1/campaigns/{cid}/export", params={"dl": dl}).status_code == 401
+    # the exports take a token of their own path: a plain link the browser streams to disk
+    for path in (f"/api/v1/campaigns/{cid}/export", f"/api/v1/runs/{fault['id']}/export"):
+        tok = client.post("/api/v1/auth/download-token", json={"path": path}, headers=viewer_headers)
+        assert tok.status_code == 200, tok.text
+        r = client.get(path, params={"format": "csv", "dl": tok.json()["token"]})
+        assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv"), r.text[:200]
+        assert r.text.splitlines()[0].split(",")[:2] in (["run_id", "t_s"], ["t_s", "phase"])
 
 
 def _viewer(client: Any, admin: dict[str, str]) -> dict[str, str]:

@@ -147,8 +147,11 @@ def test_operator_flow(server: str, page: Any, tmp_path: Path) -> None:
     assert "miss distance" in page.get_by_test_id("assessment").inner_text()
     assert "fault_onset" in page.get_by_test_id("events").inner_text()
     shot(page, "05-run-analysis")
+    # a plain signed link: the browser streams the file to disk itself, the page never holds it
+    csv_link = "[data-testid=exports] [data-testid=export-csv]"
+    page.wait_for_function(f"document.querySelector('{csv_link}')?.href?.includes('dl=')")
     with page.expect_download() as dl:
-        page.get_by_test_id("exports").get_by_role("button", name="csv").click()
+        page.get_by_test_id("exports").get_by_test_id("export-csv").click()
     d = dl.value
     assert d.suggested_filename == f"run_{run_id}.csv"
     out = tmp_path / d.suggested_filename

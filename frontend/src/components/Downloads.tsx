@@ -57,3 +57,19 @@ export function DatasetLinks({ campaignId, ready }: { campaignId: number; ready:
     </>
   );
 }
+
+/** One link per export format of a run or campaign export path (`<path>?format=f`), saved as `<name>.<suffix>`. */
+export function ExportLinks({ path, name, formats, label = "" }: { path: string; name: string; formats: readonly string[]; label?: string }) {
+  const tok = useDownloadToken(path);
+  const token = tok.data?.token;
+  return (
+    <>
+      {formats.map((f) => (
+        <a key={f} className="button small" data-testid={`export-${f}`} href={signedHref(path, token, { format: f })} download={`${name}.${f}`}>
+          {label}
+          {f}
+        </a>
+      ))}
+    </>
+  );
+}

@@ -1,11 +1,11 @@
 import { keepPreviousData, useMutation, useQuery, useQueryClient } from "@tanstack/react-query";
 import { useState } from "react";
 import { Link, useNavigate, useParams } from "react-router-dom";
-import { api, download, errorMessage, unwrap } from "../api/client";
+import { api, errorMessage, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import { useCampaign } from "../api/queries";
 import { useAuth } from "../auth";
-import { DatasetLinks, ReportLinks } from "../components/Downloads";
+import { DatasetLinks, ExportLinks, ReportLinks } from "../components/Downloads";
 import RunTable from "../components/RunTable";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Progress, Section, StatusBadge } from "../components/ui";
 import { fmtTime } from "../lib/format";
@@ -170,16 +170,7 @@ export default function CampaignDetail() {
           </details>
           <div className="exports">
             export all runs:{" "}
-            {FORMATS.map((f) => (
-              <button
-                key={f}
-                type="button"
-                className="small"
-                onClick={() => download(`/api/v1/campaigns/${c.id}/export?format=${f}`, `campaign_${c.id}.${f}`).catch((e) => setMsg(errorMessage(e)))}
-              >
-                {f}
-              </button>
-            ))}
+            <ExportLinks path={`/api/v1/campaigns/${c.id}/export`} name={`campaign_${c.id}`} formats={FORMATS} />
             <DatasetLinks campaignId={c.id} ready={c.progress.completed > 0} />
           </div>
           <div className="exports" data-testid="reports">

@@ -1,11 +1,11 @@
 import { useQuery } from "@tanstack/react-query";
 import { useState } from "react";
 import { Link, useParams } from "react-router-dom";
-import { api, download, errorMessage, unwrap } from "../api/client";
+import { api, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import DiagnosisScores from "../components/DiagnosisScores";
 import SensitivityChart from "../components/SensitivityChart";
-import { ReportLinks } from "../components/Downloads";
+import { ExportLinks, ReportLinks } from "../components/Downloads";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { metricDisplay } from "../lib/format";
 import { type MatrixEntry, matrixRows, outcomeTotals } from "../lib/matrix";
@@ -16,7 +16,6 @@ const FORMATS = exportFormatValues;
 export default function CampaignReport() {
   const id = Number(useParams().id);
   const [sel, setSel] = useState<MatrixEntry | null>(null);
-  const [msg, setMsg] = useState<string | null>(null);
   const rep = useQuery({
     queryKey: ["campaign-report", id],
     queryFn: async () => unwrap(await api.GET("/api/v1/campaigns/{campaign_id}/report", { params: { path: { campaign_id: id } } })),
@@ -46,14 +45,9 @@ export default function CampaignReport() {
             Print
           </button>
           <ReportLinks path={`/api/v1/campaigns/${id}/report`} ready={r.progress.completed > 0} />
-          {FORMATS.map((f) => (
-            <button key={f} type="button" className="small" onClick={() => download(`/api/v1/campaigns/${id}/export?format=${f}`, `campaign_${id}.${f}`).catch((e) => setMsg(errorMessage(e)))}>
-              export {f}
-            </button>
-          ))}
+          <ExportLinks path={`/api/v1/campaigns/${id}/export`} name={`campaign_${id}`} formats={FORMATS} label="export " />
         </div>
       </div>
-      {msg && <ErrorBox error={msg} />}
       <Section title="Matrix: fault × phase of onset → effect">
         <div className="legend">
           {OUTCOMES.map((o) => (

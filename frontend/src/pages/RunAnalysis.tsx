@@ -1,8 +1,8 @@
 import { useQuery } from "@tanstack/react-query";
 import { useMemo, useState } from "react";
 import { Link, useParams } from "react-router-dom";
-import { ReportLinks } from "../components/Downloads";
-import { type Diagnosis, type RunDiagnosis, type RunEvent, api, download, errorMessage, unwrap } from "../api/client";
+import { ExportLinks, ReportLinks } from "../components/Downloads";
+import { type Diagnosis, type RunDiagnosis, type RunEvent, api, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import Judgement from "../components/Judgement";
@@ -47,7 +47,6 @@ export default function RunAnalysis() {
   const run = useRun(id);
   const r = run.data;
   const [overlay, setOverlay] = useState(true);
-  const [msg, setMsg] = useState<string | null>(null);
   const report = useQuery({
     queryKey: ["run-report", id],
     queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}/report", { params: { path: { run_id: id } } })) as Record<string, unknown>,
@@ -116,7 +115,6 @@ export default function RunAnalysis() {
           </button>
         </div>
       </div>
-      {msg && <ErrorBox error={msg} />}
       <div className="grid2">
         <Section title="Damage assessment">
           <div className="assessment" data-testid="assessment">
@@ -185,11 +183,7 @@ export default function RunAnalysis() {
           </dl>
           <div className="exports no-print" data-testid="exports">
             export:{" "}
-            {FORMATS.map((f) => (
-              <button key={f} type="button" className="small" onClick={() => download(`/api/v1/runs/${r.id}/export?format=${f}`, `run_${r.id}.${f}`).catch((e) => setMsg(errorMessage(e)))}>
-                {f}
-              </button>
-            ))}
+            <ExportLinks path={`/api/v1/runs/${r.id}/export`} name={`run_${r.id}`} formats={FORMATS} />
             <ReportLinks path={`/api/v1/runs/${r.id}/report`} ready={r.status === "completed"} />
           </div>
         </Section>
