@@ -27,7 +27,8 @@ CANCEL_SPEC: dict[str, Any] = {
 }
 
 
-def _ws_end(stack: Stack, run_id: int, out: list[dict[str, Any]]) -> None:
+def _ws_end(stack: Stack, run_id: int, out: list[dict[str, Any]], flown_s: list[float]) -> None:
+    """Collect the run's `end` message into `out`; `flown_s` holds the flight time of the latest frame."""
     url = stack.base.replace("http", "ws") + f"/api/v1/ws/runs/{run_id}?token={stack.token}"
     with connect(url, open_timeout=10) as ws:
         deadline = time.monotonic() + 60
@@ -36,6 +37,8 @@ def _ws_end(stack: Stack, run_id: int, out: list[dict[str, Any]]) -> None:
                 msg = json.loads(ws.recv(timeout=60))
             except Exception:
                 return
+            if msg.get("type") == "frame":
+                flown_s.append(float(msg["t_s"]))
             if msg.get("type") == "end":
                 msg["_recv"] = time.monotonic()
                 out.append(msg)
@@ -53,9 +56,15 @@ def test_cancel_while_a_run_is_flying(stack: Stack) -> None:
     cid = r.json()["id"]
     flying = stack.wait_run_status(cid, "running", timeout=90)
     ends: list[dict[str, Any]] = []
-    watcher = threading.Thread(target=_ws_end, args=(stack, flying["id"], ends), daemon=True)
+    flown_s: list[float] = []
+    watcher = threading.Thread(target=_ws_end, args=(stack, flying["id"], ends, flown_s), daemon=True)
     watcher.start()
-    time.sleep(2.5)  # well into the flight, far from its 20 s end
+    # well into the flight, far from its 20 s end: a run is `running` from its claim, and its first run in a
+    # fresh worker process spends a few seconds setting up (imports, trim, the diagnoser) before it flies
+    deadline = time.monotonic() + 30
+    while not flown_s or flown_s[-1] < 2.0:
+        assert time.monotonic() < deadline, f"the running run flew no 2 s in 30 s: {flown_s[-3:]}"
+        time.sleep(0.05)
     runs = stack.http.get("/api/v1/runs", params={"campaign_id": cid}).json()["items"]
     assert [x["status"] for x in runs].count("running") == 1, runs
     waiting = [x for x in runs if x["id"] != flying["id"]]
