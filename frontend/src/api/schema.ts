@@ -4048,6 +4048,8 @@ export interface operations {
         parameters: {
             query?: {
                 format?: components["schemas"]["ExportFormat"];
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
             };
             header?: never;
             path: {
@@ -4894,6 +4896,8 @@ export interface operations {
         parameters: {
             query?: {
                 format?: components["schemas"]["ExportFormat"];
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
             };
             header?: never;
             path: {
