@@ -24,6 +24,18 @@ def sign_in(page: Any, base: str) -> None:
     page.get_by_test_id("who").wait_for()
 
 
+def fly_campaign(server: str, auth: dict[str, str], spec: dict[str, Any]) -> int:
+    """Create and start a campaign through the API; its id once it has finished (completed or failed)."""
+    r = httpx.post(f"{server}/api/v1/campaigns", json=spec, params={"start": "true"}, headers=auth)
+    assert r.status_code == 201, r.text
+    cid = int(r.json()["id"])
+    deadline = time.monotonic() + 180
+    while httpx.get(f"{server}/api/v1/campaigns/{cid}", headers=auth).json()["status"] not in ("completed", "failed"):
+        assert time.monotonic() < deadline, "the campaign did not finish"
+        time.sleep(0.5)
+    return cid
+
+
 def wait_campaign_status(page: Any, statuses: set[str], timeout_s: float = 180) -> str:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -230,13 +242,7 @@ def test_a_finished_fault_run_shows_its_judgement(server: str, page: Any) -> Non
         "faults": [{"id": "servo.stuck", "onset_time_s": 4.0}],
         "execution": {"record_rate_hz": 25},
     }
-    r = httpx.post(f"{server}/api/v1/campaigns", json=spec, params={"start": "true"}, headers=auth)
-    assert r.status_code == 201, r.text
-    cid = r.json()["id"]
-    deadline = time.monotonic() + 180
-    while httpx.get(f"{server}/api/v1/campaigns/{cid}", headers=auth).json()["status"] not in ("completed", "failed"):
-        assert time.monotonic() < deadline, "the campaign did not finish"
-        time.sleep(0.5)
+    cid = fly_campaign(server, auth, spec)
     runs = httpx.get(f"{server}/api/v1/runs", params={"campaign_id": cid}, headers=auth).json()["items"]
     fault = next(x for x in runs if not x["is_baseline"])
     stored = httpx.get(f"{server}/api/v1/runs/{fault['id']}/diagnosis", headers=auth).json()["diagnosis"]
@@ -279,13 +285,7 @@ def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path:
         "faults": [{"id": "servo.stuck", "onset_time_s": 3.0}, {"id": "imu.bias", "onset_time_s": 3.0}],
         "execution": {"record_rate_hz": 25},
     }
-    r = httpx.post(f"{server}/api/v1/campaigns", json=spec, params={"start": "true"}, headers=auth)
-    assert r.status_code == 201, r.text
-    cid = r.json()["id"]
-    deadline = time.monotonic() + 180
-    while httpx.get(f"{server}/api/v1/campaigns/{cid}", headers=auth).json()["status"] not in ("completed", "failed"):
-        assert time.monotonic() < deadline, "the campaign did not finish"
-        time.sleep(0.5)
+    cid = fly_campaign(server, auth, spec)
 
     sign_in(page, server)
     page.goto(f"{server}/#/campaigns/{cid}")
