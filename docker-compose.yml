@@ -30,7 +30,7 @@ services:
   backend:
     build: .
     env_file: .env
-    command: ["sh", "-c", "alembic upgrade head && uavsim serve --host 0.0.0.0 --port 8000 --workers 0 --no-migrate"]
+    command: ["sh", "-c", "alembic upgrade head && uavsim serve --host 0.0.0.0 --port 8000 --workers 0 --api-workers 2 --no-migrate"]
     ports:
       - "8000:8000"   # the viser 3D view listens on the container's loopback; the API relays it (signed in)
     volumes:

@@ -74,14 +74,25 @@ def serve(
     port: Annotated[int, typer.Option(help="port to listen on")] = 8000,
     workers: Annotated[int, typer.Option("--workers", "-j", help="local worker processes (0: none)")] = -1,
     migrate: Annotated[bool, typer.Option(help="migrate the database at start")] = True,
+    api_workers: Annotated[
+        int,
+        typer.Option("--api-workers", min=1, max=64, help="API processes (more than 1 needs PostgreSQL and Redis)"),
+    ] = 1,
 ) -> None:
     """API + UI + a local worker pool. Embedded default: SQLite and no Redis (UAVSIM_DATABASE_URL)."""
     import uvicorn
 
     from backend.core.config import get_settings
     from backend.core.migrate import upgrade
+    from backend.duties import start_duties
 
     settings = get_settings()
+    if api_workers > 1 and (settings.embedded or settings.DATABASE_URL.startswith("sqlite")):
+        # the embedded live hub and the SQLite broker live in one process (docs/deploy.md "API processes")
+        raise typer.BadParameter(
+            "more than 1 needs PostgreSQL and Redis (UAVSIM_DATABASE_URL, UAVSIM_REDIS_URL)",
+            param_hint="'--api-workers'",
+        )
     Path(settings.DATA_DIR).mkdir(parents=True, exist_ok=True)
     if migrate:
         upgrade(settings.DATABASE_URL)
@@ -97,15 +108,29 @@ def serve(
             env={**os.environ},
         )
     mode = "embedded (SQLite broker, no Redis)" if settings.embedded else f"Redis {settings.REDIS_URL}"
-    print(f"uavsim: serving on http://{shown}:{port}  (database {settings.DATABASE_URL}; {mode}; {n} workers)")
+    print(
+        f"uavsim: serving on http://{shown}:{port}  (database {settings.DATABASE_URL}; {mode}; {n} workers; "
+        f"{api_workers} API processes)"
+    )
     if not settings.ADMIN_PASSWORD:
         print("uavsim: no UAVSIM_ADMIN_PASSWORD set; create a user with `uavsim users create`")
     # uvicorn re-raises a captured SIGTERM after its graceful shutdown; with the default handler that kills
     # this process on the spot and orphans the local worker pool, so turn it into SystemExit to reach `finally`
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    duties = None
     try:
-        uvicorn.run("backend.main:app", host=host, port=port, log_level="warning")
+        if api_workers == 1:
+            uvicorn.run("backend.main:app", host=host, port=port, log_level="warning")
+        else:
+            # the duties run once, here; the worker processes (spawned, so they read this environment) serve
+            duties = start_duties(viewer_from_redis=True)
+            os.environ["UAVSIM_API_PRIMARY"] = "false"
+            if not duties.viewer:
+                os.environ["UAVSIM_VISER_PORT"] = "0"
+            uvicorn.run("backend.main:app", host=host, port=port, log_level="warning", workers=api_workers)
     finally:
+        if duties is not None:
+            duties.stop()
         if child is not None:
             child.terminate()
             try:

@@ -55,6 +55,9 @@ class Settings(BaseSettings):
     # The viser 3D view, started by the API process on the loopback interface only; the browser reaches
     # it through the API (`/api/v1/viewer/3d/`, signed in). 0 turns it off (tests, API-only replicas).
     VISER_PORT: int = 8081
+    # This API process runs the once-per-platform duties (first admin, sweep, 3D viewer: backend/duties.py).
+    # `uavsim serve --api-workers N` turns it off in its N worker processes and runs the duties itself.
+    API_PRIMARY: bool = True
     # Inputs: runs per campaign (counted before expansion), request bodies (bytes) per kind of route.
     MAX_CAMPAIGN_RUNS: int = 10_000
     MAX_SPEC_BODY_BYTES: int = 1_048_576  # POST /campaigns, /campaigns/validate

@@ -47,12 +47,21 @@ class BadRequest(APIError):
         super().__init__(422, message, field=field)
 
 
+class FieldError(BaseModel):
+    """One invalid field of a request (422 answers list every one)."""
+
+    field: str
+    message: str
+
+
 class ErrorBody(BaseModel):
-    """An error answer: `detail` is `field: message` (or the message alone when no field is at fault)."""
+    """An error answer: `detail` is `field: message` (or the message alone when no field is at fault); a 422
+    for a request that failed validation also lists every invalid field in `errors`."""
 
     detail: str
     field: str
     message: str
+    errors: list[FieldError] | None = None
 
 
 # Every API route may answer this while its database is down (documented once on the /api/v1 router).

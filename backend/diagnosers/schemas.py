@@ -22,7 +22,12 @@ class TrainBody(BaseModel):
     name: Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")]
     campaign_ids: Annotated[
         list[CampaignId],
-        Field(min_length=1, max_length=MAX_TRAINING_CAMPAIGNS, description="finished campaigns with fault runs"),
+        Field(
+            min_length=1,
+            max_length=MAX_TRAINING_CAMPAIGNS,
+            description="finished campaigns with fault runs, each once",
+            json_schema_extra={"uniqueItems": True},
+        ),
     ]
 
     @field_validator("campaign_ids")

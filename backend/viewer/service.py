@@ -7,7 +7,9 @@ Start it from the process that serves the API (so it can read the in-process liv
 
 It listens on 127.0.0.1 only: the UI selects the run (`POST /api/v1/viewer/runs/{id}`) and embeds
 `/api/v1/viewer/3d/`, which the API relays to this server for signed-in users (`backend/viewer/proxy.py`).
-One selected run per server: every viewer of the 3D page sees the last selected run.
+One selected run per server: every viewer of the 3D page sees the last selected run. With several API worker
+processes the viewer runs in the `uavsim serve` supervisor and reads the selection from Redis
+(`backend/viewer/selection.py`).
 
 World frame: x east, y north, z up (metres from the launch point); the aircraft model is drawn in body FRD
 axes and rotated by the NED attitude (yaw, pitch, roll), scaled up so it stays visible over kilometres.
@@ -30,6 +32,7 @@ from backend.core.db import session_scope
 from backend.live.hub import STREAM_KEY, MemoryHub, get_hub
 from backend.runs.models import FINAL_RUN, Run
 from backend.timeseries import service as ts
+from backend.viewer.selection import read_selected, write_selected
 
 log = logging.getLogger("uavsim.viewer")
 
@@ -62,7 +65,7 @@ class _Track:
 class ViewerService:
     """The viser server and the thread that keeps its scene on the selected run."""
 
-    def __init__(self, *, port: int, host: str = "127.0.0.1", poll_s: float = 0.1) -> None:
+    def __init__(self, *, port: int, host: str = "127.0.0.1", poll_s: float = 0.1, selection_url: str = "") -> None:
         import viser  # a second of start-up and a web server: only when the 3D view is on
 
         self.port = port
@@ -76,6 +79,8 @@ class ViewerService:
         cam.far = 60000.0
         self._lock = threading.Lock()
         self._wanted: int | None = None
+        # API worker processes select the run through Redis when this viewer runs in the supervisor
+        self._selection = redis.Redis.from_url(selection_url) if selection_url else None
         self._track: _Track | None = None
         self._stop = threading.Event()
         self._last_path_draw = 0.0
@@ -93,6 +98,8 @@ class ViewerService:
         """Show this run (live while it flies, else its stored time series)."""
         with self._lock:
             self._wanted = run_id
+        if self._selection is not None:
+            write_selected(self._selection, run_id)
 
     def show_frames(self, run_id: int, frames: list[dict[str, Any]]) -> None:
         """Show explicit frames (tests, replays): path and last pose."""
@@ -254,6 +261,10 @@ class ViewerService:
         next_status_check = 0.0
         while not self._stop.wait(self.poll_s):
             try:
+                if self._selection is not None:
+                    selected = read_selected(self._selection)
+                    with self._lock:
+                        self._wanted = selected if selected is not None else self._wanted
                 with self._lock:
                     wanted = self._wanted
                     track = self._track
@@ -297,13 +308,15 @@ def viewer_port() -> int:
     return get_settings().VISER_PORT or DEFAULT_PORT
 
 
-def start_viewer(*, port: int | None = None, host: str = "127.0.0.1") -> ViewerService:
+def start_viewer(*, port: int | None = None, host: str = "127.0.0.1", selection_url: str = "") -> ViewerService:
     """Start the viewer once per process (later calls return the running one); loopback only by default:
     browsers reach it through the API's signed-in relay."""
     global _viewer
     with _viewer_lock:
         if _viewer is None:
-            _viewer = ViewerService(port=port if port is not None else viewer_port(), host=host)
+            _viewer = ViewerService(
+                port=port if port is not None else viewer_port(), host=host, selection_url=selection_url
+            )
             log.info("3D viewer on port %s", _viewer.port)
         return _viewer
 

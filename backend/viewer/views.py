@@ -12,7 +12,7 @@ from pydantic import BaseModel
 
 from backend.api.deps import CurrentUser, IdPath
 from backend.viewer import proxy
-from backend.viewer.service import get_viewer
+from backend.viewer.handle import viewer_handle
 
 router = APIRouter(prefix="/viewer", tags=["viewer"])
 VIEW_URL = proxy.COOKIE_PATH + "/"
@@ -27,7 +27,7 @@ class ViewerStatus(BaseModel):
 
 
 def _status() -> ViewerStatus:
-    v = get_viewer()
+    v = viewer_handle()
     if v is None:
         return ViewerStatus(running=False)
     return ViewerStatus(running=True, url=VIEW_URL, run_id=v.run_id)
@@ -56,7 +56,7 @@ def viewer_status(_: CurrentUser) -> ViewerStatus:
 def viewer_show_run(user: CurrentUser, run_id: IdPath, request: Request, response: Response) -> ViewerStatus:
     """Show this run in the 3D viewer (live while it flies, else its stored path); sets the short-lived,
     HttpOnly cookie that lets the embedded view (`url`) in."""
-    v = get_viewer()
+    v = viewer_handle()
     if v is not None:
         v.show_run(run_id)
         _set_cookie(response, request, user)
@@ -75,7 +75,7 @@ async def viewer_page(path: str, request: Request) -> Response:
         raise HTTPException(
             status.HTTP_401_UNAUTHORIZED, "sign in to see the 3D view", headers={"WWW-Authenticate": "Bearer"}
         )
-    v = get_viewer()
+    v = viewer_handle()
     if v is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, "the 3D viewer is not running on this server")
     try:
@@ -90,7 +90,7 @@ async def viewer_page(path: str, request: Request) -> Response:
 @router.websocket("/3d")
 async def viewer_socket(websocket: WebSocket) -> None:
     """The viser client's WebSocket, relayed to the viser server while the credentials stay valid."""
-    v = get_viewer()
+    v = viewer_handle()
     if v is None:
         await websocket.close(code=1011, reason="the 3D viewer is not running")
         return

@@ -1,4 +1,5 @@
-"""50 API clients against the production set-up (`uavsim serve` on PostgreSQL + Redis, one `uavsim worker`),
+"""50 API clients against the production set-up (`uavsim serve` on PostgreSQL + Redis, one `uavsim worker`), with one
+and with two API processes (`--api-workers`),
 printed as ratios against one client on the same server in the same run (issue 11, "load bench").
 
 Each client loops over what a browser or a script asks for: the campaign list, a campaign's detail, report
@@ -63,9 +64,9 @@ def _load(
     return lat, sum(1 for _, ok, _ in out if not ok), by_path
 
 
-@pytest.mark.bench
-def test_fifty_clients_against_one(tmp_path: Path) -> None:
-    svc = Service("postgresql", tmp_path)
+def _measure(tmp: Path, api_workers: int) -> dict[str, Any]:
+    """Fly a small campaign, then load its routes from 1 and from 50 clients."""
+    svc = Service("postgresql", tmp, serve_args=("--api-workers", str(api_workers)))
     try:
         c = svc.http.post("/api/v1/campaigns", json=SPEC, params={"start": "true"}, headers=svc.admin).json()
         done = svc.wait_campaign(c["id"], timeout=300)
@@ -85,13 +86,23 @@ def test_fifty_clients_against_one(tmp_path: Path) -> None:
     finally:
         svc.close()
     assert len(one) > 10 and len(many) > 10
-    p50_1, p99_1 = np.percentile(one * 1e3, [50, 99])
-    p50_n, p99_n = np.percentile(many * 1e3, [50, 99])
-    print(
-        f"\nAPI load, {DURATION_S:.0f} s each, one API process on PostgreSQL + Redis: "
-        f"1 client {len(one) / DURATION_S:.0f} req/s, p50 {p50_1:.1f} ms, p99 {p99_1:.1f} ms, {one_err} errors; "
-        f"50 clients {len(many) / DURATION_S:.0f} req/s, p50 {p50_n:.1f} ms, p99 {p99_n:.1f} ms, {many_err} errors "
-        f"({many_err / len(many):.2%}); p99 50/1 {p99_n / p99_1:.1f}x, throughput 50/1 "
-        f"{len(many) / len(one):.2f}x (target p99 <= 500 ms); p50 per route at 50 clients: "
-        + ", ".join(f"{p} {ms:.0f} ms" for p, ms in sorted(by_path.items(), key=lambda kv: -kv[1]))
-    )
+    return {"one": one, "one_err": one_err, "many": many, "many_err": many_err, "by_path": by_path}
+
+
+@pytest.mark.bench
+def test_fifty_clients_against_one(tmp_path: Path) -> None:
+    for api_workers in (1, 2):
+        (tmp := tmp_path / f"api{api_workers}").mkdir()
+        m = _measure(tmp, api_workers)
+        one, many, many_err = m["one"], m["many"], m["many_err"]
+        p50_1, p99_1 = np.percentile(one * 1e3, [50, 99])
+        p50_n, p99_n = np.percentile(many * 1e3, [50, 99])
+        print(
+            f"\nAPI load, {DURATION_S:.0f} s each, {api_workers} API process(es) on PostgreSQL + Redis: "
+            f"1 client {len(one) / DURATION_S:.0f} req/s, p50 {p50_1:.1f} ms, p99 {p99_1:.1f} ms, "
+            f"{m['one_err']} errors; 50 clients {len(many) / DURATION_S:.0f} req/s, p50 {p50_n:.1f} ms, "
+            f"p99 {p99_n:.1f} ms, {many_err} errors ({many_err / len(many):.2%}); p99 50/1 {p99_n / p99_1:.1f}x, "
+            f"throughput 50/1 {len(many) / len(one):.2f}x (target p99 <= 500 ms); p50 per route at 50 clients: "
+            + ", ".join(f"{p} {ms:.0f} ms" for p, ms in sorted(m["by_path"].items(), key=lambda kv: -kv[1]))
+        )
+        assert many_err == 0

@@ -34,12 +34,15 @@ def _stop(p: subprocess.Popen[bytes], timeout: float = 30) -> None:
 class Service:
     """A real `uavsim serve` subprocess (and, on PostgreSQL, a separate `uavsim worker` subprocess)."""
 
-    def __init__(self, kind: str, tmp: Path) -> None:
+    def __init__(
+        self, kind: str, tmp: Path, *, serve_args: tuple[str, ...] = (), env: dict[str, str] | None = None
+    ) -> None:
         self.kind = kind
         self.tmp = tmp
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.pg_url: str | None = None
+        extra = env
         env = {k: v for k, v in os.environ.items() if not k.startswith("UAVSIM_")}
         env.update(
             {
@@ -59,10 +62,12 @@ class Service:
             self.pg_url = create_pg_database()  # empty: `uavsim serve` migrates it at start
             env["UAVSIM_DATABASE_URL"] = self.pg_url
             env["UAVSIM_REDIS_URL"] = redis_test_url()
-        self.env = env
+        self.env = {**env, **(extra or {})}
         self.procs: list[subprocess.Popen[bytes]] = []
         workers = "1" if kind == "sqlite" else "0"
-        self.serve = self._spawn("serve", [UAVSIM, "serve", "--port", str(self.port), "--workers", workers])
+        self.serve = self._spawn(
+            "serve", [UAVSIM, "serve", "--port", str(self.port), "--workers", workers, *serve_args]
+        )
         if kind != "sqlite":
             self._spawn("worker", [UAVSIM, "worker", "--concurrency", "1", "--name", f"cli-{uuid.uuid4().hex[:6]}@%h"])
         self._wait_ready()
