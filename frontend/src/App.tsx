@@ -12,13 +12,16 @@ import LiveRun from "./pages/LiveRun";
 import Login from "./pages/Login";
 import RunAnalysis from "./pages/RunAnalysis";
 import Runs from "./pages/Runs";
+import Tokens from "./pages/Tokens";
+import Users from "./pages/Users";
+import Workers from "./pages/Workers";
 
 const queryClient = new QueryClient({
   defaultOptions: { queries: { retry: 1, refetchOnWindowFocus: false, staleTime: 2000 } },
 });
 
 function Shell() {
-  const { user, loading, logout } = useAuth();
+  const { user, loading, logout, isAdmin } = useAuth();
   const loc = useLocation();
   if (loading) return <Loading what="signing in" />;
   if (!user) return <Login />;
@@ -35,6 +38,9 @@ function Shell() {
         <NavLink to="/campaigns">Campaigns</NavLink>
         <NavLink to="/runs">Runs</NavLink>
         <NavLink to="/diagnosers">Diagnosers</NavLink>
+        <NavLink to="/workers">Workers</NavLink>
+        {isAdmin && <NavLink to="/users">Users</NavLink>}
+        <NavLink to="/tokens">API tokens</NavLink>
         <span className="spacer" />
         <span className="who" data-testid="who">
           {user.username} · <em>{user.role}</em>
@@ -54,6 +60,9 @@ function Shell() {
           <Route path="/runs/:id" element={<RunAnalysis />} />
           <Route path="/runs/:id/live" element={<LiveRun />} />
           <Route path="/diagnosers" element={<Diagnosers />} />
+          <Route path="/workers" element={<Workers />} />
+          <Route path="/users" element={<Users />} />
+          <Route path="/tokens" element={<Tokens />} />
           <Route path="*" element={<Navigate to="/" replace />} />
         </Routes>
       </main>

@@ -1,5 +1,15 @@
 import { createContext, type ReactNode, useCallback, useContext, useEffect, useState } from "react";
-import { ApiError, api, getToken, setToken, setUnauthorizedHandler, unwrap, type User } from "./api/client";
+import {
+  ApiError,
+  adoptStoredToken,
+  api,
+  getToken,
+  setToken,
+  setUnauthorizedHandler,
+  TOKEN_KEY,
+  unwrap,
+  type User,
+} from "./api/client";
 
 interface AuthState {
   user: User | null;
@@ -30,7 +40,23 @@ export function AuthProvider({ children }: { children: ReactNode }) {
         .catch(() => logout())
         .finally(() => setLoading(false));
     }
-    return () => setUnauthorizedHandler(null);
+    // another tab signed in (perhaps as someone else) or out: follow it
+    const onStorage = (e: StorageEvent) => {
+      if (e.key !== TOKEN_KEY) return;
+      if (!adoptStoredToken()) {
+        setUser(null);
+        return;
+      }
+      api
+        .GET("/api/v1/auth/me")
+        .then((r) => setUser(unwrap(r)))
+        .catch(() => setUser(null));
+    };
+    window.addEventListener("storage", onStorage);
+    return () => {
+      setUnauthorizedHandler(null);
+      window.removeEventListener("storage", onStorage);
+    };
   }, [logout]);
 
   const login = useCallback(async (username: string, password: string) => {

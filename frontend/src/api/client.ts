@@ -29,8 +29,10 @@ export type Diagnosis = Schemas["Diagnosis"];
 export type RunDiagnosis = Schemas["RunDiagnosis"];
 export type CampaignDiagnosis = Schemas["CampaignDiagnosis"];
 
-const TOKEN_KEY = "uavsim.token";
-let token: string | null = sessionStorage.getItem(TOKEN_KEY);
+// The sign-in is kept in localStorage so that every tab of the platform shares it (a shared link opens signed
+// in); a sign-in or sign-out in one tab reaches the others through the `storage` event (auth.tsx).
+export const TOKEN_KEY = "uavsim.token";
+let token: string | null = localStorage.getItem(TOKEN_KEY);
 let onUnauthorized: (() => void) | null = null;
 
 export function getToken(): string | null {
@@ -38,8 +40,13 @@ export function getToken(): string | null {
 }
 export function setToken(t: string | null): void {
   token = t;
-  if (t) sessionStorage.setItem(TOKEN_KEY, t);
-  else sessionStorage.removeItem(TOKEN_KEY);
+  if (t) localStorage.setItem(TOKEN_KEY, t);
+  else localStorage.removeItem(TOKEN_KEY);
+}
+/** Take the token another tab stored (or removed) into this tab. */
+export function adoptStoredToken(): string | null {
+  token = localStorage.getItem(TOKEN_KEY);
+  return token;
 }
 export function setUnauthorizedHandler(fn: (() => void) | null): void {
   onUnauthorized = fn;

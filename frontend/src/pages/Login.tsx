@@ -1,9 +1,15 @@
 import { type FormEvent, useState } from "react";
+import { useNavigate } from "react-router-dom";
 import { errorMessage } from "../api/client";
 import { useAuth } from "../auth";
 
+// Who signed in last in this browser: a shared link opens for the same user (or a first sign-in), while
+// signing in as someone else starts at the dashboard, not on the previous user's page.
+const LAST_USER_KEY = "uavsim.lastUser";
+
 export default function Login() {
   const { login } = useAuth();
+  const navigate = useNavigate();
   const [username, setUsername] = useState("");
   const [password, setPassword] = useState("");
   const [error, setError] = useState<string | null>(null);
@@ -13,7 +19,10 @@ export default function Login() {
     setBusy(true);
     setError(null);
     try {
+      const last = localStorage.getItem(LAST_USER_KEY);
       await login(username, password);
+      localStorage.setItem(LAST_USER_KEY, username);
+      if (last && last !== username) navigate("/");
     } catch (err) {
       setError(errorMessage(err));
     } finally {
