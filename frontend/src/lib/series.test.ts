@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { joinSeries, unwrapSeries } from "./series";
+import { alignSeries, joinSeries, unwrapSeries } from "./series";
 
 describe("joinSeries", () => {
   it("joins per-channel time bases and scales values", () => {
@@ -18,5 +18,31 @@ describe("unwrapSeries", () => {
     const out = unwrapSeries(s as never)!.values.map((v) => (v === null ? null : Math.round(v / deg)));
     expect(out).toEqual([178, 181, null, 190, 179, 1]);
     expect(unwrapSeries(undefined)).toBeUndefined();
+  });
+});
+
+describe("alignSeries: one time base for the hover readout", () => {
+  it("gives every series a value at every cursor position within its span", () => {
+    // two channels decimated (LTTB) on their own stamps: joined as they are, most cursor positions read "—"
+    const a = { t_s: [0, 0.3, 0.9, 1.4, 2.0], values: [0, 3, 9, 14, 20] };
+    const b = { t_s: [0, 0.5, 1.1, 2.0], values: [100, 95, 89, 80] };
+    const joined = joinSeries([a, b]);
+    expect((joined[1] as (number | null)[]).filter((v) => v === null).length).toBeGreaterThan(0);
+    const d = alignSeries([a, b]);
+    expect(d[0]).toEqual([0, 0.3, 0.5, 0.9, 1.1, 1.4, 2.0]);
+    for (const col of [d[1], d[2]]) expect((col as (number | null)[]).every((v) => v !== null)).toBe(true);
+    // linear between the series' own samples: a is v = 10 t, b is exact at its stamps
+    (d[1] as number[]).forEach((v, i) => expect(v).toBeCloseTo(10 * d[0][i]));
+    expect(d[2][2]).toBe(95);
+    expect(d[2][1]).toBeCloseTo(97);
+  });
+
+  it("keeps gaps and spans, holds when asked, scales", () => {
+    const a = { t_s: [0, 1, 2, 3], values: [1, null, 3, 4] };
+    const b = { t_s: [1.5, 2.5], values: [10, 20] };
+    const d = alignSeries([a, b], [2, 1], [false, true]);
+    expect(d[0]).toEqual([0, 1, 1.5, 2, 2.5, 3]);
+    expect(d[1]).toEqual([2, null, null, 6, 7, 8]);
+    expect(d[2]).toEqual([null, null, 10, 10, 20, null]);
   });
 });

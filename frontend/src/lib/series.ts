@@ -50,3 +50,41 @@ export function unwrapSeries(s: Series | undefined, period = 2 * Math.PI): Serie
   }
   return { ...s, values: out };
 }
+
+/**
+ * Several (t, v) series on one shared time base, the union of their stamps, each series interpolated linearly
+ * (or held, for `hold[k]`: codes and counts) at the other series' stamps within its own span. Each channel is
+ * decimated on its own stamps; aligned this way, the readout at any cursor position has a value for every
+ * series, and the drawn lines are the same (an interpolated point lies on the segment). Null outside a series'
+ * span and next to a null sample (a gap stays a gap). `scale` converts units.
+ */
+export function alignSeries(list: (Series | undefined)[], scale: number[] = [], hold: boolean[] = []): uPlot.AlignedData {
+  const times = new Set<number>();
+  for (const s of list) if (s) for (const t of s.t_s) times.add(t);
+  const xs = Float64Array.from(times).sort();
+  const ys = list.map((s, k) => {
+    const col: (number | null)[] = new Array(xs.length).fill(null);
+    if (!s || s.t_s.length === 0) return col;
+    const f = scale[k] ?? 1;
+    const t = s.t_s;
+    const v = s.values;
+    const last = t.length - 1;
+    let j = 0;
+    for (let i = 0; i < xs.length; i++) {
+      const x = xs[i];
+      if (x < t[0] || x > t[last]) continue;
+      while (j < last && t[j + 1] <= x) j++;
+      const v0 = v[j];
+      if (t[j] === x || hold[k]) {
+        col[i] = v0 === null || v0 === undefined ? null : v0 * f;
+        continue;
+      }
+      const v1 = v[j + 1];
+      if (v0 === null || v0 === undefined || v1 === null || v1 === undefined) continue;
+      col[i] = (v0 + ((v1 - v0) * (x - t[j])) / (t[j + 1] - t[j])) * f;
+    }
+    return col;
+  });
+  return [Array.from(xs), ...ys];
+}
+

@@ -1,0 +1,106 @@
+import { describe, expect, it } from "vitest";
+import {
+  DEFAULT_PANELS,
+  baseQuantity,
+  counterparts,
+  decodeView,
+  encodeView,
+  groupChannels,
+  groupOf,
+  panelSeries,
+  unitOf,
+} from "./signals";
+
+// a run's stored channels as the API lists them (sim_worker/engine/columns.py), abridged
+const CHANNELS = [
+  "t_s", "phase", "mode", "fault_active", "north_m", "east_m", "alt_m", "alt_agl_m", "roll_rad", "yaw_rad",
+  "airspeed_mps", "imu_roll_rad", "imu_yaw_rad", "gps_lat_deg", "lat_deg", "gps_alt_m", "baro_alt_m",
+  "nav_north_m", "nav_alt_agl_m", "fc_airspeed_mps", "fc_roll_cmd_rad", "fc_airspeed_cmd_mps", "fc_alt_cmd_agl_m",
+  "cmd_throttle_norm", "pos_throttle_norm", "cmd_left_ruddervator_rad", "pos_left_ruddervator_rad",
+];
+
+describe("signal groups", () => {
+  it("tells true from measured from estimated from commanded", () => {
+    expect(groupOf("roll_rad")).toBe("true");
+    expect(groupOf("imu_roll_rad")).toBe("measured");
+    expect(groupOf("gps_lat_deg")).toBe("measured");
+    expect(groupOf("nav_north_m")).toBe("estimated");
+    expect(groupOf("fc_roll_cmd_rad")).toBe("estimated");
+    expect(groupOf("cmd_throttle_norm")).toBe("command");
+    expect(groupOf("pos_throttle_norm")).toBe("servo");
+    expect(groupOf("mode")).toBe("label");
+    const g = groupChannels(CHANNELS);
+    expect(g.map((x) => x.group)).toEqual(["true", "measured", "estimated", "command", "servo", "label"]);
+    expect(g.flatMap((x) => x.channels).sort()).toEqual(CHANNELS.filter((c) => c !== "t_s").sort());
+    expect(g[0].channels.slice(0, 3)).toEqual(["north_m", "east_m", "alt_m"]); // recording order kept
+  });
+
+  it("finds a quantity's counterparts: true, measured, estimated, target; command and servo", () => {
+    expect(baseQuantity("fc_roll_cmd_rad")).toBe("roll_rad");
+    expect(counterparts("roll_rad", CHANNELS)).toEqual(["roll_rad", "imu_roll_rad", "fc_roll_cmd_rad"]);
+    expect(counterparts("nav_north_m", CHANNELS)).toEqual(["north_m", "nav_north_m"]);
+    expect(counterparts("lat_deg", CHANNELS)).toEqual(["lat_deg", "gps_lat_deg"]);
+    expect(counterparts("alt_m", CHANNELS)).toEqual(["alt_m", "gps_alt_m", "baro_alt_m"]);
+    expect(counterparts("alt_agl_m", CHANNELS)).toEqual(["alt_agl_m", "nav_alt_agl_m", "fc_alt_cmd_agl_m"]);
+    expect(counterparts("airspeed_mps", CHANNELS)).toEqual(["airspeed_mps", "fc_airspeed_mps", "fc_airspeed_cmd_mps"]);
+    expect(counterparts("pos_left_ruddervator_rad", CHANNELS)).toEqual(["cmd_left_ruddervator_rad", "pos_left_ruddervator_rad"]);
+    expect(counterparts("mode", CHANNELS)).toEqual(["mode"]);
+  });
+
+  it("shows angles in degrees and normalised values in percent", () => {
+    expect(unitOf("roll_rad").unit).toBe("°");
+    expect(unitOf("roll_rad").scale).toBeCloseTo(57.2958, 3);
+    expect(unitOf("p_radps").unit).toBe("°/s");
+    expect(unitOf("az_mps2").unit).toBe("m/s²");
+    expect(unitOf("pos_throttle_norm")).toEqual({ unit: "%", scale: 100 });
+    expect(unitOf("gps_satellites")).toEqual({ unit: "", scale: 1 });
+  });
+});
+
+describe("the view in the URL", () => {
+  it("round-trips panels, overlays and cursor time, keeping other parameters", () => {
+    const view = { panels: [["roll_rad", "imu_roll_rad"], ["airspeed_mps"]], overlays: [12, 15], t: 12.3456 };
+    const sp = encodeView(view, new URLSearchParams("tab=x"));
+    expect(sp.get("tab")).toBe("x");
+    const back = decodeView(new URLSearchParams(sp.toString()));
+    expect(back).toEqual({ ...view, t: 12.35 });
+  });
+
+  it("opens with the default panels and the baseline overlaid; an emptied view stays empty", () => {
+    const d = decodeView(new URLSearchParams(""), 7);
+    expect(d.panels).toEqual(DEFAULT_PANELS);
+    expect(d.overlays).toEqual([7]);
+    expect(d.t).toBeNull();
+    const empty = decodeView(new URLSearchParams(encodeView({ panels: [], overlays: [], t: null }).toString()), 7);
+    expect(empty).toEqual({ panels: [], overlays: [], t: null });
+  });
+
+  it("drops malformed parts of a hand-edited URL", () => {
+    const d = decodeView(new URLSearchParams("p=roll_rad,Bad Name,roll_rad,<x>&p=,&o=3,-1,abc,3,4.5&t=abc"));
+    expect(d).toEqual({ panels: [["roll_rad"]], overlays: [3], t: null });
+    const many = decodeView(new URLSearchParams(Array.from({ length: 40 }, () => "p=roll_rad").join("&")));
+    expect(many.panels.length).toBe(16);
+  });
+});
+
+describe("panel series with overlays", () => {
+  it("puts this run and the overlaid runs' same channels on one time base", () => {
+    const main = { roll_rad: { t_s: [0, 1, 2], values: [0, 0.1, 0.2] }, airspeed_mps: { t_s: [0, 2], values: [20, 22] } };
+    const other = { roll_rad: { t_s: [0.5, 1.5], values: [0.3, 0.5] } };
+    const { lines, data } = panelSeries(["roll_rad", "airspeed_mps"], main, [{ runId: 9, label: "run 9", series: other }]);
+    expect(lines.map((l) => l.label)).toEqual(["roll_rad", "airspeed_mps", "roll_rad · run 9", "airspeed_mps · run 9"]);
+    expect(lines[2].dash).toBeDefined();
+    expect(lines[0].unit).toBe("°");
+    expect(data[0]).toEqual([0, 0.5, 1, 1.5, 2]);
+    const deg = 180 / Math.PI;
+    expect((data[1] as number[]).map((v) => +(v / deg).toFixed(3))).toEqual([0, 0.05, 0.1, 0.15, 0.2]);
+    expect(data[2]).toEqual([20, 20.5, 21, 21.5, 22]);
+    expect((data[3] as (number | null)[]).map((v) => (v === null ? null : +(v / deg).toFixed(3)))).toEqual([null, 0.3, 0.4, 0.5, null]);
+    expect(data[4]).toEqual([null, null, null, null, null]); // the overlaid run has no such channel
+  });
+
+  it("holds codes (mode) instead of interpolating them", () => {
+    const { data } = panelSeries(["mode", "roll_rad"], { mode: { t_s: [0, 2], values: [0, 3] }, roll_rad: { t_s: [0, 1, 2], values: [0, 0, 0] } });
+    expect(data[1]).toEqual([0, 0, 3]);
+  });
+});
