@@ -3,6 +3,7 @@
 import { useEffect, useRef } from "react";
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
+import type { ReplayClock } from "../lib/replay";
 
 export interface SeriesDef {
   label: string;
@@ -24,6 +25,7 @@ export interface Band {
 }
 
 const groups = new Map<string, Set<uPlot>>();
+const followers = new WeakMap<uPlot, () => void>();
 
 /** A scale range that survives empty or flat data (uPlot cannot lay out axes on a null range). */
 export function safeRange(min: number | null, max: number | null, pad: number): uPlot.Range.MinMax {
@@ -58,8 +60,14 @@ export default function TimeChart(props: {
   height?: number;
   live?: boolean;
   testId?: string;
+  /** a replay clock: the cursor (and the legend's readout) follows its time unless the mouse is on the panel */
+  clock?: ReplayClock;
+  /** a click (not a drag) on the panel at run time t */
+  onSeek?: (t: number) => void;
 }) {
-  const { title, series, data, syncKey, markers, bands, height = 180, live = false, testId } = props;
+  const { title, series, data, syncKey, markers, bands, height = 180, live = false, testId, clock, onSeek } = props;
+  const seekRef = useRef(onSeek);
+  seekRef.current = onSeek;
   const el = useRef<HTMLDivElement>(null);
   const plot = useRef<uPlot | null>(null);
   const deco = useRef<{ markers: Marker[]; bands: Band[] }>({ markers: [], bands: [] });
@@ -134,12 +142,47 @@ export default function TimeChart(props: {
       if (!groups.has(syncKey)) groups.set(syncKey, new Set());
       groups.get(syncKey)!.add(u);
     }
+    // replay cursor: set without publishing to the sync group (each panel follows the clock itself)
+    let hovering = false;
+    const follow = () => {
+      if (!clock || (hovering && !clock.getState().playing)) return;
+      u.setCursor({ left: u.valToPos(clock.getState().t, "x"), top: u.bbox.height / devicePixelRatio / 2 }, true); // not published to the sync group
+    };
+    const unfollow = clock?.subscribe(follow);
+    followers.set(u, follow);
+    let downX: number | null = null;
+    const over = u.over;
+    const onEnter = () => (hovering = true);
+    const onLeave = () => {
+      hovering = false;
+      // the synced panels lost their cursor with this one's: back to the replay time, all of them
+      for (const o of (syncKey && groups.get(syncKey)) || [u]) followers.get(o)?.();
+    };
+    const onDown = (e: MouseEvent) => (downX = e.clientX);
+    const onUp = (e: MouseEvent) => {
+      // a click seeks; a drag (zoom) does not
+      if (downX !== null && Math.abs(e.clientX - downX) < 4 && seekRef.current) {
+        const t = u.posToVal(e.clientX - over.getBoundingClientRect().left, "x");
+        if (Number.isFinite(t)) seekRef.current(t);
+      }
+      downX = null;
+    };
+    over.addEventListener("mouseenter", onEnter);
+    over.addEventListener("mouseleave", onLeave);
+    over.addEventListener("mousedown", onDown);
+    over.addEventListener("mouseup", onUp);
+    follow();
     const ro = new ResizeObserver(() => {
       const w = Math.max(200, host.clientWidth);
       if (Math.abs(w - u.width) > 2) u.setSize({ width: w, height });
     });
     ro.observe(host);
     return () => {
+      unfollow?.();
+      over.removeEventListener("mouseenter", onEnter);
+      over.removeEventListener("mouseleave", onLeave);
+      over.removeEventListener("mousedown", onDown);
+      over.removeEventListener("mouseup", onUp);
       ro.disconnect();
       if (syncKey) groups.get(syncKey)?.delete(u);
       u.destroy();
@@ -147,13 +190,14 @@ export default function TimeChart(props: {
     };
     // data is pushed by the effect below; recreate only when the panel's definition changes
     // eslint-disable-next-line react-hooks/exhaustive-deps
-  }, [title, seriesKey, syncKey, height, live, hasData]);
+  }, [title, seriesKey, syncKey, height, live, hasData, clock]);
 
   useEffect(() => {
     const u = plot.current;
     if (!u) return;
     u.setData(data);
-  }, [data, live]);
+    if (clock) u.setCursor({ left: u.valToPos(clock.getState().t, "x"), top: u.bbox.height / devicePixelRatio / 2 }, true); // not published to the sync group
+  }, [data, live, clock]);
 
   useEffect(() => {
     plot.current?.redraw(false);

@@ -52,10 +52,12 @@ function Trajectory(props: {
   baseline?: Path | null;
   target?: { north_m: number; east_m: number; radius_m?: number } | null;
   headingRad?: number | null;
+  /** the aircraft's position (a replay's time) instead of the path's last point */
+  marker?: { north_m: number; east_m: number } | null;
   width?: number;
   height?: number;
 }) {
-  const { path, baseline, target, headingRad, width = 420, height = 320 } = props;
+  const { path, baseline, target, headingRad, marker, width = 420, height = 320 } = props;
   const extra: [number, number][] = [[0, 0]];
   if (target) extra.push([target.north_m, target.east_m]);
   const b = bounds(baseline ? [path, baseline] : [path], extra);
@@ -81,7 +83,7 @@ function Trajectory(props: {
     grid.push(<line key={`n${n}`} x1={0} x2={width} y1={y} y2={y} stroke="#1f2a33" />);
   }
   const last = path.north.length - 1;
-  const cur = last >= 0 ? map(path.north[last], path.east[last]) : null;
+  const cur = marker ? map(marker.north_m, marker.east_m) : last >= 0 ? map(path.north[last], path.east[last]) : null;
   const [lx, ly] = map(0, 0);
   return (
     <svg className="trajectory" viewBox={`0 0 ${width} ${height}`} role="img" aria-label="top-down trajectory in local metres" data-testid="trajectory" data-points={path.north.length}>
@@ -110,7 +112,7 @@ function Trajectory(props: {
         );
       })()}
       {cur && (
-        <g transform={`translate(${cur[0]} ${cur[1]}) rotate(${((headingRad ?? 0) * 180) / Math.PI})`}>
+        <g transform={`translate(${cur[0]} ${cur[1]}) rotate(${((headingRad ?? 0) * 180) / Math.PI})`} data-testid="aircraft" data-x={cur[0].toFixed(1)} data-y={cur[1].toFixed(1)}>
           <polygon points="0,-9 6,7 0,3 -6,7" fill="#ffd400" />
         </g>
       )}

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { ReplayClock, advance, initClock, pause, play, sampleIndex, seek, setSpeed, toggle } from "./replay";
+import { ReplayClock, advance, initClock, pause, play, sampleIndex, seek, setSpeed, toggle, valuesAt } from "./replay";
 
 describe("replay clock", () => {
   it("moves only while playing, by wall time times speed", () => {
@@ -74,5 +74,17 @@ describe("sampleIndex", () => {
     expect(sampleIndex(ts, -1)).toBe(0);
     expect(sampleIndex(ts, 9)).toBe(3);
     expect(sampleIndex([], 1)).toBe(-1);
+  });
+});
+
+describe("valuesAt", () => {
+  it("shows each channel's stored sample at the replay time, on its own stamps", () => {
+    const series = {
+      roll_rad: { t_s: [0, 0.02, 0.04], values: [0.1, 0.2, 0.3] },
+      mode: { t_s: [0, 0.04], values: [0, 2] },
+      gps_satellites: undefined,
+    };
+    expect(valuesAt(series, 0.03, "roll_rad")).toEqual({ t_s: 0.02, values: { roll_rad: 0.2, mode: 0, gps_satellites: null } });
+    expect(valuesAt(series, 1, "roll_rad")).toEqual({ t_s: 0.04, values: { roll_rad: 0.3, mode: 2, gps_satellites: null } });
   });
 });

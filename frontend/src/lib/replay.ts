@@ -123,3 +123,26 @@ export class ReplayClock {
     this.set({ ...this.s, t0, t1: hi, t: clamp(this.s.t, t0, hi) });
   }
 }
+
+/**
+ * Every channel's stored value at replay time `t` (sample and hold, each channel on its own stamps), and the
+ * stamp of the sample shown for `timeOf` (so a display can say which stored sample it is).
+ */
+export function valuesAt(
+  series: Record<string, { t_s: number[]; values: (number | null)[] } | undefined>,
+  t: number,
+  timeOf: string,
+): { t_s: number | null; values: Record<string, number | null> } {
+  const values: Record<string, number | null> = {};
+  let stamp: number | null = null;
+  for (const [name, s] of Object.entries(series)) {
+    if (!s || s.t_s.length === 0) {
+      values[name] = null;
+      continue;
+    }
+    const i = sampleIndex(s.t_s, t);
+    values[name] = s.values[i] ?? null;
+    if (name === timeOf) stamp = s.t_s[i];
+  }
+  return { t_s: stamp, values };
+}

@@ -1,52 +1,27 @@
 import { useQuery } from "@tanstack/react-query";
-import { useMemo, useState } from "react";
+import { useMemo } from "react";
 import { Link, useParams } from "react-router-dom";
 import { ExportLinks, ReportLinks } from "../components/Downloads";
 import { type Diagnosis, type RunDiagnosis, type RunEvent, api, unwrap } from "../api/client";
 import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import Judgement from "../components/Judgement";
-import TimeChart, { type Band, type Marker, type SeriesDef } from "../components/TimeChart";
-import Trajectory from "../components/Trajectory";
+import RunReplay, { useReplayClock } from "../components/RunReplay";
+import SignalPanels from "../components/SignalPanels";
+import type { Band, Marker } from "../components/TimeChart";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
-import { RAD2DEG, fmtDuration, fmtTime, metricDisplay } from "../lib/format";
+import { fmtDuration, fmtTime, metricDisplay } from "../lib/format";
 import { MODE_COLORS } from "../lib/live";
-import { joinSeries, unwrapSeries } from "../lib/series";
 import { assignLanes, niceStep } from "../lib/timeline";
-import { interp } from "./LiveRun";
 
-const D = RAD2DEG;
-// `unwrap`: an angle made continuous (heading through north draws no wall)
-const PANELS: { title: string; ch: string[]; labels: string[]; scale: number[]; colors: string[]; unwrap?: boolean }[] = [
-  { title: "roll / pitch (°)", ch: ["roll_rad", "pitch_rad"], labels: ["roll", "pitch"], scale: [D, D], colors: ["#4fc3f7", "#ffb74d"] },
-  { title: "heading (°, unwrapped)", ch: ["yaw_rad"], labels: ["yaw"], scale: [D], colors: ["#aed581"], unwrap: true },
-  { title: "rates (°/s)", ch: ["p_radps", "q_radps", "r_radps"], labels: ["p", "q", "r"], scale: [D, D, D], colors: ["#4fc3f7", "#ffb74d", "#aed581"] },
-  { title: "airspeed (m/s)", ch: ["airspeed_mps"], labels: ["airspeed"], scale: [1], colors: ["#ba68c8"] },
-  { title: "altitude AGL (m)", ch: ["alt_agl_m"], labels: ["altitude"], scale: [1], colors: ["#81c784"] },
-  { title: "throttle (%)", ch: ["pos_throttle_norm"], labels: ["throttle"], scale: [100], colors: ["#e57373"] },
-  {
-    title: "servo positions (°)",
-    ch: ["pos_front_left_aileron_rad", "pos_front_right_aileron_rad", "pos_left_ruddervator_rad", "pos_right_ruddervator_rad"],
-    labels: ["front L ail", "front R ail", "L rudv", "R rudv"],
-    scale: [D, D, D, D],
-    colors: ["#4fc3f7", "#ffb74d", "#aed581", "#f06292"],
-  },
-];
-const CHANNELS = [...new Set([...PANELS.flatMap((p) => p.ch), "north_m", "east_m"])].join(",");
 const FORMATS = exportFormatValues;
 const EVENT_COLOR: Record<string, string> = { fault_onset: "#ff5252", fault_end: "#ff8a80", detection: "#ffd54f", mode: "#4dd0e1", phase: "#90a4ae", end: "#e0e0e0" };
-
-async function loadSeries(runId: number) {
-  return unwrap(
-    await api.GET("/api/v1/runs/{run_id}/timeseries", { params: { path: { run_id: runId }, query: { channels: CHANNELS, max_points: 2000 } } }),
-  ).channels;
-}
 
 export default function RunAnalysis() {
   const id = Number(useParams().id);
   const run = useRun(id);
   const r = run.data;
-  const [overlay, setOverlay] = useState(true);
+  const clock = useReplayClock(id);
   const report = useQuery({
     queryKey: ["run-report", id],
     queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}/report", { params: { path: { run_id: id } } })) as Record<string, unknown>,
@@ -58,12 +33,10 @@ export default function RunAnalysis() {
     queryFn: async () => unwrap(await api.GET("/api/v1/runs/{run_id}/diagnosis", { params: { path: { run_id: id } } })) as RunDiagnosis,
     enabled: r?.status === "completed",
   });
-  const series = useQuery({ queryKey: ["series", id], queryFn: () => loadSeries(id), enabled: !!r && r.n_samples > 0, staleTime: 600_000 });
   const bid = r?.baseline_run_id ?? null;
-  const base = useQuery({ queryKey: ["series", bid], queryFn: () => loadSeries(bid!), enabled: !!bid, staleTime: 600_000 });
 
   const events: RunEvent[] = useMemo(() => r?.events ?? [], [r]);
-  const tEnd = events.find((e) => e.kind === "end")?.t_s ?? (series.data?.roll_rad?.t_s.at(-1) ?? 0);
+  const tEnd = events.find((e) => e.kind === "end")?.t_s ?? events.at(-1)?.t_s ?? 0;
   const markers: Marker[] = useMemo(
     () =>
       events
@@ -86,10 +59,7 @@ export default function RunAnalysis() {
   const rep = report.data as { metrics?: Record<string, unknown>; baseline?: { run_id: number; outcome: string; metrics: Record<string, unknown> } | null } | undefined;
   const metrics = (rep?.metrics ?? r.metrics ?? {}) as Record<string, unknown>;
   const bmetrics = (rep?.baseline?.metrics ?? {}) as Record<string, unknown>;
-  const s = series.data;
-  const b = overlay ? base.data : undefined;
-  const path = s?.north_m && s.east_m ? { north: s.north_m.values.map((v) => v ?? NaN), east: interp(s.north_m.t_s, s.east_m.t_s, s.east_m.values) } : null;
-  const bpath = b?.north_m && b.east_m ? { north: b.north_m.values.map((v) => v ?? NaN), east: interp(b.north_m.t_s, b.east_m.t_s, b.east_m.values) } : null;
+  const replayable = r.n_samples > 0 && r.status !== "running" && r.status !== "queued";
   const fault = r.fault as { id?: string; channels?: string[]; params?: Record<string, unknown>; onset_phase?: string; onset_offset_s?: number; onset_time_s?: number } | null;
 
   return (
@@ -224,51 +194,20 @@ export default function RunAnalysis() {
           </tbody>
         </table>
       </Section>
-      <Section
-        title="Time series"
-        actions={
-          <label className="check no-print">
-            <input type="checkbox" checked={overlay} onChange={(e) => setOverlay(e.target.checked)} disabled={!bid} /> overlay baseline (dashed)
-          </label>
-        }
-      >
-        <p className="muted no-print">Drag across a panel to zoom all panels; double-click to reset. Shaded: degraded flight-computer modes; yellow line: the analysis’s detection.</p>
-        {series.isLoading ? (
-          <Loading what="loading time series" />
-        ) : series.error ? (
-          <ErrorBox error={series.error} />
-        ) : !s ? (
-          <Empty>No time series recorded for this run.</Empty>
+      <Section title="Replay">
+        {replayable ? (
+          <RunReplay
+            run={r}
+            clock={clock}
+            baselineId={bid}
+            target={mission ? { north_m: mission.target_north_m, east_m: mission.target_east_m, radius_m: mission.strike_radius_m } : null}
+          />
         ) : (
-          <div className="charts" data-testid="analysis-charts">
-            {PANELS.map((p) => {
-              const defs: SeriesDef[] = p.labels.map((l, i) => ({ label: l, color: p.colors[i] }));
-              const pick = (from: typeof s, c: string) => (p.unwrap ? unwrapSeries(from[c]) : from[c]);
-              const list = p.ch.map((c) => pick(s, c));
-              const scale = [...p.scale];
-              if (b) {
-                p.labels.forEach((l, i) => defs.push({ label: `${l} baseline`, color: p.colors[i] + "99", dash: [6, 4], width: 1 }));
-                list.push(...p.ch.map((c) => pick(b, c)));
-                scale.push(...p.scale);
-              }
-              return (
-                <TimeChart key={p.title + (b ? "b" : "")} title={p.title} series={defs} data={joinSeries(list, scale)} syncKey={`run-${id}`} markers={markers} bands={bands} height={170} />
-              );
-            })}
-            {path && (
-              <div className="panel-inner">
-                <h3>Trajectory (local metres)</h3>
-                <Trajectory
-                  path={path}
-                  baseline={bpath}
-                  target={mission ? { north_m: mission.target_north_m, east_m: mission.target_east_m, radius_m: mission.strike_radius_m } : null}
-                  width={560}
-                  height={300}
-                />
-              </div>
-            )}
-          </div>
+          <Empty>{r.n_samples > 0 ? "The replay opens once the run has finished (watch it live meanwhile)." : "No time series recorded for this run."}</Empty>
         )}
+      </Section>
+      <Section title="Signals">
+        {r.n_samples > 0 ? <SignalPanels run={r} clock={clock} markers={markers} bands={bands} /> : <Empty>No time series recorded for this run.</Empty>}
       </Section>
     </div>
   );
