@@ -2,6 +2,7 @@
 live, open the run analysis and the campaign report, download an export."""
 
 import io
+import math
 import re
 import time
 import zipfile
@@ -340,3 +341,109 @@ def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path:
     reader = PdfReader(path)
     text = "\n".join(p.extract_text() or "" for p in reader.pages)
     assert len(reader.pages) > 1 and f"Run report: {fault['id']}" in text and "servo.stuck" in text
+
+
+def test_replay_and_signal_panels_of_a_finished_run(server: str, page: Any) -> None:
+    """A finished run replays through the PFD and the trajectory (play, speed, scrub, a click on a chart seeks);
+    the displayed values at a scrubbed time are the stored ones; a picked channel's panel with its counterparts
+    and a sweep's runs overlaid reads a value for every line at the cursor; the copied URL reopens the view."""
+    auth = {"Authorization": f"Bearer {api_token(server)}"}
+    spec = {
+        "name": "e2e replay",
+        "mission": {"name": "tiny", "max_duration_s": 8.0},
+        "seed": 6,
+        "faults": [{"id": "imu.bias", "onset_time_s": 3.0, "sweep": {"bias_x": [2.0, 6.0, 12.0]}}],
+        "execution": {"record_rate_hz": 25},
+    }
+    cid = fly_campaign(server, auth, spec)
+    runs = httpx.get(f"{server}/api/v1/runs", params={"campaign_id": cid}, headers=auth).json()["items"]
+    sweep = sorted(r["id"] for r in runs if r["fault_id"] == "imu.bias")
+    assert len(sweep) == 3
+    run_id = sweep[0]
+    stored = httpx.get(
+        f"{server}/api/v1/runs/{run_id}/timeseries", params={"channels": "roll_rad"}, headers=auth
+    ).json()["channels"]["roll_rad"]
+
+    sign_in(page, server)
+    page.goto(f"{server}/#/runs/{run_id}")
+    page.get_by_test_id("replay").wait_for(timeout=30_000)
+    pfd = page.get_by_test_id("pfd")
+    assert abs(float(pfd.get_attribute("data-t")) - stored["t_s"][0]) < 0.006
+
+    # -- play at 2x: the replay time and the PFD move ---------------------------------------------------------
+    page.get_by_test_id("replay-speed").select_option("2")
+    page.get_by_test_id("replay-play").click()
+    page.wait_for_function(
+        "Number(document.querySelector('[data-testid=replay-time]').dataset.t) > 1.5", timeout=10_000
+    )
+    page.wait_for_function("Number(document.querySelector('[data-testid=pfd]').dataset.t) > 1.5")
+    page.get_by_test_id("replay-play").click()  # pause
+    paused = float(page.get_by_test_id("replay-time").get_attribute("data-t"))
+    page.wait_for_timeout(500)
+    assert float(page.get_by_test_id("replay-time").get_attribute("data-t")) == paused
+
+    # -- scrub: the PFD shows the stored sample at that time ---------------------------------------------------
+    page.get_by_test_id("replay-scrub").fill("5.3")
+    page.wait_for_function("document.querySelector('[data-testid=replay-time]').dataset.t === '5.30'")
+    i = max(k for k, t in enumerate(stored["t_s"]) if t <= 5.3)
+    assert abs(float(pfd.get_attribute("data-t")) - stored["t_s"][i]) < 0.006
+    assert abs(float(pfd.get_attribute("data-roll")) - stored["values"][i] * 180 / math.pi) < 0.006
+    aircraft = page.get_by_test_id("trajectory").get_by_test_id("aircraft")
+    at_53 = (aircraft.get_attribute("data-x"), aircraft.get_attribute("data-y"))
+
+    # -- a click on a chart seeks there ------------------------------------------------------------------------
+    over = page.locator("[data-testid=analysis-charts] .u-over").first
+    box = over.bounding_box()
+    over.click(position={"x": box["width"] * 0.25, "y": box["height"] / 2})
+    page.wait_for_function("Number(document.querySelector('[data-testid=replay-time]').dataset.t) < 4")
+    assert (aircraft.get_attribute("data-x"), aircraft.get_attribute("data-y")) != at_53
+
+    # -- a panel of a picked channel, its counterparts, the sweep overlaid -------------------------------------
+    panels = page.get_by_test_id("signal-panel")
+    n0 = panels.count()
+    page.get_by_test_id("add-panel").select_option("imu_roll_rad")
+    page.wait_for_function(f"document.querySelectorAll('[data-testid=signal-panel]').length === {n0 + 1}")
+    mine = panels.nth(n0)
+    assert mine.get_attribute("data-channels") == "imu_roll_rad"
+    mine.get_by_role("button", name="+ true/measured/estimated").click()
+    page.wait_for_function(
+        f"document.querySelectorAll('[data-testid=signal-panel]')[{n0}].dataset.channels"
+        " === 'roll_rad,imu_roll_rad,fc_roll_cmd_rad'"
+    )
+    page.get_by_test_id("overlay-picker").locator("summary").click()
+    page.get_by_test_id("overlay-picker").get_by_role("button", name="all runs of this fault (2)").click()
+    for other in sweep[1:]:
+        page.get_by_test_id("overlay-picker").locator(f"input[data-run='{other}']").wait_for()
+        assert page.get_by_test_id("overlay-picker").locator(f"input[data-run='{other}']").is_checked()
+    legend = mine.locator(".u-legend .u-series")
+    # 3 channels of this run, of the baseline and of the 2 other sweep runs, plus the time column
+    page.wait_for_function(
+        f"document.querySelectorAll('[data-testid=signal-panel]')[{n0}]"
+        ".querySelectorAll('.u-legend .u-series').length === 13"
+    )
+    assert f"roll_rad · run {sweep[2]}" in mine.inner_text()
+    # the readout at the cursor: a value for every line (one time base), not "—"
+    mine.locator(".u-over").hover(position={"x": box["width"] * 0.6, "y": 40})
+    values = [legend.nth(k).locator(".u-value").inner_text() for k in range(legend.count())]
+    assert all(v not in ("—", "") for v in values), values
+    shot(page, "13-run-replay-signals", full_page=True)
+
+    # -- the copied URL reopens the same view ------------------------------------------------------------------
+    page.mouse.move(0, 0)
+    page.get_by_test_id("replay-scrub").fill("6.1")
+    page.wait_for_function("location.hash.includes('t=6.10')", timeout=5_000)
+    url = page.url
+    channels = [panels.nth(k).get_attribute("data-channels") for k in range(panels.count())]
+    assert "o=" in url and "p=" in url
+    page.goto(f"{server}/#/")
+    page.get_by_role("heading", name="Dashboard").wait_for()
+    page.goto(url)
+    page.get_by_test_id("replay").wait_for(timeout=30_000)
+    page.wait_for_function("document.querySelector('[data-testid=replay-time]').dataset.t === '6.10'")
+    assert [panels.nth(k).get_attribute("data-channels") for k in range(panels.count())] == channels
+    page.wait_for_function(
+        f"document.querySelectorAll('[data-testid=signal-panel]')[{n0}]"
+        ".querySelectorAll('.u-legend .u-series').length === 13"
+    )
+    j = max(k for k, t in enumerate(stored["t_s"]) if t <= 6.1)
+    assert abs(float(pfd.get_attribute("data-roll")) - stored["values"][j] * 180 / math.pi) < 0.006
