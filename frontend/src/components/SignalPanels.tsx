@@ -13,12 +13,12 @@ import {
   MAX_PANELS,
   MAX_PANEL_CHANNELS,
   type View,
-  counterparts,
   decodeView,
   encodeView,
   groupChannels,
   panelSeries,
   panelTitle,
+  withCounterparts,
 } from "../lib/signals";
 import TimeChart, { type Band, type Marker } from "./TimeChart";
 import { Empty, ErrorBox, Loading } from "./ui";
@@ -196,7 +196,7 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
                 onClick={() =>
                   update((v) => ({
                     ...v,
-                    panels: v.panels.map((q, i) => (i === k ? [...new Set([...q, ...q.flatMap((c) => counterparts(c, available))])].slice(0, MAX_PANEL_CHANNELS) : q)),
+                    panels: v.panels.map((q, i) => (i === k ? withCounterparts(q, available, MAX_PANEL_CHANNELS) : q)),
                   }))
                 }
               >

@@ -9,6 +9,7 @@ import {
   groupOf,
   panelSeries,
   unitOf,
+  withCounterparts,
 } from "./signals";
 
 // a run's stored channels as the API lists them (sim_worker/engine/columns.py), abridged
@@ -45,6 +46,10 @@ describe("signal groups", () => {
     expect(counterparts("airspeed_mps", CHANNELS)).toEqual(["airspeed_mps", "fc_airspeed_mps", "fc_airspeed_cmd_mps"]);
     expect(counterparts("pos_left_ruddervator_rad", CHANNELS)).toEqual(["cmd_left_ruddervator_rad", "pos_left_ruddervator_rad"]);
     expect(counterparts("mode", CHANNELS)).toEqual(["mode"]);
+    expect(withCounterparts(["imu_roll_rad", "airspeed_mps"], CHANNELS)).toEqual([
+      "roll_rad", "imu_roll_rad", "fc_roll_cmd_rad", "airspeed_mps", "fc_airspeed_mps", "fc_airspeed_cmd_mps",
+    ]);
+    expect(withCounterparts(["roll_rad", "airspeed_mps"], CHANNELS, 4)).toHaveLength(4);
   });
 
   it("shows angles in degrees and normalised values in percent", () => {

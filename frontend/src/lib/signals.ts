@@ -61,6 +61,11 @@ export function counterparts(ch: string, available: string[]): string[] {
     .sort((a, b) => order.indexOf(groupOf(a)) - order.indexOf(groupOf(b)));
 }
 
+/** A panel's channels each with its counterparts beside it (true, measured, estimated...), bounded. */
+export function withCounterparts(panel: string[], available: string[], max = 8): string[] {
+  return [...new Set(panel.flatMap((c) => [...counterparts(c, available), c]))].slice(0, max);
+}
+
 export function isDiscrete(ch: string): boolean {
   return DISCRETE.has(ch);
 }
