@@ -9,7 +9,7 @@ import { flightModeValues, phaseValues } from "../api/schema";
 import { useRunSeries } from "../api/series";
 import { type ClockState, ReplayClock, SPEEDS, seek, setSpeed, toggle, valuesAt } from "../lib/replay";
 import { alignSeries } from "../lib/series";
-import { decodeView } from "../lib/signals";
+import { currentQuery, decodeView } from "../lib/signals";
 import Pfd, { type PfdState } from "./Pfd";
 import Trajectory, { type Path } from "./Trajectory";
 import { ErrorBox, Loading } from "./ui";
@@ -95,14 +95,9 @@ export default function RunReplay(props: {
       if (v === written) return;
       timer = setTimeout(() => {
         written = v;
-        setSp(
-          (prev) => {
-            const n = new URLSearchParams(prev);
-            n.set("t", v);
-            return n;
-          },
-          { replace: true },
-        );
+        const n = currentQuery();
+        n.set("t", v);
+        setSp(n, { replace: true });
       }, 300);
     });
     return () => {

@@ -13,6 +13,7 @@ import {
   MAX_PANELS,
   MAX_PANEL_CHANNELS,
   type View,
+  currentQuery,
   decodeView,
   encodeView,
   groupChannels,
@@ -66,14 +67,11 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
   const panels = view.panels;
   const [copied, setCopied] = useState(false);
 
-  const update = (f: (v: View) => View) =>
-    setSp(
-      (prev) => {
-        const cur = norm(decodeView(prev, run.baseline_run_id));
-        return encodeView({ ...f(cur), t: cur.t }, prev);
-      },
-      { replace: true },
-    );
+  const update = (f: (v: View) => View) => {
+    const prev = currentQuery();
+    const cur = norm(decodeView(prev, run.baseline_run_id));
+    setSp(encodeView({ ...f(cur), t: cur.t }, prev), { replace: true });
+  };
 
   const campaignRuns = useQuery({
     queryKey: ["campaign-runs", run.campaign_id],

@@ -3,6 +3,7 @@ import {
   DEFAULT_PANELS,
   baseQuantity,
   counterparts,
+  currentQuery,
   decodeView,
   encodeView,
   groupChannels,
@@ -78,6 +79,11 @@ describe("the view in the URL", () => {
     expect(d.t).toBeNull();
     const empty = decodeView(new URLSearchParams(encodeView({ panels: [], overlays: [], t: null }).toString()), 7);
     expect(empty).toEqual({ panels: [], overlays: [], t: null });
+  });
+
+  it("reads the query of a hash route", () => {
+    expect(currentQuery("#/runs/4?p=roll_rad&t=2.00").getAll("p")).toEqual(["roll_rad"]);
+    expect([...currentQuery("#/runs/4").keys()]).toEqual([]);
   });
 
   it("drops malformed parts of a hand-edited URL", () => {

@@ -148,6 +148,15 @@ export function decodeView(sp: URLSearchParams, baselineId: number | null = null
   return { panels, overlays, t };
 }
 
+/**
+ * The query of the page's URL as it is now (HashRouter: after the `?` in the hash). Two writers (the replay's
+ * time, the panels) must start from this, not from their last render's copy, or one undoes the other.
+ */
+export function currentQuery(hash: string = window.location.hash): URLSearchParams {
+  const i = hash.indexOf("?");
+  return new URLSearchParams(i < 0 ? "" : hash.slice(i + 1));
+}
+
 /** The view written into `sp` (other parameters kept); `p=` with nothing when every panel was removed. */
 export function encodeView(view: View, sp: URLSearchParams = new URLSearchParams()): URLSearchParams {
   const out = new URLSearchParams(sp);
