@@ -11,6 +11,8 @@ export interface SeriesDef {
   dash?: number[];
   width?: number;
   unit?: string;
+  /** names of integer codes (phase, mode): the readout shows the name */
+  codes?: readonly string[];
 }
 export interface Marker {
   t: number;
@@ -128,7 +130,8 @@ export default function TimeChart(props: {
           dash: s.dash,
           spanGaps: true,
           points: { show: false },
-          value: (_u: uPlot, v: number | null) => (v === null || v === undefined ? "—" : v.toFixed(2)),
+          value: (_u: uPlot, v: number | null) =>
+            v === null || v === undefined ? "—" : s.codes ? (s.codes[Math.round(v)] ?? v.toFixed(0)) : v.toFixed(2),
         })),
       ],
       hooks: {

@@ -111,7 +111,10 @@ describe("panel series with overlays", () => {
   });
 
   it("holds codes (mode) instead of interpolating them", () => {
-    const { data } = panelSeries(["mode", "roll_rad"], { mode: { t_s: [0, 2], values: [0, 3] }, roll_rad: { t_s: [0, 1, 2], values: [0, 0, 0] } });
+    const { data, lines } = panelSeries(["mode", "roll_rad"], { mode: { t_s: [0, 2], values: [0, 3] }, roll_rad: { t_s: [0, 1, 2], values: [0, 0, 0] } });
     expect(data[1]).toEqual([0, 0, 3]);
+    // the readout names the codes (sim_worker's MODE_NAMES order)
+    expect(lines[0].codes?.[3]).toBe("imu_hold");
+    expect(lines[1].codes).toBeUndefined();
   });
 });

@@ -4,6 +4,7 @@
 // overlaid runs, cursor time) as a URL query so a copied link reproduces it. Names follow
 // sim_worker/engine/columns.py (docs/timeseries.md).
 import type uPlot from "uplot";
+import { flightModeValues, phaseValues } from "../api/schema";
 import { RAD2DEG } from "./format";
 import { type Series, alignSeries, unwrapSeries } from "./series";
 
@@ -177,7 +178,11 @@ export interface Line {
   dash?: number[];
   width?: number;
   unit?: string;
+  codes?: readonly string[];
 }
+
+/** Names of the integer-coded label channels (docs/timeseries.md "Label codes"). */
+export const CODES: Record<string, readonly string[]> = { phase: phaseValues, mode: flightModeValues, fault_active: ["no", "yes"] };
 
 export type SeriesMap = Record<string, Series | undefined>;
 
@@ -200,7 +205,7 @@ export function panelSeries(
     list.push(isHeading(ch) ? unwrapSeries(s) : s);
     scale.push(unitOf(ch).scale);
     hold.push(isDiscrete(ch));
-    lines.push({ ...line, unit: unitOf(ch).unit || undefined });
+    lines.push({ ...line, unit: unitOf(ch).unit || undefined, codes: CODES[ch] });
   };
   channels.forEach((ch, i) => add(main[ch], ch, { label: ch, color: PALETTE[i % PALETTE.length] }));
   overlays.forEach((o, k) =>
