@@ -422,7 +422,8 @@ def test_replay_and_signal_panels_of_a_finished_run(server: str, page: Any) -> N
         ".querySelectorAll('.u-legend .u-series').length === 13"
     )
     assert f"roll_rad · run {sweep[2]}" in mine.inner_text()
-    # the readout at the cursor: a value for every line (one time base), not "—"
+    # the readout at the cursor: a value for every line (one time base), not "—", once every series has arrived
+    page.locator("[data-testid=signals][data-loading=no]").wait_for()
     mine.locator(".u-over").hover(position={"x": box["width"] * 0.6, "y": 40})
     values = [legend.nth(k).locator(".u-value").inner_text() for k in range(legend.count())]
     assert all(v not in ("—", "") for v in values), values

@@ -108,7 +108,7 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
   const seekTo = (t: number) => clock.apply((c) => seek(c, t));
 
   return (
-    <div className="signals" data-testid="signals">
+    <div className="signals" data-testid="signals" data-loading={data.loading ? "yes" : "no"}>
       <div className="signal-tools no-print">
         <ChannelSelect channels={available} label="add a panel with" testId="add-panel" onPick={(ch) => update((v) => ({ ...v, panels: [...v.panels, [ch]].slice(0, MAX_PANELS) }))} />
         <details className="overlay-picker" data-testid="overlay-picker">
