@@ -5,6 +5,7 @@ from backend.auth.models import ApiToken, LoginFailure, User
 from backend.campaigns.models import Campaign
 from backend.core.db import Base
 from backend.diagnosers.models import DiagnoserRow
+from backend.flights.models import Flight, FlightSeries
 from backend.runs.models import Run, RunEvent, RunSeries, RunTlog
 from backend.workers.models import Worker
 
@@ -14,6 +15,8 @@ __all__ = [
     "Base",
     "Campaign",
     "DiagnoserRow",
+    "Flight",
+    "FlightSeries",
     "LoginFailure",
     "Run",
     "RunEvent",

@@ -9,6 +9,7 @@ from backend.campaigns.views import router as campaigns_router
 from backend.catalog.views import router as catalog_router
 from backend.core.errors import UNAVAILABLE_RESPONSES
 from backend.diagnosers.views import router as diagnosers_router
+from backend.flights.views import router as flights_router
 from backend.live.views import router as live_router
 from backend.runs.views import router as runs_router
 from backend.viewer.views import router as viewer_router
@@ -21,6 +22,7 @@ for r in (
     catalog_router,
     campaigns_router,
     runs_router,
+    flights_router,
     diagnosers_router,
     workers_router,
     live_router,

@@ -60,6 +60,10 @@ class Settings(BaseSettings):
     MAX_SPEC_BODY_BYTES: int = 1_048_576  # POST /campaigns, /campaigns/validate
     MAX_INGEST_BODY_BYTES: int = 1_048_576  # a worker's batch of live messages
     MAX_BODY_BYTES: int = 65_536  # every other route
+    # Flight logs (docs/flights.md): the largest upload (log plus mapping file, bytes) and the most samples per
+    # channel an imported flight keeps (the importer refuses a longer log with the figure).
+    MAX_FLIGHT_UPLOAD_BYTES: int = 256 << 20
+    MAX_FLIGHT_SAMPLES: int = 2_000_000
     # Reports and data sets (docs/reports.md, docs/datasets.md): the most runs one campaign report or one
     # data-set download covers (both are rendered or written per request), and how long a download link lives.
     MAX_REPORT_RUNS: int = 2_000

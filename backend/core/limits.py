@@ -17,13 +17,20 @@ MAX_DIAGNOSER_FILE_BYTES = 64 << 20  # an uploaded diagnoser (the shipped one, 3
 
 def body_limit(path: str, method: str, settings: Settings) -> int:
     """The largest body (bytes) a request to `path` may carry."""
+    return _limit(path, method, settings)[0]
+
+
+def _limit(path: str, method: str, settings: Settings) -> tuple[int, str]:
+    """The limit of `path` and the setting that sets it ("" when it is not a setting)."""
     if method == "POST" and path in (f"{API}/campaigns", f"{API}/campaigns/validate"):
-        return settings.MAX_SPEC_BODY_BYTES  # a campaign spec
+        return settings.MAX_SPEC_BODY_BYTES, "UAVSIM_MAX_SPEC_BODY_BYTES"  # a campaign spec
     if method == "POST" and path == f"{API}/diagnosers/upload":
-        return MAX_DIAGNOSER_FILE_BYTES
+        return MAX_DIAGNOSER_FILE_BYTES, ""
+    if method == "POST" and path == f"{API}/flights":
+        return settings.MAX_FLIGHT_UPLOAD_BYTES, "UAVSIM_MAX_FLIGHT_UPLOAD_BYTES"  # a flight log (+ mapping)
     if path.startswith(f"{API}/ingest/"):
-        return settings.MAX_INGEST_BODY_BYTES  # a worker's batch of live messages
-    return settings.MAX_BODY_BYTES
+        return settings.MAX_INGEST_BODY_BYTES, "UAVSIM_MAX_INGEST_BODY_BYTES"  # a worker's batch of live messages
+    return settings.MAX_BODY_BYTES, "UAVSIM_MAX_BODY_BYTES"
 
 
 class BodyTooLarge(HTTPException):
@@ -32,12 +39,16 @@ class BodyTooLarge(HTTPException):
     An HTTPException, so FastAPI's body parsing passes it on to the error handlers (a 413 naming `body`).
     """
 
-    def __init__(self, limit: int) -> None:
-        super().__init__(413, f"request body larger than {limit:,} bytes")
+    def __init__(self, limit: int, setting: str = "") -> None:
+        super().__init__(413, _message(limit, setting))
 
 
-def _too_large(limit: int) -> tuple[dict[str, Any], bytes]:
-    message = f"request body larger than {limit:,} bytes"
+def _message(limit: int, setting: str) -> str:
+    return f"request body larger than {limit:,} bytes" + (f" ({setting})" if setting else "")
+
+
+def _too_large(limit: int, setting: str) -> tuple[dict[str, Any], bytes]:
+    message = _message(limit, setting)
     body = json.dumps({"detail": f"body: {message}", "field": "body", "message": message}).encode()
     start = {
         "type": "http.response.start",
@@ -57,7 +68,7 @@ class LimitBody:
         if scope["type"] != "http" or scope.get("method") in ("GET", "HEAD", "OPTIONS"):
             await self.app(scope, receive, send)
             return
-        limit = body_limit(scope.get("path", ""), scope.get("method", ""), get_settings())
+        limit, setting = _limit(scope.get("path", ""), scope.get("method", ""), get_settings())
         for name, value in scope.get("headers", []):
             if name == b"content-length":
                 try:
@@ -65,7 +76,7 @@ class LimitBody:
                 except ValueError:
                     declared = 0
                 if declared > limit:
-                    await self._refuse(send, limit)
+                    await self._refuse(send, limit, setting)
                     return
         received = 0
         started = False
@@ -76,7 +87,7 @@ class LimitBody:
             if message.get("type") == "http.request":
                 received += len(message.get("body", b""))
                 if received > limit:
-                    raise BodyTooLarge(limit)
+                    raise BodyTooLarge(limit, setting)
             return message
 
         async def watched_send(message: Any) -> None:
@@ -89,10 +100,10 @@ class LimitBody:
             await self.app(scope, counted_receive, watched_send)
         except BodyTooLarge:
             if not started:
-                await self._refuse(send, limit)
+                await self._refuse(send, limit, setting)
 
     @staticmethod
-    async def _refuse(send: Any, limit: int) -> None:
-        start, body = _too_large(limit)
+    async def _refuse(send: Any, limit: int, setting: str) -> None:
+        start, body = _too_large(limit, setting)
         await send(start)
         await send({"type": "http.response.body", "body": body})

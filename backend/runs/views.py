@@ -1,16 +1,12 @@
 """Runs: list/filter, detail, time series, report, export."""
 
-import json
-from collections.abc import Iterator
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
-import numpy as np
 from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
 from backend.api.deps import MAX_ID, CurrentUser, DownloadUser, IdPath, OffsetQuery, SessionDep
 from backend.core.bigint import seed_as_string
-from backend.core.db import new_session
 from backend.core.errors import APIError, BadRequest
 from backend.reports import service as reports
 from backend.reports.schemas import REPORT_RESPONSES, ReportFormat
@@ -20,6 +16,8 @@ from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, s
 from backend.runs.models import RunStatus
 from backend.runs.schemas import EventOut, RunDetail, RunDiagnosis, RunOut, RunPage, RunReport, TimeseriesOut
 from backend.timeseries import service as ts
+from backend.timeseries import stream
+from backend.timeseries.stream import ChannelsQuery, FiniteTime, MaxPointsQuery, Method
 from sim_worker.specs.common import Outcome, Phase
 
 router = APIRouter(prefix="/runs", tags=["runs"])
@@ -97,84 +95,24 @@ def get_tlog(session: SessionDep, _: CurrentUser, run_id: IdPath) -> Response:
     )
 
 
-def _floats(a: np.ndarray) -> list[Any]:
-    f = np.asarray(a, dtype=np.float64)
-    if np.all(np.isfinite(f)):
-        return f.tolist()
-    return [None if not np.isfinite(v) else v for v in f.tolist()]
-
-
-def _json_array(a: np.ndarray, chunk: int = 20_000) -> Iterator[bytes]:
-    """A JSON array of floats (non-finite as null), in pieces of `chunk` values."""
-    yield b"["
-    for i in range(0, a.shape[0], chunk):
-        part = json.dumps(_floats(a[i : i + chunk]), separators=(",", ":"))[1:-1]
-        yield (("," if i else "") + part).encode()
-    yield b"]"
-
-
-def _series_body(
-    *, run_id: int, names: list[str], t0: float | None, t1: float | None, max_points: int | None, method: str
-) -> Iterator[bytes]:
-    """The TimeseriesOut document, one channel at a time: a request holds one decoded channel (plus the
-    time base), never the whole run or the whole JSON text."""
-    with new_session() as s:
-        t = ts.load_channel(session=s, run_id=run_id, name=ts.TIME)
-        sl = ts.window(t, t0, t1) if t is not None else slice(0, 0)
-        tw = t[sl] if t is not None else np.empty(0)
-        head = {
-            "run_id": run_id,
-            "method": method if max_points else "full",
-            "max_points": max_points,
-            "n_total": int(tw.shape[0]),
-            "t0": t0,
-            "t1": t1,
-        }
-        yield json.dumps(head, separators=(",", ":"))[:-1].encode() + b',"channels":{'
-        if t is not None:
-            for k, name in enumerate(names):
-                y = ts.load_channel(session=s, run_id=run_id, name=name)
-                if y is None:
-                    continue
-                yw = y[sl]
-                yield (("," if k else "") + json.dumps(name) + ':{"t_s":').encode()
-                if max_points:
-                    idx = ts.downsample(tw, yw, n_out=max_points, method=method)
-                    yield from _json_array(tw[idx])
-                    yield b',"values":'
-                    yield from _json_array(yw[idx])
-                else:
-                    yield from _json_array(tw)
-                    yield b',"values":'
-                    yield from _json_array(yw)
-                yield b"}"
-        yield b"}}"
-
-
-FiniteTime = Annotated[float | None, Query(allow_inf_nan=False, ge=-1e9, le=1e9)]
-
-
 @router.get("/{run_id}/timeseries", response_model=TimeseriesOut)
 def get_timeseries(
     session: SessionDep,
     _: CurrentUser,
     run_id: IdPath,
-    channels: Annotated[
-        str | None, Query(max_length=10_000, description="comma-separated channel names; all when absent")
-    ] = None,
+    channels: ChannelsQuery = None,
     t0: FiniteTime = None,
     t1: FiniteTime = None,
-    max_points: Annotated[int | None, Query(ge=3, le=1_000_000)] = None,
-    method: Literal["lttb", "minmax"] = "lttb",
+    max_points: MaxPointsQuery = None,
+    method: Method = "lttb",
 ) -> Response:
     """Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed."""
     run = service.get_run(session=session, run_id=run_id)
-    if t0 is not None and t1 is not None and t1 < t0:
-        raise BadRequest("t1", f"t1 ({t1}) is before t0 ({t0})")
     stored = service.channel_names(session=session, run_id=run.id)
-    names = ts.parse_channels(channels, stored)
-    wanted = [c for c in (names if names is not None else stored) if c != ts.TIME]
-    body = _series_body(run_id=run.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method)
+    wanted = stream.wanted_channels(stored=stored, channels=channels, t0=t0, t1=t1)
+    body = stream.series_body(
+        owner="run_id", owner_id=run.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method
+    )
     return StreamingResponse(body, media_type="application/json")
 
 

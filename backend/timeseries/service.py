@@ -1,6 +1,8 @@
-"""Store and read run time series: one row per (run, channel), blob + n/min/max."""
+"""Store and read time series: one row per (run, channel) in `run_series` or (flight, channel) in
+`flight_series`, blob + n/min/max. Every function takes exactly one of `run_id` and `flight_id`."""
 
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from sqlalchemy import delete, insert, select
@@ -8,14 +10,29 @@ from sqlalchemy.orm import Session
 from tsdownsample import LTTBDownsampler, MinMaxDownsampler
 
 from backend.core.errors import BadRequest
+from backend.flights.models import FlightSeries
 from backend.runs.models import RunSeries
 from backend.timeseries import codec
 
 TIME = "t_s"
+SeriesTable = type[RunSeries] | type[FlightSeries]
 
 
-def store_columns(*, session: Session, run_id: int, columns: dict[str, np.ndarray]) -> int:
-    """Replace the stored series of a run with `columns`; returns the number of samples stored."""
+def _owner(run_id: int | None, flight_id: int | None) -> tuple[SeriesTable, Any, int]:
+    """The series table, its owner column and the owner's id."""
+    if (run_id is None) == (flight_id is None):
+        raise TypeError("give exactly one of run_id and flight_id")
+    if run_id is not None:
+        return RunSeries, RunSeries.run_id, run_id
+    assert flight_id is not None
+    return FlightSeries, FlightSeries.flight_id, flight_id
+
+
+def store_columns(
+    *, session: Session, columns: dict[str, np.ndarray], run_id: int | None = None, flight_id: int | None = None
+) -> int:
+    """Replace the stored series of a run (or flight) with `columns`; returns the number of samples stored."""
+    table, key, owner = _owner(run_id, flight_id)
     rows = []
     total = 0
     for name, values in columns.items():
@@ -26,7 +43,7 @@ def store_columns(*, session: Session, run_id: int, columns: dict[str, np.ndarra
         finite = arr[np.isfinite(arr)] if arr.dtype.kind == "f" else arr
         rows.append(
             {
-                "run_id": run_id,
+                key.key: owner,
                 "channel": name,
                 "dtype": dtype,
                 "codec": codec.CODEC,
@@ -37,37 +54,52 @@ def store_columns(*, session: Session, run_id: int, columns: dict[str, np.ndarra
             }
         )
         total += int(arr.shape[0])
-    session.execute(delete(RunSeries).where(RunSeries.run_id == run_id))
+    session.execute(delete(table).where(key == owner))
     if rows:
-        session.execute(insert(RunSeries), rows)
+        session.execute(insert(table), rows)
     return total
 
 
-def list_channels(*, session: Session, run_id: int) -> list[RunSeries]:
-    """Channel rows of a run without their blobs' content being decoded."""
-    return list(session.scalars(select(RunSeries).where(RunSeries.run_id == run_id).order_by(RunSeries.id)))
+def list_channels(
+    *, session: Session, run_id: int | None = None, flight_id: int | None = None
+) -> list[RunSeries | FlightSeries]:
+    """Channel rows of a run (or flight) without their blobs' content being decoded."""
+    table, key, owner = _owner(run_id, flight_id)
+    return list(session.scalars(select(table).where(key == owner).order_by(table.id)))
 
 
-def load_columns(*, session: Session, run_id: int, channels: Sequence[str] | None = None) -> dict[str, np.ndarray]:
-    """Decode a run's columns (all, or `channels` plus `t_s`), `t_s` first."""
-    stmt = select(RunSeries.channel, RunSeries.dtype, RunSeries.n, RunSeries.data).where(RunSeries.run_id == run_id)
+def channel_names(*, session: Session, run_id: int | None = None, flight_id: int | None = None) -> list[str]:
+    """Names of the stored channels of a run (or flight), in stored order."""
+    table, key, owner = _owner(run_id, flight_id)
+    return list(session.scalars(select(table.channel).where(key == owner).order_by(table.id)))
+
+
+def load_columns(
+    *,
+    session: Session,
+    run_id: int | None = None,
+    flight_id: int | None = None,
+    channels: Sequence[str] | None = None,
+) -> dict[str, np.ndarray]:
+    """Decode the columns of a run (or flight): all, or `channels` plus `t_s`; `t_s` first."""
+    table, key, owner = _owner(run_id, flight_id)
+    stmt = select(table.channel, table.dtype, table.n, table.data).where(key == owner)
     if channels is not None:
-        stmt = stmt.where(RunSeries.channel.in_([TIME, *channels]))
+        stmt = stmt.where(table.channel.in_([TIME, *channels]))
     out: dict[str, np.ndarray] = {}
-    for name, dtype, n, blob in session.execute(stmt.order_by(RunSeries.id)):
+    for name, dtype, n, blob in session.execute(stmt.order_by(table.id)):
         out[name] = codec.decode(dtype, blob, n)
     if TIME in out:
         out = {TIME: out.pop(TIME), **out}
     return out
 
 
-def load_channel(*, session: Session, run_id: int, name: str) -> np.ndarray | None:
-    """One decoded channel of a run, None when the run has no such channel."""
-    row = session.execute(
-        select(RunSeries.dtype, RunSeries.data, RunSeries.n).where(
-            RunSeries.run_id == run_id, RunSeries.channel == name
-        )
-    ).first()
+def load_channel(
+    *, session: Session, name: str, run_id: int | None = None, flight_id: int | None = None
+) -> np.ndarray | None:
+    """One decoded channel of a run (or flight), None when it has no such channel."""
+    table, key, owner = _owner(run_id, flight_id)
+    row = session.execute(select(table.dtype, table.data, table.n).where(key == owner, table.channel == name)).first()
     return None if row is None else codec.decode(row[0], row[1], row[2])
 
 

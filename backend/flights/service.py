@@ -1,0 +1,139 @@
+"""Flights: import a log with the core's importer, store it (row + series in the caller's transaction), list,
+search, read, delete. Database work and the import call only; no commit."""
+
+from datetime import datetime
+from pathlib import Path
+
+from sqlalchemy import delete, func, or_, select
+from sqlalchemy.orm import Session
+
+from backend.auth.models import User
+from backend.core.errors import BadRequest, Conflict, NotFound
+from backend.flights.models import Flight, FlightSeries
+from backend.flights.schemas import FlightDetail, FlightOut
+from backend.timeseries import service as ts
+from sim_worker.flights.record import Flight as FlightRecord
+from sim_worker.flights.record import FlightImportError, FlightMeta, import_flight
+from sim_worker.specs.results import Event
+
+# the suffix a log is saved under once its content said what it is (some readers look at the suffix)
+SUFFIX = {"ulog": ".ulg", "dataflash": ".bin", "tlog": ".tlog", "csv": ".csv", "parquet": ".parquet"}
+
+
+def read_log(*, path: Path, mapping_path: Path | None, name: str, max_samples: int) -> FlightRecord:
+    """Import one log file with the core's importer; what it refuses is a 422 naming `file` with its message."""
+    try:
+        return import_flight(path, mapping_path=mapping_path, name=name, max_samples=max_samples)
+    except FlightImportError as exc:
+        raise BadRequest("file", str(exc)) from exc
+
+
+def _start_time(meta: FlightMeta) -> datetime | None:
+    if not meta.start_time_utc:
+        return None
+    try:
+        return datetime.fromisoformat(meta.start_time_utc)
+    except ValueError:
+        return None
+
+
+def store_flight(*, session: Session, record: FlightRecord, user: User | None) -> Flight:
+    """Add a flight's row and its series (409 when the same file is stored already)."""
+    meta = record.meta
+    same = session.scalar(select(Flight.id).where(Flight.sha256 == meta.sha256).limit(1))
+    if same is not None:
+        raise Conflict(f"this file is already stored as flight {same}", field="file")
+    row = Flight(
+        name=meta.name,
+        source_format=meta.source_format,
+        sha256=meta.sha256,
+        size_bytes=meta.size_bytes,
+        duration_s=meta.duration_s,
+        start_time_utc=_start_time(meta),
+        n_samples=meta.n_samples,
+        rate_hz=meta.rate_hz,
+        channels=list(record.columns),
+        meta=meta.model_dump(mode="json"),
+        events=[e.model_dump(mode="json") for e in record.events],
+        created_by_id=user.id if user is not None else None,
+    )
+    session.add(row)
+    session.flush()
+    ts.store_columns(session=session, flight_id=row.id, columns=record.columns)
+    return row
+
+
+def get_flight(*, session: Session, flight_id: int) -> Flight:
+    """A flight, else 404 naming `flight_id`."""
+    row = session.get(Flight, flight_id)
+    if row is None:
+        raise NotFound("flight", flight_id, field="flight_id")
+    return row
+
+
+def _like(q: str) -> str:
+    """`q` as a LIKE pattern matching it anywhere, its own wildcards taken literally."""
+    return "%" + q.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") + "%"
+
+
+def list_flights(
+    *, session: Session, q: str | None = None, source_format: str | None = None, offset: int = 0, limit: int = 50
+) -> tuple[list[Flight], int]:
+    """Flights whose name (or file hash prefix) matches `q`, of one format, newest first; one page and the total."""
+    stmt = select(Flight)
+    if source_format is not None:
+        stmt = stmt.where(Flight.source_format == source_format)
+    if q:
+        stmt = stmt.where(or_(Flight.name.ilike(_like(q), escape="\\"), Flight.sha256.startswith(q.lower())))
+    total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
+    rows = session.scalars(stmt.order_by(Flight.id.desc()).offset(offset).limit(limit))
+    return list(rows), int(total)
+
+
+def delete_flight(*, session: Session, row: Flight) -> None:
+    """Delete a flight and its series."""
+    session.execute(delete(FlightSeries).where(FlightSeries.flight_id == row.id))
+    session.delete(row)
+
+
+def _usernames(*, session: Session, rows: list[Flight]) -> dict[int, str]:
+    ids = {r.created_by_id for r in rows if r.created_by_id is not None}
+    if not ids:
+        return {}
+    return dict(session.execute(select(User.id, User.username).where(User.id.in_(ids))).tuples().all())
+
+
+def _fields(row: Flight, names: dict[int, str]) -> dict[str, object]:
+    return {
+        "id": row.id,
+        "name": row.name,
+        "source_format": row.source_format,
+        "sha256": row.sha256,
+        "size_bytes": row.size_bytes,
+        "duration_s": row.duration_s,
+        "start_time_utc": row.start_time_utc,
+        "n_samples": row.n_samples,
+        "rate_hz": row.rate_hz,
+        "n_channels": len(row.channels),
+        "n_warnings": len(row.meta.get("warnings", [])),
+        "created_by": names.get(row.created_by_id) if row.created_by_id is not None else None,
+        "created_at": row.created_at,
+    }
+
+
+def flights_out(*, session: Session, rows: list[Flight]) -> list[FlightOut]:
+    """List items of `rows` (one query for the uploaders' names)."""
+    names = _usernames(session=session, rows=rows)
+    return [FlightOut.model_validate(_fields(r, names)) for r in rows]
+
+
+def flight_detail(*, session: Session, row: Flight) -> FlightDetail:
+    """A flight with its metadata and events."""
+    names = _usernames(session=session, rows=[row])
+    return FlightDetail.model_validate(
+        {
+            **_fields(row, names),
+            "meta": FlightMeta.model_validate(row.meta),
+            "events": [Event.model_validate(e) for e in row.events],
+        }
+    )

@@ -1,0 +1,105 @@
+"""Flights: upload a real flight log, list and search, detail, time series, delete."""
+
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, Query, UploadFile
+from fastapi.responses import Response, StreamingResponse
+from starlette.concurrency import run_in_threadpool
+
+from backend.api.deps import AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
+from backend.core.config import get_settings
+from backend.core.errors import ErrorBody
+from backend.flights import service, upload
+from backend.flights.schemas import FlightDetail, FlightPage, FlightTimeseriesOut
+from backend.timeseries import service as ts
+from backend.timeseries import stream
+from backend.timeseries.stream import ChannelsQuery, FiniteTime, MaxPointsQuery, Method
+from sim_worker.flights.record import SourceFormat
+
+router = APIRouter(prefix="/flights", tags=["flights"])
+
+NAME_PATTERN = r"^[^\x00-\x1f\x7f]+$"
+UPLOAD_RESPONSES: dict[int | str, dict[str, object]] = {
+    409: {"model": ErrorBody, "description": "the same file (by SHA-256) is stored already: `file`"},
+    413: {"model": ErrorBody, "description": "larger than UAVSIM_MAX_FLIGHT_UPLOAD_BYTES: `body`"},
+    422: {"model": ErrorBody, "description": "not a log the importer reads, or one lacking what it needs: `file`"},
+}
+
+
+@router.post("", response_model=FlightDetail, status_code=201, responses=UPLOAD_RESPONSES)
+async def upload_flight(
+    session: SessionDep,
+    user: OperatorUser,
+    audit: AuditDep,
+    file: Annotated[UploadFile, File(description="the log: PX4 ULog, DataFlash .bin, MAVLink .tlog, CSV, Parquet")],
+    mapping: Annotated[UploadFile | None, File(description="column mapping (CSV/Parquet; optional for logs)")] = None,
+    name: Annotated[str | None, Form(min_length=1, max_length=200, pattern=NAME_PATTERN)] = None,
+) -> FlightDetail:
+    """Import a flight log: its format is read from its content, the import runs off the event loop, and the
+    flight and its series are stored together or not at all."""
+    settings = get_settings()
+    with tempfile.TemporaryDirectory(prefix="uavsim-flight-") as tmp:
+        path, fmt = await upload.save_log(file, Path(tmp))
+        mapping_path = await upload.save_mapping(mapping, Path(tmp)) if mapping is not None else None
+        record = await run_in_threadpool(
+            service.read_log,
+            path=path,
+            mapping_path=mapping_path,
+            name=name or upload.default_name(file.filename),
+            max_samples=settings.MAX_FLIGHT_SAMPLES,
+        )
+    row = await run_in_threadpool(service.store_flight, session=session, record=record, user=user)
+    audit("flight.upload", target_type="flight", target_id=row.id, name=row.name, format=fmt, sha256=row.sha256)
+    return service.flight_detail(session=session, row=row)
+
+
+@router.get("", response_model=FlightPage)
+def list_flights(
+    session: SessionDep,
+    _: CurrentUser,
+    q: Annotated[str | None, Query(max_length=200, description="name contains, or file SHA-256 starts with")] = None,
+    source_format: SourceFormat | None = None,
+    offset: OffsetQuery = 0,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+) -> FlightPage:
+    """Flights, newest first, filtered by name and format."""
+    rows, total = service.list_flights(session=session, q=q, source_format=source_format, offset=offset, limit=limit)
+    return FlightPage(items=service.flights_out(session=session, rows=rows), total=total, offset=offset, limit=limit)
+
+
+@router.get("/{flight_id}", response_model=FlightDetail)
+def get_flight(session: SessionDep, _: CurrentUser, flight_id: IdPath) -> FlightDetail:
+    """A flight: format, extent, channels and the raw message each came from, vehicle, warnings, events."""
+    return service.flight_detail(session=session, row=service.get_flight(session=session, flight_id=flight_id))
+
+
+@router.get("/{flight_id}/timeseries", response_model=FlightTimeseriesOut)
+def get_timeseries(
+    session: SessionDep,
+    _: CurrentUser,
+    flight_id: IdPath,
+    channels: ChannelsQuery = None,
+    t0: FiniteTime = None,
+    t1: FiniteTime = None,
+    max_points: MaxPointsQuery = None,
+    method: Method = "lttb",
+) -> Response:
+    """Channels of a flight in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed
+    (the parameters and shape of a run's time series)."""
+    row = service.get_flight(session=session, flight_id=flight_id)
+    stored = ts.channel_names(session=session, flight_id=row.id)
+    wanted = stream.wanted_channels(stored=stored, channels=channels, t0=t0, t1=t1)
+    body = stream.series_body(
+        owner="flight_id", owner_id=row.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method
+    )
+    return StreamingResponse(body, media_type="application/json")
+
+
+@router.delete("/{flight_id}", status_code=204)
+def delete_flight(session: SessionDep, _: OperatorUser, flight_id: IdPath, audit: AuditDep) -> None:
+    """Delete a flight and its series."""
+    row = service.get_flight(session=session, flight_id=flight_id)
+    audit("flight.delete", target_type="flight", target_id=row.id, name=row.name, sha256=row.sha256)
+    service.delete_flight(session=session, row=row)
