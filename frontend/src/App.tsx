@@ -8,6 +8,8 @@ import CampaignReport from "./pages/CampaignReport";
 import Campaigns from "./pages/Campaigns";
 import Dashboard from "./pages/Dashboard";
 import Diagnosers from "./pages/Diagnosers";
+import Flights from "./pages/Flights";
+import FlightView from "./pages/FlightView";
 import LiveRun from "./pages/LiveRun";
 import Login from "./pages/Login";
 import RunAnalysis from "./pages/RunAnalysis";
@@ -34,6 +36,7 @@ function Shell() {
         </NavLink>
         <NavLink to="/campaigns">Campaigns</NavLink>
         <NavLink to="/runs">Runs</NavLink>
+        <NavLink to="/flights">Flights</NavLink>
         <NavLink to="/diagnosers">Diagnosers</NavLink>
         <span className="spacer" />
         <span className="who" data-testid="who">
@@ -53,6 +56,8 @@ function Shell() {
           <Route path="/runs" element={<Runs />} />
           <Route path="/runs/:id" element={<RunAnalysis />} />
           <Route path="/runs/:id/live" element={<LiveRun />} />
+          <Route path="/flights" element={<Flights />} />
+          <Route path="/flights/:id" element={<FlightView />} />
           <Route path="/diagnosers" element={<Diagnosers />} />
           <Route path="*" element={<Navigate to="/" replace />} />
         </Routes>

@@ -550,6 +550,76 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/flights": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Flights
+         * @description Flights, newest first, filtered by name and format.
+         */
+        get: operations["list_flights_api_v1_flights_get"];
+        put?: never;
+        /**
+         * Upload Flight
+         * @description Import a flight log: its format is read from its content, the import runs off the event loop, and the
+         *     flight and its series are stored together or not at all.
+         */
+        post: operations["upload_flight_api_v1_flights_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/flights/{flight_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Flight
+         * @description A flight: format, extent, channels and the raw message each came from, vehicle, warnings, events.
+         */
+        get: operations["get_flight_api_v1_flights__flight_id__get"];
+        put?: never;
+        post?: never;
+        /**
+         * Delete Flight
+         * @description Delete a flight and its series.
+         */
+        delete: operations["delete_flight_api_v1_flights__flight_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/flights/{flight_id}/timeseries": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Timeseries
+         * @description Channels of a flight in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed
+         *     (the parameters and shape of a run's time series).
+         */
+        get: operations["get_timeseries_api_v1_flights__flight_id__timeseries_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/ingest/runs/{run_id}/live": {
         parameters: {
             query?: never;
@@ -1087,6 +1157,22 @@ export interface components {
             scope: string;
             /** Username */
             username: string;
+        };
+        /** Body_upload_flight_api_v1_flights_post */
+        Body_upload_flight_api_v1_flights_post: {
+            /**
+             * File
+             * Format: binary
+             * @description the log: PX4 ULog, DataFlash .bin, MAVLink .tlog, CSV, Parquet
+             */
+            file: string;
+            /**
+             * Mapping
+             * @description column mapping (CSV/Parquet; optional for logs)
+             */
+            mapping?: string | null;
+            /** Name */
+            name?: string | null;
         };
         /**
          * CampaignDetail
@@ -1807,6 +1893,26 @@ export interface components {
          */
         EvaluationStatus: "pending" | "running" | "done" | "failed";
         /**
+         * Event
+         * @description Something that happened at a time: a phase change, a fault onset/end, a mode change.
+         */
+        Event: {
+            /** Data */
+            data?: {
+                [key: string]: unknown;
+            };
+            kind: components["schemas"]["EventKind"];
+            /** Name */
+            name: string;
+            /**
+             * Reason
+             * @default
+             */
+            reason: string;
+            /** T S */
+            t_s: number;
+        };
+        /**
          * EventKind
          * @description What an event records. The first group comes from the flight, the last from the platform.
          * @enum {string}
@@ -1986,11 +2092,181 @@ export interface components {
          */
         FinalRunStatus: "completed" | "failed" | "cancelled";
         /**
+         * FlightDetail
+         * @description A flight with its whole metadata (raw message names, vehicle, warnings) and its events.
+         */
+        FlightDetail: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Created By
+             * @description who uploaded it (None once that user is gone)
+             */
+            created_by: string | null;
+            /** Duration S */
+            duration_s: number;
+            /** Events */
+            events: components["schemas"]["Event"][];
+            /** Id */
+            id: number;
+            meta: components["schemas"]["FlightMeta"];
+            /** N Channels */
+            n_channels: number;
+            /** N Samples */
+            n_samples: number;
+            /** N Warnings */
+            n_warnings: number;
+            /** Name */
+            name: string;
+            /** Rate Hz */
+            rate_hz: number;
+            /** Sha256 */
+            sha256: string;
+            /**
+             * Size Bytes
+             * @description bytes of the uploaded file
+             */
+            size_bytes: number;
+            /**
+             * Source Format
+             * @enum {string}
+             */
+            source_format: "ulog" | "dataflash" | "tlog" | "csv" | "parquet";
+            /**
+             * Start Time Utc
+             * @description the log's wall clock at t_s = 0, where it has one
+             */
+            start_time_utc: string | null;
+        };
+        /**
+         * FlightMeta
+         * @description Where a flight record came from and what it holds.
+         */
+        FlightMeta: {
+            /** Channels */
+            channels: string[];
+            /** Duration S */
+            duration_s: number;
+            /** N Samples */
+            n_samples: number;
+            /** Name */
+            name: string;
+            /** Rate Hz */
+            rate_hz: number;
+            /** Raw Names */
+            raw_names?: {
+                [key: string]: string;
+            };
+            /** Sha256 */
+            sha256: string;
+            /** Size Bytes */
+            size_bytes: number;
+            /**
+             * Source Format
+             * @enum {string}
+             */
+            source_format: "ulog" | "dataflash" | "tlog" | "csv" | "parquet";
+            /** Start Time Utc */
+            start_time_utc?: string | null;
+            /** Vehicle */
+            vehicle?: {
+                [key: string]: unknown;
+            };
+            /** Warnings */
+            warnings?: string[];
+        };
+        /**
          * FlightMode
          * @description Flight-computer modes (docs/domain.md §7).
          * @enum {string}
          */
         FlightMode: "nominal" | "inertial" | "level_flight" | "imu_hold";
+        /**
+         * FlightOut
+         * @description A flight in lists: identity, format, size and extent; no channel list, raw names or events.
+         */
+        FlightOut: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Created By
+             * @description who uploaded it (None once that user is gone)
+             */
+            created_by: string | null;
+            /** Duration S */
+            duration_s: number;
+            /** Id */
+            id: number;
+            /** N Channels */
+            n_channels: number;
+            /** N Samples */
+            n_samples: number;
+            /** N Warnings */
+            n_warnings: number;
+            /** Name */
+            name: string;
+            /** Rate Hz */
+            rate_hz: number;
+            /** Sha256 */
+            sha256: string;
+            /**
+             * Size Bytes
+             * @description bytes of the uploaded file
+             */
+            size_bytes: number;
+            /**
+             * Source Format
+             * @enum {string}
+             */
+            source_format: "ulog" | "dataflash" | "tlog" | "csv" | "parquet";
+            /**
+             * Start Time Utc
+             * @description the log's wall clock at t_s = 0, where it has one
+             */
+            start_time_utc: string | null;
+        };
+        /**
+         * FlightPage
+         * @description A page of flights.
+         */
+        FlightPage: {
+            /** Items */
+            items: components["schemas"]["FlightOut"][];
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+            /** Total */
+            total: number;
+        };
+        /**
+         * FlightTimeseriesOut
+         * @description Selected channels of a flight, full resolution or decimated (a run's `TimeseriesOut`, keyed by flight).
+         */
+        FlightTimeseriesOut: {
+            /** Channels */
+            channels: {
+                [key: string]: components["schemas"]["SeriesOut"];
+            };
+            /** Flight Id */
+            flight_id: number;
+            /** Max Points */
+            max_points: number | null;
+            /** Method */
+            method: string;
+            /** N Total */
+            n_total: number;
+            /** T0 */
+            t0: number | null;
+            /** T1 */
+            t1: number | null;
+        };
         /**
          * GustSpec
          * @description A discrete '1 - cosine' gust in the local NED frame: ramps up, holds, ramps down.
@@ -4625,6 +4901,245 @@ export interface operations {
             };
         };
     };
+    list_flights_api_v1_flights_get: {
+        parameters: {
+            query?: {
+                /** @description name contains, or file SHA-256 starts with */
+                q?: string | null;
+                source_format?: ("ulog" | "dataflash" | "tlog" | "csv" | "parquet") | null;
+                offset?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FlightPage"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    upload_flight_api_v1_flights_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "multipart/form-data": components["schemas"]["Body_upload_flight_api_v1_flights_post"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FlightDetail"];
+                };
+            };
+            /** @description the same file (by SHA-256) is stored already: `file` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description larger than UAVSIM_MAX_FLIGHT_UPLOAD_BYTES: `body` */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description not a log the importer reads, or one lacking what it needs: `file` */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_flight_api_v1_flights__flight_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                flight_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FlightDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    delete_flight_api_v1_flights__flight_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                flight_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_timeseries_api_v1_flights__flight_id__timeseries_get: {
+        parameters: {
+            query?: {
+                /** @description comma-separated channel names; all when absent */
+                channels?: string | null;
+                t0?: number | null;
+                t1?: number | null;
+                max_points?: number | null;
+                method?: "lttb" | "minmax";
+            };
+            header?: never;
+            path: {
+                flight_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FlightTimeseriesOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     ingest_api_v1_ingest_runs__run_id__live_post: {
         parameters: {
             query?: never;
@@ -5464,6 +5979,8 @@ type ReadonlyArray<T> = [
 ] extends [
     unknown[]
 ] ? Readonly<Exclude<T, undefined>> : Readonly<Exclude<T, undefined>[]>;
+export const pathsApiV1FlightsGetParametersQuerySource_formatAnyOf0Values: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights"]["get"]["parameters"]["query"]["source_format"]> = ["ulog", "dataflash", "tlog", "csv", "parquet"];
+export const pathsApiV1FlightsFlight_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights/{flight_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
 export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
@@ -5480,7 +5997,10 @@ export const exportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>
 export const faultInfoLocationValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FaultInfo"]["location"]> = ["sensor", "servo"];
 export const faultParamInfoTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FaultParamInfo"]["type"]> = ["choice", "int", "float"];
 export const finalRunStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FinalRunStatus"]> = ["completed", "failed", "cancelled"];
+export const flightDetailSource_formatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FlightDetail"]["source_format"]> = ["ulog", "dataflash", "tlog", "csv", "parquet"];
+export const flightMetaSource_formatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FlightMeta"]["source_format"]> = ["ulog", "dataflash", "tlog", "csv", "parquet"];
 export const flightModeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FlightMode"]> = ["nominal", "inertial", "level_flight", "imu_hold"];
+export const flightOutSource_formatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["FlightOut"]["source_format"]> = ["ulog", "dataflash", "tlog", "csv", "parquet"];
 export const liveEndTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveEnd"]["type"]> = ["end"];
 export const liveEventTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveEvent"]["type"]> = ["event"];
 export const liveFrameTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveFrame"]["type"]> = ["frame"];
