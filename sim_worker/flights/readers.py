@@ -138,6 +138,7 @@ def read_tlog(path: Path, *, mapping_path: Path | None = None) -> RawLog:
     texts: list[tuple[float, str]] = []
     offsets: list[float] = []  # tlog stamp - vehicle time
     stamps_only: list[tuple[str, float, Any]] = []
+    errors: list[tuple[float, float, float]] = []  # NAV_CONTROLLER_OUTPUT (t, alt_error, aspd_error)
     consumed = 0
     n_frames = 0
     first_stamp: float | None = None
@@ -184,8 +185,16 @@ def read_tlog(path: Path, *, mapping_path: Path | None = None) -> RawLog:
         elif typ == "NAV_CONTROLLER_OUTPUT":
             s.add("fc_roll_cmd_rad", t, float(m.nav_roll) * DEG_TO_RAD, "NAV_CONTROLLER_OUTPUT.nav_roll")
             s.add("fc_pitch_cmd_rad", t, float(m.nav_pitch) * DEG_TO_RAD, "NAV_CONTROLLER_OUTPUT.nav_pitch")
+            s.add("fc_target_distance_m", t, float(m.wp_dist), "NAV_CONTROLLER_OUTPUT.wp_dist")
+            errors.append((t, float(m.alt_error), float(m.aspd_error)))
         elif typ == "NAMED_VALUE_INT":  # has time_boot_ms; reached only if it had none
             pass
+    # NAV_CONTROLLER_OUTPUT gives errors: target = estimate + error (altitude relative to home, airspeed)
+    for obs, err_i, base in (("fc_alt_cmd_agl_m", 1, "nav_alt_agl_m"), ("fc_airspeed_cmd_mps", 2, "fc_airspeed_mps")):
+        if errors and base in s.t:
+            bt, bv = np.asarray(s.t[base]), np.asarray(s.v[base])
+            for e in errors:
+                s.add(obs, e[0], float(np.interp(e[0], bt, bv)) + e[err_i], f"NAV_CONTROLLER_OUTPUT+{s.raw[base]}")
     if pwm_t:
         arr = np.asarray(pwm_v, dtype=np.float64)
         cmds = pwm_to_commands({i: arr[:, i] for i in range(arr.shape[1]) if np.any(arr[:, i])}, servos)
