@@ -100,7 +100,7 @@ def _usernames(*, session: Session, rows: list[Flight]) -> dict[int, str]:
     ids = {r.created_by_id for r in rows if r.created_by_id is not None}
     if not ids:
         return {}
-    return dict(session.execute(select(User.id, User.username).where(User.id.in_(ids))).tuples().all())
+    return {uid: name for uid, name in session.execute(select(User.id, User.username).where(User.id.in_(ids)))}
 
 
 def _fields(row: Flight, names: dict[int, str]) -> dict[str, object]:
