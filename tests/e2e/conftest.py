@@ -129,9 +129,12 @@ def page(browser: Any, tmp_path: Path) -> Iterator[Any]:
         if msg.type != "error":
             return
         url = (msg.location or {}).get("url", "")
-        # expected refusals the tests provoke on purpose: a wrong password; the optional 3D-viewer endpoint
+        # expected refusals the tests provoke on purpose: a wrong password; the optional 3D-viewer endpoint; a
+        # file that is no flight log
         if "Failed to load resource" in msg.text and (
-            ("/api/v1/auth/token" in url and "401" in msg.text) or "/api/v1/viewer" in url
+            ("/api/v1/auth/token" in url and "401" in msg.text)
+            or "/api/v1/viewer" in url
+            or (url.endswith("/api/v1/flights") and "422" in msg.text)
         ):
             return
         errors.append(f"console: {msg.text} at {url}")

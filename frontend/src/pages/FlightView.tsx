@@ -10,7 +10,7 @@ import { fmt, fmtDuration, fmtTime } from "../lib/format";
 import { commandPanel, flightPanels, fmtBytes, type Panel } from "../lib/flights";
 import { joinSeries, unwrapSeries } from "../lib/series";
 
-const EVENT_COLOR: Record<string, string> = { mode: "#4dd0e1", phase: "#90a4ae", detection: "#ffd54f", fc_mode: "#4dd0e1" };
+const EVENT_COLOR: Record<string, string> = { mode: "#4dd0e1", phase: "#90a4ae", detection: "#ffd54f" };
 
 export default function FlightView() {
   const id = Number(useParams().id);
