@@ -54,6 +54,7 @@ def step_response_run(
         "y0": cruise_alt_agl_m,
         "y_final_cmd": cruise_alt_agl_m + step_m,
         "t_step_s": link.t_step_s,
+        "result": result,  # the whole run (its observables feed the same analysis on a log, docs/flights.md)
     }
 
 

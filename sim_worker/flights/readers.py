@@ -416,11 +416,27 @@ def _quat_to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return roll, pitch, yaw
 
 
+def _check_ulog_framing(path: Path) -> None:
+    """Every message's size header must lead exactly to the next one and the last end at the file's end."""
+    import mmap
+
+    with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        size = len(mm)
+        ofs = 16  # the file header
+        if size < ofs:
+            raise FlightImportError("truncated ULog: shorter than its 16-byte header")
+        while ofs + 3 <= size:
+            ofs += 3 + int.from_bytes(mm[ofs : ofs + 2], "little")
+        if ofs != size:
+            raise FlightImportError(f"truncated ULog: the last message ends {ofs - size} bytes past the end of file")
+
+
 def read_ulog(path: Path, *, mapping_path: Path | None = None) -> RawLog:
     """A PX4 ULog."""
     from pyulog import ULog
 
     servos = load_mapping(mapping_path).servos
+    _check_ulog_framing(path)
     try:
         with _quiet():
             ulog = ULog(str(path))

@@ -220,6 +220,11 @@ def assemble(
             cols[k] = v[i]
         else:
             cols[k] = np.interp(grid, t, v)
+            # a sample on a grid point (within 0.1 % of a period) is taken as is: interpolating a held value
+            # by a float hair would make it "change" where the log did not (the analysis looks for new fixes)
+            k_idx = np.rint((t - t0) * rate).astype(np.int64)
+            on = (np.abs(t - (t0 + k_idx / rate)) < 1e-3 / rate) & (k_idx >= 0) & (k_idx < n)
+            cols[k][k_idx[on]] = v[on]
     events = [e.model_copy(update={"t_s": float(e.t_s - t0)}) for e in raw.events]
     events.sort(key=lambda e: e.t_s)
     meta = FlightMeta(
