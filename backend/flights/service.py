@@ -1,9 +1,10 @@
 """Flights: import a log with the core's importer, store it (row + series in the caller's transaction), list,
-search, read, delete. Database work and the import call only; no commit."""
+search, read, delete, compare with a run or another flight. Database work and the core's calls; no commit."""
 
 from datetime import datetime
 from pathlib import Path
 
+import numpy as np
 from sqlalchemy import delete, func, or_, select
 from sqlalchemy.orm import Session
 
@@ -11,10 +12,12 @@ from backend.auth.models import User
 from backend.core.errors import BadRequest, Conflict, NotFound
 from backend.flights.models import Flight, FlightSeries
 from backend.flights.schemas import FlightDetail, FlightOut
+from backend.runs import service as runs_service
 from backend.timeseries import service as ts
+from sim_worker.flights.compare import DEFAULT_CHANNELS, Comparison, compare
 from sim_worker.flights.record import Flight as FlightRecord
 from sim_worker.flights.record import FlightImportError, FlightMeta, import_flight
-from sim_worker.specs.results import Event
+from sim_worker.specs.results import Event, EventKind
 
 # the suffix a log is saved under once its content said what it is (some readers look at the suffix)
 SUFFIX = {"ulog": ".ulg", "dataflash": ".bin", "tlog": ".tlog", "csv": ".csv", "parquet": ".parquet"}
@@ -137,3 +140,80 @@ def flight_detail(*, session: Session, row: Flight) -> FlightDetail:
             "events": [Event.model_validate(e) for e in row.events],
         }
     )
+
+
+# ------------------------------------------------------------------------------------------------ compare
+# np.correlate over the full records is O(n_a * n_b): beyond this product an alignment by cross-correlation
+# would hold a request thread for minutes (2e9 is two 30-minute records at 25 Hz, about a second here)
+MAX_XCORR_PRODUCT = 2_000_000_000
+
+
+def _record(
+    *, session: Session, run_id: int | None, flight_id: int | None, channels: list[str]
+) -> tuple[str, dict[str, np.ndarray], list[Event]]:
+    """Name, columns (`channels` and `t_s`) and events of a run or a flight (404 naming the id)."""
+    if run_id is not None:
+        run = runs_service.get_run(session=session, run_id=run_id)
+        cols = ts.load_columns(session=session, run_id=run.id, channels=channels)
+        events = [
+            Event(t_s=e.t_s, kind=EventKind(e.kind), name=e.name, reason=e.reason, data=e.data)
+            for e in runs_service.events_of(session=session, run_id=run.id)
+        ]
+        if ts.TIME not in cols:
+            raise Conflict(f"run {run.id} has no stored series (status {run.status})", field="run_id")
+        return f"run {run.id}", cols, events
+    assert flight_id is not None
+    row = get_flight(session=session, flight_id=flight_id)
+    cols = ts.load_columns(session=session, flight_id=row.id, channels=channels)
+    return f"flight {row.id} ({row.name})", cols, [Event.model_validate(e) for e in row.events]
+
+
+def compare_flight(
+    *,
+    session: Session,
+    flight: Flight,
+    run_id: int | None,
+    flight_id: int | None,
+    channels: list[str] | None,
+    align_event: str | None,
+    align_channel: str | None,
+    max_lag_s: float,
+) -> Comparison:
+    """The flight (A, the reference) against a run or another flight (B): per-channel RMSE, max error,
+    correlation and Theil's U after the alignment asked for (the core's `compare`)."""
+    if (run_id is None) == (flight_id is None):
+        raise BadRequest("run_id", "give exactly one of run_id and flight_id to compare the flight with")
+    if align_event is not None and align_channel is not None:
+        raise BadRequest("align_channel", "align by an event or by a channel, not both")
+    wanted = list(channels or DEFAULT_CHANNELS) + ([align_channel] if align_channel else [])
+    a_name, a_cols, a_events = _record(session=session, run_id=None, flight_id=flight.id, channels=wanted)
+    b_name, b_cols, b_events = _record(session=session, run_id=run_id, flight_id=flight_id, channels=wanted)
+    if align_channel is not None and a_cols[ts.TIME].size * b_cols[ts.TIME].size > MAX_XCORR_PRODUCT:
+        raise BadRequest(
+            "align_channel",
+            f"records of {a_cols[ts.TIME].size} and {b_cols[ts.TIME].size} samples are too long to align by "
+            f"cross-correlation (product above {MAX_XCORR_PRODUCT:,}); align on an event instead",
+        )
+    try:
+        return compare(
+            a_cols,
+            b_cols,
+            a_name=a_name,
+            b_name=b_name,
+            a_events=a_events,
+            b_events=b_events,
+            channels=channels,
+            align_event=align_event,
+            align_channel=align_channel,
+            max_lag_s=max_lag_s,
+        )
+    except ValueError as exc:
+        message = str(exc)
+        field = (
+            "align_event"
+            if align_event is not None and "event" in message
+            else "align_channel"
+            if align_channel is not None and "align" in message
+            else "channels"
+        )
+        raise BadRequest(field, message) from exc

@@ -1,4 +1,4 @@
-"""Flights: upload a real flight log, list and search, detail, time series, delete."""
+"""Flights: upload a real flight log, list and search, detail, time series, compare, delete."""
 
 import tempfile
 from pathlib import Path
@@ -8,14 +8,16 @@ from fastapi import APIRouter, File, Form, Query, UploadFile
 from fastapi.responses import Response, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from backend.api.deps import AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
+from backend.api.deps import MAX_ID, AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.core.config import get_settings
-from backend.core.errors import ErrorBody
+from backend.core.errors import BadRequest, ErrorBody
 from backend.flights import service, upload
 from backend.flights.schemas import FlightDetail, FlightPage, FlightTimeseriesOut
 from backend.timeseries import service as ts
 from backend.timeseries import stream
 from backend.timeseries.stream import ChannelsQuery, FiniteTime, MaxPointsQuery, Method
+from sim_worker.diagnosis.observables import OBSERVABLE_NAMES
+from sim_worker.flights.compare import Comparison
 from sim_worker.flights.record import SourceFormat
 
 router = APIRouter(prefix="/flights", tags=["flights"])
@@ -95,6 +97,64 @@ def get_timeseries(
         owner="flight_id", owner_id=row.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method
     )
     return StreamingResponse(body, media_type="application/json")
+
+
+@router.get(
+    "/{flight_id}/compare",
+    response_model=Comparison,
+    responses={
+        404: {"model": ErrorBody, "description": "no such flight, run or other flight"},
+        409: {"model": ErrorBody, "description": "the run has no stored series yet: `run_id`"},
+        422: {"model": ErrorBody, "description": "a bad choice of record, channel or alignment, named"},
+    },
+)
+def compare_flight(
+    session: SessionDep,
+    _: CurrentUser,
+    flight_id: IdPath,
+    run_id: Annotated[int | None, Query(ge=1, le=MAX_ID, description="compare with this run")] = None,
+    other_flight_id: Annotated[
+        int | None, Query(alias="flight_id", ge=1, le=MAX_ID, description="or with this flight")
+    ] = None,
+    channels: Annotated[
+        str | None, Query(max_length=2_000, description="comma-separated observables; the core's default set")
+    ] = None,
+    align_event: Annotated[
+        str | None,
+        Query(min_length=1, max_length=100, pattern=NAME_PATTERN, description="'kind:name' or a phase, e.g. level"),
+    ] = None,
+    align_channel: Annotated[
+        str | None, Query(max_length=100, description="align by the cross-correlation of this channel")
+    ] = None,
+    max_lag_s: Annotated[float, Query(gt=0, le=600, allow_inf_nan=False)] = 60.0,
+) -> Comparison:
+    """The flight (A, the reference) against a run or another flight (B), aligned by an event, by
+    cross-correlation or not at all: per channel RMSE, max error, correlation and Theil's U."""
+    row = service.get_flight(session=session, flight_id=flight_id)
+    names = compare_channels(channels, field="channels")
+    if align_channel is not None:
+        compare_channels(align_channel, field="align_channel")
+    return service.compare_flight(
+        session=session,
+        flight=row,
+        run_id=run_id,
+        flight_id=other_flight_id,
+        channels=names,
+        align_event=align_event,
+        align_channel=align_channel,
+        max_lag_s=max_lag_s,
+    )
+
+
+def compare_channels(raw: str | None, *, field: str) -> list[str] | None:
+    """A comma-separated list of observables (422 naming `field` and the unknown one)."""
+    if raw is None or not raw.strip():
+        return None
+    names = [c.strip() for c in raw.split(",") if c.strip()]
+    for c in names:
+        if c not in OBSERVABLE_NAMES or c == ts.TIME:
+            raise BadRequest(field, f"{c!r} is not an observable channel (docs/diagnosis.md §1)")
+    return names
 
 
 @router.delete("/{flight_id}", status_code=204)

@@ -245,3 +245,68 @@ def test_a_failure_while_storing_the_series_leaves_no_row(client: Any, logs: dic
         service.store_flight(session=s, record=record, user=None)
         raise AssertionError("store_flight should have refused the column")
     assert _counts() == before
+
+
+def test_a_flight_is_compared_with_the_run_it_was_logged_from_and_with_another_flight(
+    client: Any, operator: dict[str, str], viewer: dict[str, str], tmp_path: Path
+) -> None:
+    from support.services import SMALL_SPEC
+
+    from backend.runs import service as runs_service
+    from backend.runs.models import Run
+
+    result = run_flight(RunSpec(id="cmp", mission=MissionSpec(name="tiny", max_duration_s=20.0), seed=12))
+    cid = client.post("/api/v1/campaigns", json=SMALL_SPEC, headers=operator).json()["id"]
+    runs = client.get("/api/v1/runs", params={"campaign_id": cid}, headers=operator).json()["items"]
+    run_id, bare_run_id = runs[0]["id"], runs[1]["id"]
+    with session_scope() as s:
+        run = s.get(Run, run_id)
+        assert run is not None
+        runs_service.store_result(session=s, run=run, result=result)
+    write_tlog(result.columns, tmp_path / "whole.tlog")
+    late = {k: np.asarray(v)[100:] for k, v in result.columns.items()}  # the log starts 2 s into the run
+    late["t_s"] = late["t_s"] - late["t_s"][0]
+    write_tlog(late, tmp_path / "late.tlog")
+    whole = _upload(client, operator, tmp_path / "whole.tlog").json()
+    later = _upload(client, operator, tmp_path / "late.tlog").json()
+    url = f"{URL}/{whole['id']}/compare"
+
+    # against its own run: what the tlog carried comes back within its encoding's resolution
+    r = client.get(url, params={"run_id": run_id}, headers=viewer)
+    assert r.status_code == 200, r.text
+    c = r.json()
+    assert c["alignment"] == "none" and c["lag_s"] == 0.0 and c["a"].startswith(f"flight {whole['id']}")
+    by = {m["channel"]: m for m in c["channels"]}
+    assert {"imu_roll_rad", "imu_pitch_rad", "baro_alt_m"} <= set(by)
+    for ch in ("imu_roll_rad", "imu_pitch_rad"):
+        assert by[ch]["rmse"] < 1e-5 and by[ch]["correlation"] > 0.9999 and by[ch]["theil_u"] < 1e-4, by[ch]
+    # with itself: exactly nothing between them
+    same = client.get(url, params={"flight_id": whole["id"], "channels": "imu_roll_rad"}, headers=viewer).json()
+    assert same["channels"] == [
+        {"channel": "imu_roll_rad", "n": 1001, "rmse": 0.0, "max_abs_error": 0.0, "correlation": 1.0, "theil_u": 0.0}
+    ]
+    # a log that starts later: found by cross-correlation of the pitch rate, whose peak is sharp (B's time = A's
+    # time + lag); then the pitch agrees
+    r = client.get(url, params={"flight_id": later["id"], "align_channel": "imu_q_radps"}, headers=viewer)
+    assert r.status_code == 200, r.text
+    assert r.json()["alignment"] == "xcorr" and abs(r.json()["lag_s"] + 2.0) <= 0.02, r.json()["lag_s"]
+    pitch = next(m for m in r.json()["channels"] if m["channel"] == "imu_pitch_rad")
+    assert pitch["rmse"] < 1e-3
+    unaligned = client.get(url, params={"flight_id": later["id"], "channels": "imu_pitch_rad"}, headers=viewer)
+    assert unaligned.json()["channels"][0]["rmse"] > 100 * pitch["rmse"]
+
+    # refusals name what is wrong
+    for params, status, field in (
+        ({}, 422, "run_id"),
+        ({"run_id": run_id, "flight_id": later["id"]}, 422, "run_id"),
+        ({"run_id": run_id, "channels": "roll_rad"}, 422, "channels"),
+        ({"run_id": run_id, "align_event": "phase:hover"}, 422, "align_event"),
+        ({"run_id": run_id, "align_channel": "t_s"}, 422, "align_channel"),
+        ({"run_id": 999_999}, 404, "id"),
+        ({"run_id": bare_run_id}, 409, "run_id"),
+        ({"flight_id": 999_999}, 404, "flight_id"),
+    ):
+        r = client.get(url, params=params, headers=viewer)
+        assert r.status_code == status and r.json()["field"] == field, (params, r.text)
+    for f in (whole, later):
+        assert client.delete(f"{URL}/{f['id']}", headers=operator).status_code == 204

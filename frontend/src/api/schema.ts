@@ -599,6 +599,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/flights/{flight_id}/compare": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Compare Flight
+         * @description The flight (A, the reference) against a run or another flight (B), aligned by an event, by
+         *     cross-correlation or not at all: per channel RMSE, max error, correlation and Theil's U.
+         */
+        get: operations["compare_flight_api_v1_flights__flight_id__compare_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/flights/{flight_id}/timeseries": {
         parameters: {
             query?: never;
@@ -1585,6 +1606,24 @@ export interface components {
             status: components["schemas"]["RunStatus"];
         };
         /**
+         * ChannelMetrics
+         * @description One channel's agreement.
+         */
+        ChannelMetrics: {
+            /** Channel */
+            channel: string;
+            /** Correlation */
+            correlation: number | null;
+            /** Max Abs Error */
+            max_abs_error: number;
+            /** N */
+            n: number;
+            /** Rmse */
+            rmse: number;
+            /** Theil U */
+            theil_u: number | null;
+        };
+        /**
          * ChannelStats
          * @description A stored channel: its length and range.
          */
@@ -1597,6 +1636,29 @@ export interface components {
             min: number | null;
             /** N */
             n: number;
+        };
+        /**
+         * Comparison
+         * @description Two records compared.
+         */
+        Comparison: {
+            /** A */
+            a: string;
+            /**
+             * Alignment
+             * @enum {string}
+             */
+            alignment: "event" | "xcorr" | "none";
+            /** B */
+            b: string;
+            /** Channels */
+            channels: components["schemas"]["ChannelMetrics"][];
+            /** Lag S */
+            lag_s: number;
+            /** Overlap S */
+            overlap_s: number;
+            /** Rate Hz */
+            rate_hz: number;
         };
         /**
          * CriticalSearch
@@ -5091,6 +5153,78 @@ export interface operations {
             };
         };
     };
+    compare_flight_api_v1_flights__flight_id__compare_get: {
+        parameters: {
+            query?: {
+                /** @description compare with this run */
+                run_id?: number | null;
+                /** @description or with this flight */
+                flight_id?: number | null;
+                /** @description comma-separated observables; the core's default set */
+                channels?: string | null;
+                /** @description 'kind:name' or a phase, e.g. level */
+                align_event?: string | null;
+                /** @description align by the cross-correlation of this channel */
+                align_channel?: string | null;
+                max_lag_s?: number;
+            };
+            header?: never;
+            path: {
+                flight_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Comparison"];
+                };
+            };
+            /** @description no such flight, run or other flight */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the run has no stored series yet: `run_id` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a bad choice of record, channel or alignment, named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_timeseries_api_v1_flights__flight_id__timeseries_get: {
         parameters: {
             query?: {
@@ -5985,6 +6119,7 @@ export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: Reado
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
 export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
+export const comparisonAlignmentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Comparison"]["alignment"]> = ["event", "xcorr", "none"];
 export const criticalSearchBoundariesValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CriticalSearch"]["boundaries"]> = ["degraded", "mission_failed", "lost_control"];
 export const datasetFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["DatasetFormat"]> = ["parquet", "hdf5"];
 export const diagnoserStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["DiagnoserStatus"]> = ["pending", "training", "ready", "failed"];
