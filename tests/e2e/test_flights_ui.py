@@ -1,5 +1,5 @@
 """Flights in a real browser: upload a tlog (made from a flown run by the core's writer) through the page with
-its progress bar, land on its charts, find it in the list, see a refused file's message, delete it."""
+its progress bar, land on its charts, compare it, find it in the list, see a refused file's message, delete it."""
 
 import re
 from pathlib import Path
@@ -53,18 +53,27 @@ def test_upload_a_flight_through_the_page_and_see_it_listed(server: str, page: A
     page.wait_for_function("document.querySelectorAll('[data-testid=flight-charts] canvas').length >= 6")
     points = page.get_by_test_id("chart-imu_roll_rad").get_attribute("data-points")
     assert int(points or 0) > 500  # at 50 Hz, every sample (fewer than the 2000 asked for)
+    # compared with itself: the table says nothing between them
+    fid = page.url.rsplit("/", 1)[1]
+    page.get_by_label("compare with", exact=True).select_option("flight")
+    page.get_by_label("id to compare with").fill(fid)
+    page.get_by_role("button", name="Compare").click()
+    table = page.get_by_test_id("comparison")
+    table.wait_for(timeout=20_000)
+    roll = table.locator("tr", has_text="imu_roll_rad").inner_text()
+    assert "0.000 °" in roll and "1.0000" in roll, roll
     shot(page, "flights-detail")
 
     # listed and found by name; deleted after the confirmation
     page.get_by_role("link", name="← all flights").click()
-    table = page.get_by_test_id("flights")
-    table.wait_for()
-    assert "bench-day" in table.inner_text()
+    listing = page.get_by_test_id("flights")
+    listing.wait_for()
+    assert "bench-day" in listing.inner_text()
     page.get_by_label("search flights").fill("no-such-flight")
     page.get_by_text("No flight matches.").wait_for()
     page.get_by_label("search flights").fill("bench")
-    table.wait_for()
-    row = table.locator("tr", has_text="bench-day")
+    listing.wait_for()
+    row = listing.locator("tr", has_text="bench-day")
     assert "tlog" in row.inner_text()
     shot(page, "flights-list")
     row.get_by_role("button", name="Delete").click()

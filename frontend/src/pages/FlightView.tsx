@@ -4,6 +4,7 @@ import { useQuery } from "@tanstack/react-query";
 import { useMemo } from "react";
 import { Link, useParams } from "react-router-dom";
 import { api, unwrap } from "../api/client";
+import FlightCompare from "../components/FlightCompare";
 import TimeChart, { type Marker } from "../components/TimeChart";
 import { Empty, ErrorBox, Loading, Section } from "../components/ui";
 import { fmt, fmtDuration, fmtTime } from "../lib/format";
@@ -147,6 +148,9 @@ export default function FlightView() {
             })}
           </div>
         )}
+      </Section>
+      <Section title="Compare with a run or another flight">
+        <FlightCompare flightId={f.id} />
       </Section>
       <Section title={`Events (${f.events.length})`}>
         {!f.events.length ? (
