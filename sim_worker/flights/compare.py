@@ -92,17 +92,27 @@ def xcorr_lag(
     gb = np.arange(t_b[0], t_b[-1] + dt / 2, dt)
     xa = np.interp(ga, t_a, a)
     xb = np.interp(gb, t_b, b)
-    xa = xa - xa.mean()
-    xb = xb - xb.mean()
-    full = np.correlate(xb, xa, mode="full")  # index k <-> shift of b by (k - (len(xa) - 1)) samples
-    # normalise by the overlap length so that short overlaps at the edges do not win by chance
-    overlap = np.correlate(np.ones_like(xb), np.ones_like(xa), mode="full")
-    shifts = np.arange(full.size) - (xa.size - 1)
+    na, nb = xa.size, xb.size
+    # Pearson correlation of the overlapping parts at every shift (sums over the overlap from cumulative sums)
+    sab = np.correlate(xb, xa, mode="full")  # index k <-> b shifted by (k - (na - 1)) samples
+    shifts = np.arange(sab.size) - (na - 1)
+    ca, ca2 = np.concatenate(([0.0], np.cumsum(xa))), np.concatenate(([0.0], np.cumsum(xa * xa)))
+    cb, cb2 = np.concatenate(([0.0], np.cumsum(xb))), np.concatenate(([0.0], np.cumsum(xb * xb)))
+    a0 = np.maximum(0, -shifts)  # overlap: a[a0:a1] with b[a0 + s : a1 + s]
+    a1 = np.minimum(na, nb - shifts)
+    n = np.maximum(a1 - a0, 0)
+    b0, b1 = a0 + shifts, a1 + shifts
+    sa, sa2 = ca[a1] - ca[a0], ca2[a1] - ca2[a0]
+    sb, sb2 = cb[np.clip(b1, 0, nb)] - cb[np.clip(b0, 0, nb)], cb2[np.clip(b1, 0, nb)] - cb2[np.clip(b0, 0, nb)]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cov = sab - sa * sb / n
+        var = (sa2 - sa * sa / n) * (sb2 - sb * sb / n)
+        r = cov / np.sqrt(var)
     lag_s = shifts * dt + (gb[0] - ga[0])
-    keep = (np.abs(lag_s) <= max_lag_s) & (overlap >= 0.5 * min(xa.size, xb.size))
+    keep = (np.abs(lag_s) <= max_lag_s) & (n >= 0.5 * min(na, nb)) & np.isfinite(r)
     if not np.any(keep):
         raise ValueError("no lag within the search window leaves half of the shorter record overlapping")
-    score = np.where(keep, full / np.maximum(overlap, 1), -np.inf)
+    score = np.where(keep, r, -np.inf)
     return float(lag_s[int(np.argmax(score))])
 
 
@@ -132,6 +142,7 @@ def compare(
     """Align B onto A (event, cross-correlation or none) and compare the shared channels on A's time base."""
     ta = np.asarray(a_cols["t_s"], dtype=np.float64)
     tb = np.asarray(b_cols["t_s"], dtype=np.float64)
+    how: Literal["event", "xcorr", "none"]
     rate = rate_hz or (1.0 / float(np.median(np.diff(ta))) if ta.size > 1 else 50.0)
     if align_event is not None:
         lag, how = _event_time(b_events, align_event) - _event_time(a_events, align_event), "event"

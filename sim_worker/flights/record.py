@@ -122,7 +122,7 @@ def import_flight(
     """Read one flight log (any supported format, sniffed) into a Flight record."""
     path = Path(path)
     if not path.is_file():
-        raise FlightImportError(f"{path}: no such file")
+        raise FlightImportError("no such file")
     size = path.stat().st_size
     if size == 0:
         raise FlightImportError("empty file")

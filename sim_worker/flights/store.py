@@ -74,7 +74,13 @@ class Record:
 def load_record(path: Path) -> Record:
     """A run's Parquet file, or a flight's dir/Parquet, as a Record."""
     p = Path(path)
-    if p.is_dir() or (p.is_file() and META_KEY in (pq.read_schema(p).metadata or {})):
+    meta: dict[bytes, bytes] = {}
+    if p.is_file():
+        try:
+            meta = pq.read_schema(p).metadata or {}
+        except (pa.ArrowInvalid, OSError) as exc:
+            raise FlightImportError(f"{path}: neither a run nor a flight record (not Parquet)") from exc
+    if p.is_dir() or META_KEY in meta:
         f = read_flight(p)
         return Record(name=f.meta.name, kind="flight", columns=f.columns, events=f.events, rate_hz=f.meta.rate_hz)
     if not p.is_file():
@@ -83,7 +89,7 @@ def load_record(path: Path) -> Record:
     from sim_worker.engine.parquet import read_run_parquet
 
     try:
-        if RUN_KEY not in (pq.read_schema(p).metadata or {}):
+        if RUN_KEY not in meta:
             raise FlightImportError(f"{path}: neither a run nor a flight record")
         r = read_run_parquet(p)
     except (pa.ArrowInvalid, OSError) as exc:
