@@ -72,7 +72,8 @@ RESOLUTION: dict[str, dict[str, float]] = {
                                                      "left_ruddervator_rad", "right_ruddervator_rad")},
     },
     "ulog": {"cmd_throttle_norm": 1.3e-7, **{f"cmd_{n}": 6e-8 for n in ("front_left_aileron_rad",
-             "front_right_aileron_rad", "left_ruddervator_rad", "right_ruddervator_rad")}, "gps_lat_deg": 5.1e-8, "gps_lon_deg": 5.1e-8, "gps_alt_m": 5.1e-4, "baro_alt_m": 1e-4},
+             "front_right_aileron_rad", "left_ruddervator_rad", "right_ruddervator_rad")},
+             "gps_lat_deg": 5.1e-8, "gps_lon_deg": 5.1e-8, "gps_alt_m": 5.1e-4, "baro_alt_m": 1e-4},
     "csv": {},
 }  # fmt: skip
 EXPECTED_CHANNELS = {
