@@ -25,6 +25,7 @@ LAZY_ALLOWED = {
     "sim_worker.cli.diagnose": "CLI start-up",
     "sim_worker.cli.dataset": "CLI start-up",
     "sim_worker.cli.report": "CLI start-up (matplotlib)",
+    "sim_worker.cli.flights": "CLI start-up",
     # scikit-learn and skops cost a second: only when a diagnoser is loaded or trained
     "sim_worker.diagnosis.model": "skops, when a diagnoser file is read or written",
     "sim_worker.diagnosis.train": "scikit-learn, when a diagnoser is trained",

@@ -8,14 +8,23 @@ Servo commands go out as PWM through a `ChannelMap` (the same map the importer u
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pcsv
+from pymavlink.dialects.v20 import common as mavlink
 
+from sim_worker.diagnosis.observables import OBSERVABLE_BY_NAME, OBSERVABLE_NAMES
+from sim_worker.flights.mapping import unit_factor
+from sim_worker.flights.readers import UAV_MODE_KEY, UAV_PHASE_KEY
 from sim_worker.hil.channels import ChannelMap
+from sim_worker.hil.mavout import CUSTOM_MODE_OF, MODE_AUTO, MODE_TAKEOFF
+from sim_worker.specs.common import MODE_ORDER, PHASE_ORDER, FlightMode, Phase
 from sim_worker.units import (
     CDEG_TO_RAD,
     M_TO_CM,
@@ -68,9 +77,6 @@ def _pwm_float(cols: Mapping[str, np.ndarray], servos: ChannelMap, n_out: int = 
 
 
 def _custom_mode(phase: int, mode: int) -> int:
-    from sim_worker.hil.mavout import CUSTOM_MODE_OF, MODE_AUTO, MODE_TAKEOFF
-    from sim_worker.specs.common import MODE_ORDER, PHASE_ORDER, FlightMode, Phase
-
     fm = MODE_ORDER[mode] if 0 <= mode < len(MODE_ORDER) else FlightMode.nominal
     if fm in CUSTOM_MODE_OF:
         return CUSTOM_MODE_OF[fm]
@@ -83,10 +89,6 @@ def _custom_mode(phase: int, mode: int) -> int:
 
 def write_tlog(cols: Mapping[str, np.ndarray], path: Path, *, servos: ChannelMap | None = None) -> int:
     """The run's observable channels as a MAVLink v2 tlog, every message at every recorded row; frames written."""
-    from pymavlink.dialects.v20 import common as mavlink
-
-    from sim_worker.flights.readers import UAV_MODE_KEY, UAV_PHASE_KEY
-
     servos = servos or ChannelMap()
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     c = {k: np.asarray(v) for k, v in cols.items()}
@@ -229,8 +231,6 @@ def write_tlog(cols: Mapping[str, np.ndarray], path: Path, *, servos: ChannelMap
 
 def _obs(cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The observable channels among a run's columns (what a vehicle logs), as float arrays."""
-    from sim_worker.diagnosis.observables import OBSERVABLE_NAMES
-
     return {k: np.asarray(v, dtype=np.float64) for k, v in cols.items() if k in OBSERVABLE_NAMES}
 
 
@@ -514,19 +514,10 @@ def write_csv(cols: Mapping[str, np.ndarray], path: Path, mapping_path: Path) ->
 
     Angles in degrees, speeds in knots, pressure in hPa: the mapping file says so, the importer converts back.
     """
-    import json
-
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-
-    from sim_worker.diagnosis.observables import OBSERVABLE_BY_NAME
-
     c = _obs(cols)
     alt_units = {"rad": "deg", "m/s": "kt", "Pa": "hPa", "rad/s": "deg/s", "gauss": "mgauss"}
     table: dict[str, np.ndarray] = {"time_ms": np.round(c["t_s"] * 1e3)}
     columns = []
-    from sim_worker.flights.mapping import unit_factor
-
     for name, v in c.items():
         if name == "t_s":
             continue

@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sim_worker.diagnosis.observables import OBSERVABLE_BY_NAME
+from sim_worker.flights.raw import FlightImportError
 from sim_worker.hil.channels import ChannelMap
 from sim_worker.units import G0_MPS2, KT_TO_MPS
 
@@ -130,8 +131,6 @@ class MappingFile(BaseModel):
 
 def load_mapping(path: Path | None) -> MappingFile:
     """Read and validate a mapping file (the default when None); errors as FlightImportError."""
-    from sim_worker.flights.record import FlightImportError
-
     if path is None:
         return MappingFile()
     path = Path(path)

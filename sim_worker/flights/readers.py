@@ -11,15 +11,22 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import mmap
 from collections import defaultdict
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pcsv
+import pyarrow.parquet as pq
+from pymavlink import DFReader, mavutil
+from pymavlink.dialects.v20 import common
+from pyulog import ULog
 
 from sim_worker.flights.mapping import MappingFile, load_mapping
-from sim_worker.flights.record import FlightImportError, RawLog
+from sim_worker.flights.raw import FlightImportError, RawLog
 from sim_worker.hil.channels import ChannelMap
 from sim_worker.specs.common import MODE_ORDER, PHASE_ORDER
 from sim_worker.specs.results import Event, EventKind
@@ -128,8 +135,6 @@ def _quiet() -> Any:
 
 def read_tlog(path: Path, *, mapping_path: Path | None = None) -> RawLog:
     """A MAVLink telemetry log (8-byte µs stamp + frame, v1 or v2)."""
-    from pymavlink import mavutil
-
     servos = load_mapping(mapping_path).servos
     s = _Series()
     pwm_t: list[float] = []
@@ -226,8 +231,6 @@ def _servo_index(obs: str, servos: ChannelMap) -> int:
 
 
 def _enum_name(enum: str, value: int) -> str:
-    from pymavlink.dialects.v20 import common
-
     e = common.enums.get(enum, {}).get(value)
     return e.name if e is not None else str(value)
 
@@ -297,8 +300,6 @@ def _tlog_message(s: _Series, typ: str, m: Any, t: float, pwm_t: list[float], pw
 
 def read_dataflash(path: Path, *, mapping_path: Path | None = None) -> RawLog:
     """An ArduPilot DataFlash binary log (FMT-described messages)."""
-    from pymavlink import DFReader
-
     servos = load_mapping(mapping_path).servos
     s = _Series()
     pwm_t: list[float] = []
@@ -418,8 +419,6 @@ def _quat_to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _check_ulog_framing(path: Path) -> None:
     """Every message's size header must lead exactly to the next one and the last end at the file's end."""
-    import mmap
-
     with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
         size = len(mm)
         ofs = 16  # the file header
@@ -433,8 +432,6 @@ def _check_ulog_framing(path: Path) -> None:
 
 def read_ulog(path: Path, *, mapping_path: Path | None = None) -> RawLog:
     """A PX4 ULog."""
-    from pyulog import ULog
-
     servos = load_mapping(mapping_path).servos
     _check_ulog_framing(path)
     try:
@@ -549,10 +546,6 @@ def read_ulog(path: Path, *, mapping_path: Path | None = None) -> RawLog:
 
 def read_table(path: Path, *, fmt: str, mapping_path: Path) -> RawLog:
     """A CSV or Parquet table whose columns a mapping file names."""
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-    import pyarrow.parquet as pq
-
     mapping: MappingFile = load_mapping(mapping_path)
     if mapping.time is None:
         raise FlightImportError(f"mapping {mapping_path}: a {fmt} file needs `time` (the time column)")

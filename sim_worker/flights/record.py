@@ -20,8 +20,12 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from sim_worker.diagnosis.observables import OBSERVABLE_NAMES
+from sim_worker.diagnosis.observables import OBSERVABLE_NAMES, OBSERVABLES
+from sim_worker.flights import readers
+from sim_worker.flights.raw import FlightImportError, RawLog
 from sim_worker.specs.results import Event
+
+__all__ = ["Flight", "FlightImportError", "FlightMeta", "RawLog", "assemble", "import_flight", "sniff_format"]
 
 SourceFormat = Literal["ulog", "dataflash", "tlog", "csv", "parquet"]
 SOURCE_FORMATS: tuple[str, ...] = ("ulog", "dataflash", "tlog", "csv", "parquet")
@@ -36,10 +40,6 @@ CODE_CHANNELS: frozenset[str] = frozenset({"phase", "mode", "gps_fix_type", "gps
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 DATAFLASH_HEAD = b"\xa3\x95\x80"  # HEAD1 HEAD2 then the FMT message id (128)
 PARQUET_MAGIC = b"PAR1"
-
-
-class FlightImportError(ValueError):
-    """A flight log that cannot be imported: the message names what is missing or wrong."""
 
 
 class FlightMeta(BaseModel):
@@ -131,8 +131,6 @@ def import_flight(
     with open(path, "rb") as f:
         head = f.read(256)
     fmt = sniff_format(head)
-    from sim_worker.flights import readers  # the readers import the heavy libraries; only when needed
-
     if fmt in ("csv", "parquet"):
         if mapping_path is None:
             raise FlightImportError(f"a {fmt} file needs a column mapping file (--mapping)")
@@ -152,19 +150,6 @@ def import_flight(
         max_samples=max_samples,
         rate_hz=rate_hz,
     )
-
-
-@dataclass
-class RawLog:
-    """What a reader hands over: per observable its own timestamps (s, log clock) and values (SI)."""
-
-    series: dict[str, tuple[np.ndarray, np.ndarray]]
-    raw_names: dict[str, str]
-    events: list[Event] = field(default_factory=list)  # times on the log clock (s)
-    vehicle: dict[str, Any] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-    start_time_utc: str | None = None
-    clock_rate_channel: str = "imu_roll_rad"  # the channel whose rate sets the record's rate
 
 
 def _rate_of(t: np.ndarray) -> float:
@@ -245,8 +230,6 @@ def assemble(
 
 
 def _column_order(name: str) -> int:
-    from sim_worker.diagnosis.observables import OBSERVABLES
-
     return next(i for i, o in enumerate(OBSERVABLES) if o.name == name)
 
 

@@ -24,6 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from sim_worker.engine.plant import Plant
 from sim_worker.flights.compare import ChannelMetrics, channel_metrics
 from sim_worker.flights.record import FlightImportError
+from sim_worker.model.fdm import initialize
 from sim_worker.specs.common import SERVO_CHANNELS
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.units import RAD_TO_DEG, isa_density_kgpm3
@@ -161,8 +162,6 @@ def fly_open_loop(
     inputs = np.stack([np.asarray(cols[c.source], dtype=np.float64) * c.scale + c.offset for c in cm.controls()], 1)
     plant = Plant(aircraft=aircraft, mission=mission, fdm_rate_hz=fdm_rate_hz, seed=seed)
     if initial_state is not None:
-        from sim_worker.model.fdm import initialize
-
         initialize(plant.fdm, **initial_state)
     names = list(RESPONSE_OF)
     out = np.full((t.size, len(names)), np.nan)

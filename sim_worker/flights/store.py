@@ -16,6 +16,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from sim_worker.engine.parquet import META_KEY as RUN_KEY
+from sim_worker.engine.parquet import read_run_parquet
 from sim_worker.flights.record import Flight, FlightImportError, FlightMeta
 from sim_worker.specs.results import Event
 
@@ -85,9 +87,6 @@ def load_record(path: Path) -> Record:
         return Record(name=f.meta.name, kind="flight", columns=f.columns, events=f.events, rate_hz=f.meta.rate_hz)
     if not p.is_file():
         raise FlightImportError(f"{path}: no such file or directory")
-    from sim_worker.engine.parquet import META_KEY as RUN_KEY
-    from sim_worker.engine.parquet import read_run_parquet
-
     try:
         if RUN_KEY not in meta:
             raise FlightImportError(f"{path}: neither a run nor a flight record")
