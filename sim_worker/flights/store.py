@@ -16,6 +16,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from sim_worker.engine.parquet import META_KEY as RUN_KEY
+from sim_worker.engine.parquet import read_run_parquet
 from sim_worker.flights.record import Flight, FlightImportError, FlightMeta
 from sim_worker.specs.results import Event
 
@@ -74,16 +76,19 @@ class Record:
 def load_record(path: Path) -> Record:
     """A run's Parquet file, or a flight's dir/Parquet, as a Record."""
     p = Path(path)
-    if p.is_dir() or (p.is_file() and META_KEY in (pq.read_schema(p).metadata or {})):
+    meta: dict[bytes, bytes] = {}
+    if p.is_file():
+        try:
+            meta = pq.read_schema(p).metadata or {}
+        except (pa.ArrowInvalid, OSError) as exc:
+            raise FlightImportError(f"{path}: neither a run nor a flight record (not Parquet)") from exc
+    if p.is_dir() or META_KEY in meta:
         f = read_flight(p)
         return Record(name=f.meta.name, kind="flight", columns=f.columns, events=f.events, rate_hz=f.meta.rate_hz)
     if not p.is_file():
         raise FlightImportError(f"{path}: no such file or directory")
-    from sim_worker.engine.parquet import META_KEY as RUN_KEY
-    from sim_worker.engine.parquet import read_run_parquet
-
     try:
-        if RUN_KEY not in (pq.read_schema(p).metadata or {}):
+        if RUN_KEY not in meta:
             raise FlightImportError(f"{path}: neither a run nor a flight record")
         r = read_run_parquet(p)
     except (pa.ArrowInvalid, OSError) as exc:
