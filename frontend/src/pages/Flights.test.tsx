@@ -80,6 +80,9 @@ describe("UploadForm", () => {
     const bar = screen.getByTestId("upload-progress");
     expect(bar.getAttribute("aria-valuenow")).toBe("50");
     expect(bar.textContent).toContain("1.50 MB of 3.00 MB");
+    expect(screen.queryByTestId("upload-importing")).toBeNull();
+    act(() => t.req().onProgress?.({ loaded: 3 * 1024 * 1024, total: 3 * 1024 * 1024 }));
+    expect(screen.getByTestId("upload-importing").textContent).toContain("importing");
     await act(async () => t.resolve({ id: 9 } as FlightDetail));
     expect(t.onDone).toHaveBeenCalledWith({ id: 9 });
   });

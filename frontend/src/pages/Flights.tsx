@@ -99,6 +99,11 @@ export function UploadForm({ onDone, upload = uploadFlight }: { onDone: (f: Flig
         </button>
       )}
       {(busy || progress) && <UploadBar progress={progress} />}
+      {busy && progress && progress.total > 0 && progress.loaded >= progress.total && (
+        <span className="muted" data-testid="upload-importing">
+          sent; the server is importing it…
+        </span>
+      )}
       {error !== null && <ErrorBox error={error} />}
     </form>
   );
