@@ -52,9 +52,13 @@ async def upload_flight(
             name=name or upload.default_name(file.filename),
             max_samples=settings.MAX_FLIGHT_SAMPLES,
         )
-    row = await run_in_threadpool(service.store_flight, session=session, record=record, user=user)
-    audit("flight.upload", target_type="flight", target_id=row.id, name=row.name, format=fmt, sha256=row.sha256)
-    return service.flight_detail(session=session, row=row)
+
+    def store() -> FlightDetail:  # database work, off the event loop as well
+        row = service.store_flight(session=session, record=record, user=user)
+        audit("flight.upload", target_type="flight", target_id=row.id, name=row.name, format=fmt, sha256=row.sha256)
+        return service.flight_detail(session=session, row=row)
+
+    return await run_in_threadpool(store)
 
 
 @router.get("", response_model=FlightPage)
