@@ -52,6 +52,8 @@ def test_bad_inputs_are_one_error_line_and_exit_2(files: dict[str, Path]) -> Non
         (("flights", "import", str(files["csv"])), "needs a column mapping file"),
         (("flights", "import", str(files["root"] / "nope.ulg")), "no such file"),
         (("flights", "import", str(files["map"])), "unknown log format"),
+        (("flights", "import", str(files["bin"]), "--max-samples", "100"), "too many samples: 751 at 50 Hz"),
+        (("flights", "import", str(files["bin"]), "--max-samples", "1"), "--max-samples"),
         (("validate", "compare", str(files["run"]), str(files["bin"])), "neither a run nor a flight record"),
         (("validate", "replay", str(files["run"]), "--channel-map", str(files["map"])), "channel map"),
     ]
