@@ -16,9 +16,15 @@ EXAMPLES_PER_OPERATION = 10
 # The live WebSocket and the workers' ingest (worker token) have their own tests.
 EXCLUDED = r"/(ws|ingest)/"
 # Rules beyond JSON Schema: a campaign spec is checked against the catalog and the mission (fault ids, onset
-# inside the flight, ...), an uploaded diagnoser must be a skops file. A schema-valid request may be refused
-# with 422 naming the field; everywhere else schema-valid means accepted.
-SEMANTIC = {"POST /api/v1/campaigns", "POST /api/v1/campaigns/validate", "POST /api/v1/diagnosers/upload"}
+# inside the flight, ...), an uploaded diagnoser must be a skops file, an uploaded flight a log the importer
+# reads (docs/flights.md). A schema-valid request may be refused with 422 naming the field; everywhere else
+# schema-valid means accepted.
+SEMANTIC = {
+    "POST /api/v1/campaigns",
+    "POST /api/v1/campaigns/validate",
+    "POST /api/v1/diagnosers/upload",
+    "POST /api/v1/flights",
+}
 ACCEPTED = {401, 403, 404, 409, 422}  # besides 2xx, for the operations in SEMANTIC
 
 
