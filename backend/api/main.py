@@ -10,6 +10,7 @@ from backend.catalog.views import router as catalog_router
 from backend.core.errors import UNAVAILABLE_RESPONSES
 from backend.diagnosers.views import router as diagnosers_router
 from backend.live.views import router as live_router
+from backend.map.views import router as map_router
 from backend.runs.views import router as runs_router
 from backend.viewer.views import router as viewer_router
 from backend.workers.views import router as workers_router
@@ -24,6 +25,7 @@ for r in (
     diagnosers_router,
     workers_router,
     live_router,
+    map_router,
     viewer_router,
     audit_router,
 ):

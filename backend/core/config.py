@@ -71,6 +71,13 @@ class Settings(BaseSettings):
     LOGIN_MAX_FAILURES_PER_ADDRESS: int = 20
     LOGIN_WINDOW_S: float = 900.0
     LOGIN_MAX_DELAY_S: float = 900.0
+    # The run map's optional offline raster tiles (docs/deploy.md "Map tiles"): an XYZ URL template the browser
+    # can reach, or an MBTiles file the API serves itself (wins over the URL); without either the map draws
+    # its vector base only (graticule, scale, tracks).
+    MAP_TILES_URL: str = ""
+    MAP_MBTILES: str = ""
+    MAP_TILES_ATTRIBUTION: str = ""
+    MAP_TILES_MAX_ZOOM: int = 19
     # Strict-Transport-Security max-age (s) when the platform is served over TLS (by it or a proxy); 0: none.
     HSTS_MAX_AGE_S: int = 0
 

@@ -1,6 +1,7 @@
 """Run bodies."""
 
 from datetime import datetime
+from enum import StrEnum
 from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
@@ -62,6 +63,29 @@ class RunDetail(RunOut):
     channels: list[str]
     extra: dict[str, Any] | None = None
     tlog_bytes: int | None = None
+
+
+class RunSort(StrEnum):
+    """Columns a run list sorts on (`outcome` in severity order, best first; runs without a value last)."""
+
+    id = "id"
+    campaign_id = "campaign_id"
+    key = "key"
+    fault_id = "fault_id"
+    phase = "phase"
+    repetition = "repetition"
+    status = "status"
+    outcome = "outcome"
+    wall_time_s = "wall_time_s"
+    miss_distance_m = "miss_distance_m"
+    started_at = "started_at"
+
+
+class SortOrder(StrEnum):
+    """Ascending or descending."""
+
+    asc = "asc"
+    desc = "desc"
 
 
 class RunPage(BaseModel):

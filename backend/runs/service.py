@@ -6,17 +6,25 @@ from typing import Any
 
 import numpy as np
 import zstandard
-from sqlalchemy import delete, func, select, update
+from sqlalchemy import ColumnElement, case, delete, func, select, update
 from sqlalchemy.orm import Session
 
 from backend.core.db import utcnow
 from backend.core.errors import Conflict, NotFound
 from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries, RunStatus, RunTlog
-from backend.runs.schemas import CampaignDiagnosis, ChannelStats, ReportEvent, RunDiagnosis, RunReport
+from backend.runs.schemas import (
+    CampaignDiagnosis,
+    ChannelStats,
+    ReportEvent,
+    RunDiagnosis,
+    RunReport,
+    RunSort,
+    SortOrder,
+)
 from backend.timeseries import service as ts
 from sim_worker.diagnosis import evaluate, rules
 from sim_worker.engine.result import RunResult
-from sim_worker.specs.common import Outcome
+from sim_worker.specs.common import PHASE_ORDER, Outcome
 from sim_worker.specs.results import (
     PLATFORM_EVENT_KINDS,
     EndReason,
@@ -37,23 +45,43 @@ def get_run(*, session: Session, run_id: int) -> Run:
     return run
 
 
+def _sort_key(sort: RunSort) -> ColumnElement[Any]:
+    """The SQL expression a run list sorts on: outcome by severity, phase in flight order, else the column."""
+    if sort is RunSort.outcome:
+        return case({o.value: i for i, o in enumerate(Outcome)}, value=Run.outcome)
+    if sort is RunSort.phase:
+        return case({p.value: i for i, p in enumerate(PHASE_ORDER)}, value=Run.phase)
+    col: ColumnElement[Any] = getattr(Run, sort.value)
+    return col
+
+
+def _like_escaped(text: str) -> str:
+    """`text` as a LIKE pattern matching itself (its `%`, `_` and `\\` taken literally), anywhere in a value."""
+    return "%" + text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") + "%"
+
+
 def list_runs(
     *,
     session: Session,
     campaign_id: int | None = None,
     fault_id: str | None = None,
+    fault_q: str | None = None,
     phase: str | None = None,
     outcome: str | None = None,
     status: str | None = None,
+    sort: RunSort = RunSort.id,
+    order: SortOrder = SortOrder.asc,
     offset: int = 0,
     limit: int = 100,
 ) -> tuple[list[Run], int]:
-    """Runs matching the filters, one page, and the total count."""
+    """Runs matching the filters, sorted (runs without a value last, ties by id), one page, and the total count."""
     stmt = select(Run)
     if campaign_id is not None:
         stmt = stmt.where(Run.campaign_id == campaign_id)
     if fault_id is not None:
         stmt = stmt.where(Run.fault_id.is_(None) if fault_id in ("none", "baseline") else Run.fault_id == fault_id)
+    if fault_q:
+        stmt = stmt.where(func.lower(Run.fault_id).like(_like_escaped(fault_q.lower()), escape="\\"))
     if phase is not None:
         stmt = stmt.where(Run.phase == phase)
     if outcome is not None:
@@ -61,7 +89,11 @@ def list_runs(
     if status is not None:
         stmt = stmt.where(Run.status == status)
     total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
-    rows = session.scalars(stmt.order_by(Run.id).offset(offset).limit(limit))
+    key = _sort_key(sort)
+    # NULLs last in both directions on SQLite and PostgreSQL alike (they disagree on the default)
+    ordered = key.desc() if order is SortOrder.desc else key.asc()
+    tie = Run.id.desc() if order is SortOrder.desc else Run.id.asc()
+    rows = session.scalars(stmt.order_by(key.is_(None), ordered, tie).offset(offset).limit(limit))
     return list(rows), int(total)
 
 

@@ -18,11 +18,23 @@ from backend.reports.views import report_response
 from backend.runs import service
 from backend.runs.export import EXPORT_RESPONSES, MEDIA, SUFFIX, ExportFormat, stream_export
 from backend.runs.models import RunStatus
-from backend.runs.schemas import EventOut, RunDetail, RunDiagnosis, RunOut, RunPage, RunReport, TimeseriesOut
+from backend.runs.schemas import (
+    EventOut,
+    RunDetail,
+    RunDiagnosis,
+    RunOut,
+    RunPage,
+    RunReport,
+    RunSort,
+    SortOrder,
+    TimeseriesOut,
+)
 from backend.timeseries import service as ts
 from sim_worker.specs.common import Outcome, Phase
 
 router = APIRouter(prefix="/runs", tags=["runs"])
+# free text in a query: no control characters (no database stores NUL)
+TEXT_PATTERN = r"^[^\x00-\x1f\x7f]+$"
 
 
 @router.get("", response_model=RunPage)
@@ -30,18 +42,29 @@ def list_runs(
     session: SessionDep,
     _: CurrentUser,
     campaign_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
-    fault_id: Annotated[str | None, Query(description="catalog id, or 'baseline'")] = None,
+    fault_id: Annotated[str | None, Query(max_length=100, description="catalog id, or 'baseline'")] = None,
+    fault_q: Annotated[
+        str | None,
+        Query(max_length=100, pattern=TEXT_PATTERN, description="part of a fault id, any case (`gps.`, `spoof`)"),
+    ] = None,
     phase: Phase | None = None,
     outcome: Outcome | None = None,
     status: RunStatus | None = None,
+    sort: Annotated[
+        RunSort, Query(description="column to sort on; ties by id, runs without a value last")
+    ] = RunSort.id,
+    order: SortOrder = SortOrder.asc,
     offset: OffsetQuery = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> RunPage:
-    """Runs filtered by campaign, fault, phase, outcome, status; paginated."""
+    """Runs filtered by campaign, fault (exact or part of its id), phase, outcome, status; sorted; paginated."""
     items, total = service.list_runs(
         session=session,
         campaign_id=campaign_id,
         fault_id=fault_id,
+        fault_q=fault_q,
+        sort=sort,
+        order=order,
         phase=phase.value if phase else None,
         outcome=outcome.value if outcome else None,
         status=status.value if status else None,

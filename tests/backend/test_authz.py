@@ -66,6 +66,8 @@ RULES: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/viewer"): "viewer",
     ("POST", "/api/v1/viewer/runs/{run_id}"): "viewer",
     ("GET", "/api/v1/viewer/3d/{path}"): "viewer",
+    ("GET", "/api/v1/map/config"): "viewer",
+    ("GET", "/api/v1/map/tiles/{z}/{x}/{y}"): "viewer",
     ("GET", "/api/v1/audit"): "admin",
     ("GET", "/api/v1/audit/export"): "admin",
 }

@@ -570,6 +570,46 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/map/config": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Map Config
+         * @description The map's optional offline tile source (UAVSIM_MAP_TILES_URL or UAVSIM_MAP_MBTILES).
+         */
+        get: operations["get_map_config_api_v1_map_config_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/map/tiles/{z}/{x}/{y}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tile
+         * @description One raster tile (XYZ numbering) out of the MBTiles file UAVSIM_MAP_MBTILES.
+         */
+        get: operations["get_tile_api_v1_map_tiles__z___x___y__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/missions": {
         parameters: {
             query?: never;
@@ -619,7 +659,7 @@ export interface paths {
         };
         /**
          * List Runs
-         * @description Runs filtered by campaign, fault, phase, outcome, status; paginated.
+         * @description Runs filtered by campaign, fault (exact or part of its id), phase, outcome, status; sorted; paginated.
          */
         get: operations["list_runs_api_v1_runs_get"];
         put?: never;
@@ -2241,6 +2281,36 @@ export interface components {
         };
         LiveViewerMessage: components["schemas"]["LiveHello"] | components["schemas"]["LiveStart"] | components["schemas"]["LiveFrame"] | components["schemas"]["LiveEvent"] | components["schemas"]["LiveEnd"];
         /**
+         * MapConfig
+         * @description The map's optional raster tile source; none means the built-in vector base (graticule, scale) only.
+         */
+        MapConfig: {
+            /**
+             * Attribution
+             * @description credit line shown on the map
+             * @default
+             */
+            attribution: string;
+            /**
+             * Max Zoom
+             * @description the deepest zoom level the source has
+             * @default 19
+             */
+            max_zoom: number;
+            /**
+             * Tiles Source
+             * @description where the tiles come from: UAVSIM_MAP_TILES_URL, or UAVSIM_MAP_MBTILES served here
+             * @default none
+             * @enum {string}
+             */
+            tiles_source: "none" | "url" | "mbtiles";
+            /**
+             * Tiles Url
+             * @description XYZ template (`{z}`, `{x}`, `{y}`) of an offline raster tile source, or none
+             */
+            tiles_url?: string | null;
+        };
+        /**
          * MatrixCell
          * @description One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures.
          */
@@ -2930,6 +3000,12 @@ export interface components {
             wall_time_s: number | null;
         };
         /**
+         * RunSort
+         * @description Columns a run list sorts on (`outcome` in severity order, best first; runs without a value last).
+         * @enum {string}
+         */
+        RunSort: "id" | "campaign_id" | "key" | "fault_id" | "phase" | "repetition" | "status" | "outcome" | "wall_time_s" | "miss_distance_m" | "started_at";
+        /**
          * RunStatus
          * @description Life cycle of a run.
          * @enum {string}
@@ -2983,6 +3059,12 @@ export interface components {
          * @enum {string}
          */
         ServoChannel: "front_left_aileron" | "front_right_aileron" | "left_ruddervator" | "right_ruddervator" | "throttle";
+        /**
+         * SortOrder
+         * @description Ascending or descending.
+         * @enum {string}
+         */
+        SortOrder: "asc" | "desc";
         /**
          * SpecCheck
          * @description A campaign spec that passed validation, as the platform reads it (defaults filled).
@@ -4672,6 +4754,90 @@ export interface operations {
             };
         };
     };
+    get_map_config_api_v1_map_config_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MapConfig"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tile_api_v1_map_tiles__z___x___y__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                z: number;
+                x: number;
+                y: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the tile */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "image/jpeg": unknown;
+                    "image/png": unknown;
+                    "image/webp": unknown;
+                };
+            };
+            /** @description no MBTiles configured, or no such tile in it */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     list_missions_api_v1_missions_get: {
         parameters: {
             query?: never;
@@ -4751,9 +4917,14 @@ export interface operations {
                 campaign_id?: number | null;
                 /** @description catalog id, or 'baseline' */
                 fault_id?: string | null;
+                /** @description part of a fault id, any case (`gps.`, `spoof`) */
+                fault_q?: string | null;
                 phase?: components["schemas"]["Phase"] | null;
                 outcome?: components["schemas"]["Outcome"] | null;
                 status?: components["schemas"]["RunStatus"] | null;
+                /** @description column to sort on; ties by id, runs without a value last */
+                sort?: components["schemas"]["RunSort"];
+                order?: components["schemas"]["SortOrder"];
                 offset?: number;
                 limit?: number;
             };
@@ -5486,6 +5657,7 @@ export const liveEventTypeValues: ReadonlyArray<FlattenedDeepRequired<components
 export const liveFrameTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveFrame"]["type"]> = ["frame"];
 export const liveHelloTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveHello"]["type"]> = ["hello"];
 export const liveStartTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveStart"]["type"]> = ["start"];
+export const mapConfigTiles_sourceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MapConfig"]["tiles_source"]> = ["none", "url", "mbtiles"];
 export const missionOutTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MissionOut"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const missionSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MissionSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const outcomeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Outcome"]> = ["nominal", "degraded", "mission_failed", "lost_control", "error"];
@@ -5494,7 +5666,9 @@ export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schem
 export const readinessStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Readiness"]["status"]> = ["ready", "unavailable"];
 export const reportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ReportFormat"]> = ["json", "html", "pdf", "csv"];
 export const roleValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Role"]> = ["admin", "operator", "viewer"];
+export const runSortValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunSort"]> = ["id", "campaign_id", "key", "fault_id", "phase", "repetition", "status", "outcome", "wall_time_s", "miss_distance_m", "started_at"];
 export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
 export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];
+export const sortOrderValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SortOrder"]> = ["asc", "desc"];
 export const weatherSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WeatherSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const workerStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WorkerStatus"]> = ["idle", "busy", "offline"];
