@@ -188,7 +188,10 @@ def get_timeseries(
     t0: FiniteTime = None,
     t1: FiniteTime = None,
     max_points: Annotated[int | None, Query(ge=3, le=1_000_000)] = None,
-    method: Literal["lttb", "minmax"] = "lttb",
+    method: Annotated[
+        Literal["lttb", "minmax", "stride"],
+        Query(description="lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all"),
+    ] = "lttb",
 ) -> Response:
     """Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed."""
     run = service.get_run(session=session, run_id=run_id)

@@ -92,10 +92,14 @@ def window(t: np.ndarray, t0: float | None, t1: float | None) -> slice:
 
 
 def downsample(t: np.ndarray, y: np.ndarray, *, n_out: int, method: str) -> np.ndarray:
-    """Indices of at most `n_out` points of (t, y) chosen by LTTB or min/max (tsdownsample)."""
+    """Indices of at most `n_out` points of (t, y) chosen by LTTB or min/max (tsdownsample), or evenly spaced
+    (`stride`: the same samples of every channel of a run, so channels pair point by point, e.g. lat with lon)."""
     n = t.shape[0]
     if n <= n_out:
         return np.arange(n)
+    if method == "stride":
+        idx = np.arange(0, n, -(-n // n_out), dtype=np.int64)
+        return idx if idx[-1] == n - 1 else np.append(idx[: n_out - 1], n - 1)
     yy = y.astype(np.float64, copy=False)
     if not np.all(np.isfinite(yy)):
         yy = np.nan_to_num(yy, nan=0.0, posinf=0.0, neginf=0.0)

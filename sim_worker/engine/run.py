@@ -19,6 +19,7 @@ from sim_worker.engine.result import RunResult
 from sim_worker.faults.injector import FaultInjector
 from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.sensors.config import SensorConfig
+from sim_worker.sensors.gps import FIX_2D
 from sim_worker.sensors.suite import SensorSuite
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import MODE_CODE, PHASE_CODE
@@ -339,6 +340,11 @@ def _feed(
     return stop
 
 
+def _known(v: float) -> float | None:
+    """A value for JSON: NaN (unknown) as None."""
+    return v if math.isfinite(v) else None
+
+
 def _frame(
     run_id: str,
     t: float,
@@ -348,6 +354,7 @@ def _frame(
     gps: GpsPacket,
     injector: FaultInjector,
 ) -> TelemetryFrame:
+    nav = fc.recorded()  # FC_COLUMNS order: nav_north_m, nav_east_m first
     return TelemetryFrame(
         run_id=run_id,
         t_s=t,
@@ -373,6 +380,10 @@ def _frame(
         vd_mps=truth.vd_mps,
         throttle_norm=positions[4],
         servo_pos_rad={SERVO_NAMES[i][:-4]: positions[i] for i in range(4)},
+        gps_lat_deg=_known(gps.lat_deg) if gps.fix_type >= FIX_2D else None,
+        gps_lon_deg=_known(gps.lon_deg) if gps.fix_type >= FIX_2D else None,
+        nav_north_m=_known(nav[0]),
+        nav_east_m=_known(nav[1]),
         gps_satellites=gps.satellites_visible,
         gps_fix_type=gps.fix_type,
         active_faults=sorted(injector.active_fault_ids),

@@ -37,6 +37,11 @@ class TelemetryFrame(BaseModel):
     vd_mps: float = 0.0
     throttle_norm: float
     servo_pos_rad: dict[str, float] = Field(default_factory=dict, description="surface servos' actual positions")
+    # what the flight computer was told and what it believes (the map's GPS and estimate tracks); None: unknown
+    gps_lat_deg: float | None = None
+    gps_lon_deg: float | None = None
+    nav_north_m: float | None = None
+    nav_east_m: float | None = None
     gps_satellites: int = 0
     gps_fix_type: int = 0
     active_faults: list[str] = Field(default_factory=list, description="ids of the faults active now")

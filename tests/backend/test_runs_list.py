@@ -4,12 +4,17 @@ import sqlite3
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
-from support.services import SMALL_SPEC
+from support.services import SMALL_SPEC, fake_columns
 
 from backend.core.config import get_settings
 from backend.core.db import session_scope
+from backend.runs import service as run_service
 from backend.runs.models import Run
+from sim_worker.engine.result import RunResult
+from sim_worker.specs.results import EndReason
+from sim_worker.specs.run import RunSpec
 
 # 1 baseline + 3 faults x 1 phase, 2 repetitions each: 8 runs
 SPEC: dict[str, Any] = {
@@ -150,3 +155,28 @@ def test_map_config_and_mbtiles(
     r = client.get("/api/v1/map/tiles/25/0/0", headers=viewer)
     assert r.status_code == 422 and r.json()["field"] == "z"
     assert client.get("/api/v1/map/config").status_code == 401
+
+
+def test_stride_decimation_shares_samples_across_channels(
+    client: Any, operator: dict[str, str], viewer: dict[str, str]
+) -> None:
+    """`method=stride` picks the same samples of every channel (lat pairs with lon); LTTB picks per channel."""
+    _, ids = _campaign(client, operator)
+    cols = fake_columns(n=1003)
+    with session_scope() as s:
+        run = s.get(Run, ids[0])
+        assert run is not None
+        result = RunResult(spec=RunSpec.model_validate(run.spec), columns=cols, end_reason=EndReason.impact, events=[])
+        run_service.store_result(session=s, run=run, result=result)
+    url = f"/api/v1/runs/{ids[0]}/timeseries"
+    q = {"channels": "alt_m,roll_rad", "max_points": 100}
+    ch = client.get(url, params={**q, "method": "stride"}, headers=viewer).json()["channels"]
+    t = ch["alt_m"]["t_s"]
+    assert t == ch["roll_rad"]["t_s"] and len(t) <= 100
+    assert t[0] == cols["t_s"][0] and t[-1] == cols["t_s"][-1]  # the flight's end is always kept
+    assert np.allclose(np.diff(t)[:-1], 11 / 50.0)  # every ceil(1003 / 100) = 11th sample at 50 Hz
+    assert ch["roll_rad"]["values"][5] == cols["roll_rad"][55]
+    lttb = client.get(url, params=q, headers=viewer).json()["channels"]
+    assert lttb["alt_m"]["t_s"] != lttb["roll_rad"]["t_s"]
+    r = client.get(url, params={**q, "method": "every"}, headers=viewer)
+    assert r.status_code == 422 and r.json()["field"] == "method"

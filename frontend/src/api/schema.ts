@@ -2184,6 +2184,10 @@ export interface components {
              * @default 0
              */
             gps_fix_type: number;
+            /** Gps Lat Deg */
+            gps_lat_deg?: number | null;
+            /** Gps Lon Deg */
+            gps_lon_deg?: number | null;
             /**
              * Gps Satellites
              * @default 0
@@ -2196,6 +2200,10 @@ export interface components {
             /** Lon Deg */
             lon_deg: number;
             mode: components["schemas"]["FlightMode"];
+            /** Nav East M */
+            nav_east_m?: number | null;
+            /** Nav North M */
+            nav_north_m?: number | null;
             /** North M */
             north_m: number;
             /** P Radps */
@@ -5187,7 +5195,8 @@ export interface operations {
                 t0?: number | null;
                 t1?: number | null;
                 max_points?: number | null;
-                method?: "lttb" | "minmax";
+                /** @description lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all */
+                method?: "lttb" | "minmax" | "stride";
             };
             header?: never;
             path: {
@@ -5635,7 +5644,7 @@ type ReadonlyArray<T> = [
 ] extends [
     unknown[]
 ] ? Readonly<Exclude<T, undefined>> : Readonly<Exclude<T, undefined>[]>;
-export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
+export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax", "stride"];
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
 export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];

@@ -7,13 +7,12 @@ import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import Judgement from "../components/Judgement";
 import TimeChart, { type Band, type Marker, type SeriesDef } from "../components/TimeChart";
-import Trajectory from "../components/Trajectory";
+import RunMap, { type MissionGeo } from "../components/RunMap";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { RAD2DEG, fmtDuration, fmtTime, metricDisplay } from "../lib/format";
 import { MODE_COLORS } from "../lib/live";
 import { joinSeries, unwrapSeries } from "../lib/series";
 import { assignLanes, niceStep } from "../lib/timeline";
-import { interp } from "./LiveRun";
 
 const D = RAD2DEG;
 // `unwrap`: an angle made continuous (heading through north draws no wall)
@@ -32,7 +31,7 @@ const PANELS: { title: string; ch: string[]; labels: string[]; scale: number[]; 
     colors: ["#4fc3f7", "#ffb74d", "#aed581", "#f06292"],
   },
 ];
-const CHANNELS = [...new Set([...PANELS.flatMap((p) => p.ch), "north_m", "east_m"])].join(",");
+const CHANNELS = [...new Set(PANELS.flatMap((p) => p.ch))].join(",");
 const FORMATS = exportFormatValues;
 const EVENT_COLOR: Record<string, string> = { fault_onset: "#ff5252", fault_end: "#ff8a80", detection: "#ffd54f", mode: "#4dd0e1", phase: "#90a4ae", end: "#e0e0e0" };
 
@@ -82,14 +81,12 @@ export default function RunAnalysis() {
   if (run.isLoading) return <Loading what="loading run" />;
   if (run.error) return <ErrorBox error={run.error} retry={() => run.refetch()} />;
   if (!r) return null;
-  const mission = (r.spec as { mission?: { target_north_m: number; target_east_m: number; strike_radius_m: number } }).mission;
+  const mission = (r.spec as { mission?: MissionGeo }).mission;
   const rep = report.data as { metrics?: Record<string, unknown>; baseline?: { run_id: number; outcome: string; metrics: Record<string, unknown> } | null } | undefined;
   const metrics = (rep?.metrics ?? r.metrics ?? {}) as Record<string, unknown>;
   const bmetrics = (rep?.baseline?.metrics ?? {}) as Record<string, unknown>;
   const s = series.data;
   const b = overlay ? base.data : undefined;
-  const path = s?.north_m && s.east_m ? { north: s.north_m.values.map((v) => v ?? NaN), east: interp(s.north_m.t_s, s.east_m.t_s, s.east_m.values) } : null;
-  const bpath = b?.north_m && b.east_m ? { north: b.north_m.values.map((v) => v ?? NaN), east: interp(b.north_m.t_s, b.east_m.t_s, b.east_m.values) } : null;
   const fault = r.fault as { id?: string; channels?: string[]; params?: Record<string, unknown>; onset_phase?: string; onset_offset_s?: number; onset_time_s?: number } | null;
 
   return (
@@ -224,6 +221,9 @@ export default function RunAnalysis() {
           </tbody>
         </table>
       </Section>
+      <Section title="Map: true, GPS-reported and estimated tracks">
+        {r.n_samples > 0 ? <RunMap runId={r.id} baselineId={bid} mission={mission} /> : <Empty>No track recorded for this run.</Empty>}
+      </Section>
       <Section
         title="Time series"
         actions={
@@ -255,18 +255,6 @@ export default function RunAnalysis() {
                 <TimeChart key={p.title + (b ? "b" : "")} title={p.title} series={defs} data={joinSeries(list, scale)} syncKey={`run-${id}`} markers={markers} bands={bands} height={170} />
               );
             })}
-            {path && (
-              <div className="panel-inner">
-                <h3>Trajectory (local metres)</h3>
-                <Trajectory
-                  path={path}
-                  baseline={bpath}
-                  target={mission ? { north_m: mission.target_north_m, east_m: mission.target_east_m, radius_m: mission.strike_radius_m } : null}
-                  width={560}
-                  height={300}
-                />
-              </div>
-            )}
           </div>
         )}
       </Section>
