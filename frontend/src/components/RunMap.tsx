@@ -2,13 +2,16 @@
 import { useQuery } from "@tanstack/react-query";
 import { useMemo } from "react";
 import { api, unwrap } from "../api/client";
-import { type LonLat, geodeticFromNed, trackFromSeries } from "../lib/map";
+import { type LonLat, geodeticFromNed, maskBy, trackFromSeries } from "../lib/map";
+import type { Series } from "../lib/series";
 import TrackMap, { type MapTrack } from "./TrackMap";
 
+// sim_worker/sensors/gps.py: fix_type 1 no fix, 2 2D, 3 3D
+const GPS_FIX_2D = 2;
 export const TRACK_COLORS = { true: "#4fc3f7", gps: "#ffb74d", nav: "#e040fb", baseline: "#90a4ae" } as const;
-const CHANNELS = "lat_deg,lon_deg,gps_lat_deg,gps_lon_deg,nav_north_m,nav_east_m";
-// per channel; each channel is decimated on its own time stamps, so tracks pair channels by interpolation
-const MAX_POINTS = 5000;
+const CHANNELS = "lat_deg,lon_deg,gps_lat_deg,gps_lon_deg,gps_fix_type,nav_north_m,nav_east_m";
+// evenly spaced samples shared by every channel (method=stride): lat pairs with lon exactly
+const MAX_POINTS = 6000;
 
 export interface MissionGeo {
   launch_lat_deg: number;
@@ -20,8 +23,15 @@ export interface MissionGeo {
 
 async function load(runId: number, channels: string) {
   return unwrap(
-    await api.GET("/api/v1/runs/{run_id}/timeseries", { params: { path: { run_id: runId }, query: { channels, max_points: MAX_POINTS } } }),
+    await api.GET("/api/v1/runs/{run_id}/timeseries", { params: { path: { run_id: runId }, query: { channels, max_points: MAX_POINTS, method: "stride" } } }),
   ).channels;
+}
+
+/** The GPS channels with the samples without a fix (the receiver reports 0°, 0° then) taken out. */
+function gpsFixed(s: Record<string, Series | undefined>): Record<string, Series | undefined> {
+  const fix = s.gps_fix_type;
+  const keep = (v: number | null) => v !== null && v >= GPS_FIX_2D;
+  return { gps_lat_deg: maskBy(s.gps_lat_deg, fix, keep), gps_lon_deg: maskBy(s.gps_lon_deg, fix, keep) };
 }
 
 /** Launch point, target and strike circle of a mission, on the map (the target is metres from launch). */
@@ -42,7 +52,7 @@ export default function RunMap({ runId, baselineId, mission, height }: { runId: 
     const out: MapTrack[] = [];
     if (base.data) out.push({ id: "baseline", label: `baseline (run ${baselineId}) true`, color: TRACK_COLORS.baseline, dash: [6, 4], width: 1.5, track: trackFromSeries(base.data, "lat_deg", "lon_deg") });
     out.push({ id: "true", label: "true", color: TRACK_COLORS.true, width: 2.5, track: trackFromSeries(s, "lat_deg", "lon_deg") });
-    out.push({ id: "gps", label: "GPS-reported", color: TRACK_COLORS.gps, width: 1.5, track: trackFromSeries(s, "gps_lat_deg", "gps_lon_deg") });
+    out.push({ id: "gps", label: "GPS-reported", color: TRACK_COLORS.gps, width: 1.5, track: trackFromSeries(gpsFixed(s), "gps_lat_deg", "gps_lon_deg") });
     out.push({ id: "nav", label: "flight computer estimate", color: TRACK_COLORS.nav, width: 1.5, dash: [4, 3], track: origin ? trackFromSeries(s, "nav_north_m", "nav_east_m", origin) : [] });
     return out;
   }, [run.data, base.data, baselineId, mission]);

@@ -17,6 +17,11 @@ describe("live buffers", () => {
     expect(b.cols.t).toEqual([1, 2, 3]);
     expect(b.cols.roll[0]).toBeCloseTo(10);
     expect(b.cols.throttle[0]).toBe(50);
+    // the map's columns: a frame without a GPS fix or an estimate holds NaN there (a gap in the track)
+    expect(b.cols.lat).toEqual([47, 47, 47]);
+    expect(b.cols.gps_lat.every(Number.isNaN)).toBe(true);
+    appendFrames(b, [f(4, { gps_lat_deg: 47.001, gps_lon_deg: 8.002, nav_north_m: 3.5, nav_east_m: -1 })]);
+    expect([b.cols.gps_lat[3], b.cols.gps_lon[3], b.cols.nav_north[3], b.cols.nav_east[3]]).toEqual([47.001, 8.002, 3.5, -1]);
     expect(b.faultMarks).toEqual([{ t: 2, label: "imu.bias" }]);
     noteEvent(b, { type: "event", run_id: 1, sent_at: 0, t_s: 2.1, kind: "fault_onset", name: "imu.bias", reason: "" });
     expect(b.faultMarks).toHaveLength(1);
@@ -24,7 +29,7 @@ describe("live buffers", () => {
     noteEvent(b, { type: "event", run_id: 1, sent_at: 0, t_s: 2.5, kind: "diagnosis", name: "fault_detected", reason: "imu_q left its fault-free range" });
     expect(b.detections).toEqual([{ t: 2.5, label: "imu_q left its fault-free range" }]);
     expect(b.faultMarks).toHaveLength(1);
-    expect(modeBands(b.modeChanges, 10)).toEqual([{ t0: 3, t1: 10, color: expect.any(String), label: "imu_hold" }]);
+    expect(modeBands(b.modeChanges.slice(0, 2), 10)).toEqual([{ t0: 3, t1: 10, color: expect.any(String), label: "imu_hold" }]);
   });
   it("keeps a bounded window", () => {
     const b = newBuffers();

@@ -19,6 +19,13 @@ export const LIVE_COLUMNS = [
   "throttle",
   "north",
   "east",
+  // the map's tracks: true, GPS-reported (NaN without a fix), the flight computer's estimate
+  "lat",
+  "lon",
+  "gps_lat",
+  "gps_lon",
+  "nav_north",
+  "nav_east",
   ...SERVOS.map((s) => `servo_${s}`),
 ] as const;
 export type LiveCol = (typeof LIVE_COLUMNS)[number];
@@ -58,6 +65,12 @@ export function appendFrames(b: LiveBuffers, frames: LiveFrame[], maxPoints = 20
     c.throttle.push(f.throttle_norm * 100);
     c.north.push(f.north_m);
     c.east.push(f.east_m);
+    c.lat.push(f.lat_deg);
+    c.lon.push(f.lon_deg);
+    c.gps_lat.push(f.gps_lat_deg ?? NaN);
+    c.gps_lon.push(f.gps_lon_deg ?? NaN);
+    c.nav_north.push(f.nav_north_m ?? NaN);
+    c.nav_east.push(f.nav_east_m ?? NaN);
     for (const s of SERVOS) c[`servo_${s}` as LiveCol].push((f.servo_pos_rad?.[s] ?? NaN) * RAD2DEG);
     const faults = (f.active_faults ?? []).join(",");
     if (faults && faults !== b.lastFaults) b.faultMarks.push({ t: f.t_s, label: faults });

@@ -5,6 +5,7 @@ import {
   formatLatLon,
   geodeticFromNed,
   lonLatExtent,
+  maskBy,
   nedFromGeodetic,
   pairSeries,
   pointCount,
@@ -73,6 +74,13 @@ describe("tracks", () => {
     expect(distanceM(nav[0][0], nav[0][1])).toBeCloseTo(100, 6);
     // a missing channel is no track, not a crash
     expect(trackFromSeries(channels, "lat_deg", "lon_deg")).toEqual([]);
+  });
+
+  it("masks the samples another channel marks bad (GPS without a fix reports 0°, 0°)", () => {
+    const lat = { t_s: [0, 1, 2, 3], values: [47, 0, 47.2, 47.3] };
+    const fix = { t_s: [0, 1, 2], values: [3, 1, 2] };
+    expect(maskBy(lat, fix, (v) => v !== null && v >= 2)?.values).toEqual([47, null, 47.2, null]);
+    expect(maskBy(lat, undefined, () => false)).toBe(lat);
   });
 
   it("spans the tracks and the extra points", () => {

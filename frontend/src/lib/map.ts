@@ -69,6 +69,17 @@ export function pairSeries(a: Series, b: Series): { t: number[]; x: (number | nu
   return { t: a.t_s, x: a.values, y };
 }
 
+/**
+ * `s` with its samples set to null where `by` (a channel on the same time base) fails `keep`; a sample of `s`
+ * at a time `by` lacks is dropped too (kept only what is known to be good).
+ */
+export function maskBy(s: Series | undefined, by: Series | undefined, keep: (v: number | null) => boolean): Series | undefined {
+  if (!s || !by) return s;
+  const ok = new Map<number, boolean>();
+  by.t_s.forEach((t, i) => ok.set(t, keep(by.values[i] ?? null)));
+  return { ...s, values: s.values.map((v, i) => (ok.get(s.t_s[i]) ? v : null)) };
+}
+
 /** Runs of consecutive valid points out of parallel lat/lon arrays (a missing or non-finite value is a gap). */
 export function trackFromLatLon(lat: ArrayLike<number | null>, lon: ArrayLike<number | null>): Track {
   const out: Track = [];

@@ -7,10 +7,12 @@ import { finalRunStatusValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import Pfd, { type PfdState } from "../components/Pfd";
 import TimeChart, { type SeriesDef } from "../components/TimeChart";
-import Trajectory from "../components/Trajectory";
+import { type MissionGeo, TRACK_COLORS, missionMarks } from "../components/RunMap";
+import TrackMap, { type MapTrack } from "../components/TrackMap";
 import Viewer3D from "../components/Viewer3D";
 import { ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { type LiveCol, SERVOS, appendFrames, modeBands, newBuffers, noteEvent } from "../lib/live";
+import { type Track, trackFromLatLon, trackFromNed } from "../lib/map";
 import { RunStream, type StreamState } from "../lib/stream";
 
 function isFinal(status: string): boolean {
@@ -86,7 +88,7 @@ export default function LiveRun() {
   }, [id, onFrames]);
 
   const r = run.data;
-  const mission = (r?.spec as { mission?: { target_north_m: number; target_east_m: number; strike_radius_m: number } } | undefined)?.mission;
+  const mission = (r?.spec as { mission?: MissionGeo } | undefined)?.mission;
   const baselineId = r?.baseline_run_id ?? null;
   // the baseline's path exists once it has finished: poll its status until then, then fetch the path once
   const baselineRun = useQuery({
@@ -102,14 +104,12 @@ export default function LiveRun() {
     queryFn: async () => {
       const ts = unwrap(
         await api.GET("/api/v1/runs/{run_id}/timeseries", {
-          params: { path: { run_id: baselineId! }, query: { channels: "north_m,east_m", max_points: 800 } },
+          params: { path: { run_id: baselineId! }, query: { channels: "lat_deg,lon_deg", max_points: 3000, method: "stride" } },
         }),
       );
-      const n = ts.channels.north_m;
-      const e = ts.channels.east_m;
-      if (!n || !e || !n.values.length) return null;
-      // LTTB picks per channel: use the north channel's samples and interpolate east on them
-      return { north: n.values.map((v) => v ?? NaN), east: interp(n.t_s, e.t_s, e.values) };
+      const la = ts.channels.lat_deg;
+      const lo = ts.channels.lon_deg;
+      return la && lo ? trackFromLatLon(la.values, lo.values) : null;
     },
     staleTime: 60_000,
   });
@@ -125,6 +125,8 @@ export default function LiveRun() {
     [buf.current.faultMarks.length, buf.current.detections.length, tick > 0],
   );
   const bands = modeBands(buf.current.modeChanges, tEnd);
+  const marks = useMemo(() => missionMarks(mission), [mission]);
+  const tracks = useMemo(() => liveTracks(buf.current.cols, baseline.data ?? null, mission), [tick, baseline.data, mission]);
   const pfd: PfdState | null = last
     ? {
         t_s: last.t_s,
@@ -185,12 +187,14 @@ export default function LiveRun() {
           <Pfd s={pfd} />
         </div>
         <div className="side">
-          <Section title="Trajectory (local metres)">
-            <Trajectory
-              path={{ north: c.north, east: c.east }}
-              baseline={baseline.data ?? null}
-              target={mission ? { north_m: mission.target_north_m, east_m: mission.target_east_m, radius_m: mission.strike_radius_m } : null}
-              headingRad={last?.yaw_rad ?? null}
+          <Section title="Map">
+            <TrackMap
+              tracks={tracks}
+              target={marks.target}
+              launch={marks.launch}
+              aircraft={last ? { lonlat: [last.lon_deg, last.lat_deg], headingRad: last.yaw_rad } : null}
+              height={340}
+              fitKey={id}
             />
           </Section>
           <Section title="Events">
@@ -225,6 +229,17 @@ export default function LiveRun() {
       </Section>
     </div>
   );
+}
+
+/** The live map's tracks: the frames' true, GPS and estimated positions, and the baseline's recorded track. */
+function liveTracks(c: Record<string, number[]>, baseline: Track | null, mission: MissionGeo | undefined): MapTrack[] {
+  const out: MapTrack[] = [];
+  if (baseline) out.push({ id: "baseline", label: "baseline true", color: TRACK_COLORS.baseline, dash: [6, 4], width: 1.5, track: baseline });
+  out.push({ id: "true", label: "true", color: TRACK_COLORS.true, width: 2.5, track: trackFromLatLon(c.lat, c.lon) });
+  out.push({ id: "gps", label: "GPS-reported", color: TRACK_COLORS.gps, width: 1.5, track: trackFromLatLon(c.gps_lat, c.gps_lon) });
+  const nav = mission ? trackFromNed(c.nav_north, c.nav_east, mission.launch_lat_deg, mission.launch_lon_deg) : [];
+  out.push({ id: "nav", label: "flight computer estimate", color: TRACK_COLORS.nav, width: 1.5, dash: [4, 3], track: nav });
+  return out;
 }
 
 export function interp(tx: number[], t: number[], v: (number | null)[]): number[] {
