@@ -1,28 +1,48 @@
 import { Link } from "react-router-dom";
-import type { Run } from "../api/client";
+import type { Run, Schemas } from "../api/client";
 import { fmtDuration } from "../lib/format";
 import { OutcomeBadge, StatusBadge } from "./ui";
 
-export default function RunTable({ runs, showCampaign = false }: { runs: Run[]; showCampaign?: boolean }) {
+type SortCol = Schemas["RunSort"];
+export interface TableSort {
+  sort: SortCol;
+  order: Schemas["SortOrder"];
+  onSort: (c: SortCol) => void;
+}
+
+/** A header cell; a button that sorts on its column when the table is sortable. */
+function Th({ label, col, s }: { label: string; col?: SortCol; s?: TableSort }) {
+  if (!s || !col) return <th>{label}</th>;
+  const active = s.sort === col;
+  return (
+    <th aria-sort={active ? (s.order === "asc" ? "ascending" : "descending") : "none"}>
+      <button type="button" className="th-sort" onClick={() => s.onSort(col)} data-testid={`sort-${col}`}>
+        {label} <span className="muted">{active ? (s.order === "asc" ? "▲" : "▼") : "↕"}</span>
+      </button>
+    </th>
+  );
+}
+
+export default function RunTable({ runs, showCampaign = false, sort }: { runs: Run[]; showCampaign?: boolean; sort?: TableSort }) {
   return (
     <table className="table" data-testid="runs">
       <thead>
         <tr>
-          <th>run</th>
-          {showCampaign && <th>campaign</th>}
-          <th>key</th>
-          <th>fault</th>
-          <th>phase</th>
-          <th>rep</th>
-          <th>status</th>
-          <th>outcome</th>
-          <th>wall time</th>
+          <Th label="run" col="id" s={sort} />
+          {showCampaign && <Th label="campaign" col="campaign_id" s={sort} />}
+          <Th label="key" col="key" s={sort} />
+          <Th label="fault" col="fault_id" s={sort} />
+          <Th label="phase" col="phase" s={sort} />
+          <Th label="rep" col="repetition" s={sort} />
+          <Th label="status" col="status" s={sort} />
+          <Th label="outcome" col="outcome" s={sort} />
+          <Th label="wall time" col="wall_time_s" s={sort} />
           <th />
         </tr>
       </thead>
       <tbody>
         {runs.map((r) => (
-          <tr key={r.id}>
+          <tr key={r.id} data-run-id={r.id}>
             <td>{r.id}</td>
             {showCampaign && (
               <td>
