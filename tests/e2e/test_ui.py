@@ -340,3 +340,123 @@ def test_campaign_report_page_and_pdf_download(server: str, page: Any, tmp_path:
     reader = PdfReader(path)
     text = "\n".join(p.extract_text() or "" for p in reader.pages)
     assert len(reader.pages) > 1 and f"Run report: {fault['id']}" in text and "servo.stuck" in text
+
+
+# the map's track colours (frontend/src/components/RunMap.tsx TRACK_COLORS)
+TRACK_RGB = {"true": (0x4F, 0xC3, 0xF7), "gps": (0xFF, 0xB7, 0x4D), "nav": (0xE0, 0x40, 0xFB)}
+COUNT_PIXELS = """(rgb) => {
+  let n = 0;
+  for (const c of document.querySelectorAll('[data-testid=track-map] canvas')) {
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const near = (i, k) => Math.abs(d[i + k] - rgb[k]) < 24;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 200 && near(i, 0) && near(i, 1) && near(i, 2)) n++;
+  }
+  return n;
+}"""
+
+
+def _track_points(page: Any) -> dict[str, int]:
+    attr = page.get_by_test_id("track-map").get_attribute("data-track-points") or ""
+    return {k: int(v) for k, v in (p.split(":") for p in attr.split())}
+
+
+def test_map_shows_true_gps_and_estimated_tracks_of_a_spoofed_run(server: str, page: Any) -> None:
+    """A GPS-spoofing run's map draws three tracks (true, GPS-reported, the flight computer's estimate) and
+    the baseline; the GPS track leaves the true one by the spoofed shift; a layer toggles, the map zooms,
+    the cursor reads coordinates. Then the runs list filters by status."""
+    auth = {"Authorization": f"Bearer {api_token(server)}"}
+    spec = {
+        "name": "e2e map",
+        "mission": {"name": "tiny", "max_duration_s": 10.0},
+        "seed": 5,
+        "faults": [
+            {
+                "id": "gps.spoofing",
+                "onset_time_s": 3.0,
+                "params": {"lat_offset_deg": 0.002, "lon_offset_deg": 0.002, "ramp_s": 2.0},
+            }
+        ],
+        "execution": {"record_rate_hz": 25},
+    }
+    cid = fly_campaign(server, auth, spec)
+    runs = httpx.get(f"{server}/api/v1/runs", params={"campaign_id": cid}, headers=auth).json()["items"]
+    fault = next(x for x in runs if not x["is_baseline"])
+    assert fault["status"] == "completed", fault
+    stored = httpx.get(
+        f"{server}/api/v1/runs/{fault['id']}/timeseries",
+        params={"channels": "lat_deg,gps_lat_deg,gps_fix_type", "max_points": 6000, "method": "stride"},
+        headers=auth,
+    ).json()["channels"]
+    n_true = sum(v is not None for v in stored["lat_deg"]["values"])
+    n_gps = sum(f is not None and f >= 2 for f in stored["gps_fix_type"]["values"])
+    # the spoofed GPS ends ~0.002° (220 m) north of the true position
+    assert stored["gps_lat_deg"]["values"][-1] - stored["lat_deg"]["values"][-1] > 0.0015
+
+    sign_in(page, server)
+    page.goto(f"{server}/#/runs/{fault['id']}")
+    m = page.get_by_test_id("track-map")
+    m.wait_for(timeout=30_000)
+    page.wait_for_function(
+        "() => Number(document.querySelector('[data-testid=track-map]')?.dataset.trackLayers) >= 4", timeout=30_000
+    )
+    pts = _track_points(page)
+    assert pts["true"] == n_true and pts["gps"] == n_gps > 50, (pts, n_true, n_gps)
+    assert pts["nav"] > 50 and pts["baseline"] > 50, pts
+    m.scroll_into_view_if_needed()
+    z_all = float(m.get_attribute("data-zoom") or "nan")  # tracks, launch and target: km apart
+    page.get_by_test_id("map-fit-tracks").click()  # the tracks only: a few hundred metres
+    page.wait_for_function(
+        f"() => Number(document.querySelector('[data-testid=track-map]').dataset.zoom) > {z_all + 1}", timeout=5_000
+    )
+    page.wait_for_timeout(500)  # a render frame of the canvas after the fit
+    m.screenshot(path=str(shot(page, "12-run-page-with-map").with_name("12-run-map.png")))
+    drawn = {k: page.evaluate(COUNT_PIXELS, list(rgb)) for k, rgb in TRACK_RGB.items()}
+    assert all(n > 100 for n in drawn.values()), drawn
+
+    # the GPS layer off: its colour leaves the canvas, the others stay
+    page.get_by_test_id("map-legend-gps").get_by_role("checkbox").uncheck()
+    page.wait_for_function("() => document.querySelector('[data-testid=track-map]').dataset.trackLayers === '3'")
+    page.wait_for_timeout(300)
+    assert page.evaluate(COUNT_PIXELS, list(TRACK_RGB["gps"])) < drawn["gps"] / 20
+    assert page.evaluate(COUNT_PIXELS, list(TRACK_RGB["true"])) > 100
+    page.get_by_test_id("map-legend-gps").get_by_role("checkbox").check()
+
+    # zoom in with the control: one level deeper
+    z0 = float(m.get_attribute("data-zoom") or "nan")
+    m.locator(".ol-zoom-in").click()
+    page.wait_for_function(
+        f"() => Number(document.querySelector('[data-testid=track-map]').dataset.zoom) > {z0 + 0.9}", timeout=5_000
+    )
+    assert m.locator(".ol-scale-bar").count() == 1
+    box = m.locator(".trackmap-canvas").bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    assert re.search(
+        r"\d+\.\d{6}° N, \d+\.\d{6}° E · \d+ m from target", page.get_by_test_id("map-cursor").inner_text()
+    )
+
+    # the runs list: filter by status through the select, the URL keeps it, the table shows only those
+    page.goto(f"{server}/#/runs?campaign_id={cid}")
+    page.get_by_test_id("runs").wait_for()
+    assert page.get_by_test_id("runs").locator("tbody tr").count() == 2
+    page.get_by_test_id("runs-filters").get_by_label("status").select_option("running")
+    page.get_by_text("No run matches.").wait_for()
+    assert "status=running" in page.url
+    page.get_by_test_id("runs-filters").get_by_label("status").select_option("completed")
+    page.get_by_test_id("runs").wait_for()
+    rows = page.get_by_test_id("runs").locator("tbody tr")
+    assert rows.count() == 2 and "status=completed" in page.url
+    first = "() => document.querySelector('[data-testid=runs] tbody tr')?.dataset.runId"
+    base_id = next(x["id"] for x in runs if x["is_baseline"])
+    assert page.evaluate(first) == str(base_id)  # by id, ascending: the baseline first
+    page.get_by_test_id("sort-id").click()  # the sorted column again: descending
+    page.wait_for_function(f"() => ({first})() === '{fault['id']}'")
+    assert "order=desc" in page.url
+    page.get_by_test_id("sort-outcome").click()  # another column: ascending, by severity
+    page.wait_for_function("() => location.href.includes('sort=outcome') && !location.href.includes('order=desc')")
+    outcomes = (
+        page.get_by_test_id("runs")
+        .locator("tbody [data-outcome]")
+        .evaluate_all("els => els.map(e => e.dataset.outcome)")
+    )
+    order = ["nominal", "degraded", "mission_failed", "lost_control", "error"]
+    assert [order.index(o) for o in outcomes] == sorted(order.index(o) for o in outcomes), outcomes

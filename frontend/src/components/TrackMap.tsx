@@ -111,7 +111,9 @@ function TrackMap({ tracks, target, launch, aircraft, height = 420, fitKey }: Pr
       strokeStyle: new Stroke({ color: "rgba(176,190,197,0.28)", width: 1, lineDash: [2, 4] }),
       showLabels: true,
       wrapX: false,
-      lonLabelStyle: new Text({ font: "10px sans-serif", textBaseline: "bottom", fill: new Fill({ color: "#90a4ae" }) }),
+      // longitudes along the top edge: the bottom-left corner holds the scale bar
+      lonLabelPosition: 0.97,
+      lonLabelStyle: new Text({ font: "10px sans-serif", textBaseline: "top", fill: new Fill({ color: "#90a4ae" }) }),
       latLabelStyle: new Text({ font: "10px sans-serif", textAlign: "end", fill: new Fill({ color: "#90a4ae" }) }),
       zIndex: 1,
     });
@@ -120,7 +122,7 @@ function TrackMap({ tracks, target, launch, aircraft, height = 420, fitKey }: Pr
       layers: [graticule, new VectorLayer({ source: marks.current, zIndex: 20 })],
       view: new View({ center: fromLonLat([8, 47]), zoom: 12, maxZoom: 22, minZoom: 2 }),
       controls: defaultControls({ attributionOptions: { collapsible: true } }).extend([
-        new ScaleLine({ units: "metric", bar: true, steps: 4, text: true, minWidth: 120 }),
+        new ScaleLine({ units: "metric", bar: true, steps: 2, text: true, minWidth: 140 }),
         new MousePosition({
           projection: "EPSG:4326",
           target: cursorEl.current ?? undefined,
@@ -226,11 +228,13 @@ function TrackMap({ tracks, target, launch, aircraft, height = 420, fitKey }: Pr
       extra,
     );
   }, [tracks, target, launch]);
+  const tracksExtent = useMemo(() => lonLatExtent(tracks.filter((t) => !hidden.has(t.id)).map((t) => t.track)), [tracks, hidden]);
 
-  const fit = () => {
+  /** The view on `ext` (default: tracks, launch and target). */
+  const fit = (ext = extent) => {
     const m = map.current;
-    if (!m || !extent) return;
-    const e = boundingExtent([fromLonLat([extent[0], extent[1]]), fromLonLat([extent[2], extent[3]])]);
+    if (!m || !ext) return;
+    const e = boundingExtent([fromLonLat([ext[0], ext[1]]), fromLonLat([ext[2], ext[3]])]);
     const padded = isEmpty(e) ? bufferExtent(e, 200) : e;
     m.getView().fit(padded, { padding: [30, 30, 40, 30], maxZoom: 18 });
     setZoom(m.getView().getZoom() ?? null);
@@ -264,9 +268,15 @@ function TrackMap({ tracks, target, launch, aircraft, height = 420, fitKey }: Pr
             <span className="muted"> ({pointCount(t.track) ? `${pointCount(t.track)} pts` : "none"})</span>
           </label>
         ))}
-        <button type="button" className="small" onClick={fit} disabled={!extent} data-testid="map-fit">
-          fit
-        </button>
+        <span className="trackmap-fit">
+          fit:{" "}
+          <button type="button" className="small" onClick={() => fit()} disabled={!extent} data-testid="map-fit" title="tracks, launch and target">
+            all
+          </button>{" "}
+          <button type="button" className="small" onClick={() => fit(tracksExtent)} disabled={!tracksExtent} data-testid="map-fit-tracks" title="the shown tracks only">
+            tracks
+          </button>
+        </span>
       </div>
       <div ref={el} className="trackmap-canvas" style={{ height }} role="img" aria-label="map of the run's tracks, target and strike circle" />
       <div className="trackmap-foot">
