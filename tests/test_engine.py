@@ -1,5 +1,6 @@
 """The run engine: determinism, recording, rates, ends of a run."""
 
+import math
 import time
 
 import numpy as np
@@ -15,6 +16,7 @@ from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import ExecutionSpec, RunSpec
 from sim_worker.specs.telemetry import TelemetryFrame
+from sim_worker.units import metres_per_degree
 
 
 def _same(a: RunResult, b: RunResult) -> bool:
@@ -136,6 +138,15 @@ def test_frames_are_streamed_at_the_asked_rate() -> None:
     assert 245 <= len(frames) <= 252
     f = TelemetryFrame.model_validate(frames[-1].model_dump(mode="json"))  # the contract object survives JSON
     assert f.phase == "climb" and f.alt_agl_m > 20.0 and f.run_id == "run"
+    # the map's live tracks: the GPS fix and the estimate lie near the true position on a fault-free flight
+    # (metres, after 10 s of climb: within the receiver's error and the estimator's drift)
+    assert f.gps_lat_deg is not None and f.gps_lon_deg is not None and f.nav_north_m is not None
+    k_lat, k_lon = metres_per_degree(lat0_deg=f.lat_deg)
+    assert abs(f.gps_lat_deg - f.lat_deg) * k_lat < 15.0 and abs(f.gps_lon_deg - f.lon_deg) * k_lon < 15.0
+    assert f.nav_east_m is not None and math.hypot(f.nav_north_m - f.north_m, f.nav_east_m - f.east_m) < 15.0
+    assert f.north_m > 200.0  # the aircraft moved: the checks above compare moving positions
+    # before the first fix (fix_type < 2) the frame carries no GPS position rather than 0°, 0°
+    assert all((x.gps_lat_deg is None) == (x.gps_fix_type < 2) for x in frames)
 
 
 def test_realtime_pacing_follows_the_wall_clock() -> None:
