@@ -122,14 +122,19 @@ def test_operator_flow(server: str, page: Any, tmp_path: Path) -> None:
     assert roll1 != roll2 or pfd.get_attribute("data-pitch") is not None
     assert page.get_by_test_id("stream-state").inner_text().startswith("stream: open")
     assert page.locator(".charts canvas").count() >= 6
-    assert int(page.get_by_test_id("trajectory").get_attribute("data-points")) > 10
+    # the live map: the true track grows with the frames, the GPS and estimate tracks come with them
+    live1 = _track_points(page)
+    time.sleep(1.0)
+    live2 = _track_points(page)
+    assert live2["true"] > live1["true"] > 10 and live2["gps"] > 10 and live2["nav"] > 10, (live1, live2)
     page.get_by_role("button", name="show").click()  # the 3D view: embedded or a clear message
     page.locator("[data-testid=viewer-frame], [data-testid=viewer-off]").first.wait_for(timeout=10_000)
     if page.get_by_test_id("viewer-frame").count():
         # the viser client draws into a canvas once it has connected to its server
         page.frame_locator("[data-testid=viewer-frame]").locator("canvas").first.wait_for(timeout=20_000)
         time.sleep(1.0)
-    shot(page, "04-live-view", full_page=True)
+    # the viewport only: a full-page capture of the live page with the map waits past 30 s here (see the report)
+    shot(page, "04-live-view", full_page=False)
     # stop the real-time copy
     page.goto(f"{base}/#/campaigns/{live_campaign}")
     asked: list[str] = []

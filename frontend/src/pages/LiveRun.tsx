@@ -126,7 +126,14 @@ export default function LiveRun() {
   );
   const bands = modeBands(buf.current.modeChanges, tEnd);
   const marks = useMemo(() => missionMarks(mission), [mission]);
-  const tracks = useMemo(() => liveTracks(buf.current.cols, baseline.data ?? null, mission), [tick, baseline.data, mission]);
+  // the map redraws whole tracks: twice a second is live enough and leaves the page responsive
+  const mapTick = useThrottled(tick, 500);
+  const tracks = useMemo(() => liveTracks(buf.current.cols, baseline.data ?? null, mission), [mapTick, baseline.data, mission]);
+  const aircraft = useMemo(
+    () => (last ? { lonlat: [last.lon_deg, last.lat_deg] as [number, number], headingRad: last.yaw_rad } : null),
+    // eslint-disable-next-line react-hooks/exhaustive-deps
+    [mapTick],
+  );
   const pfd: PfdState | null = last
     ? {
         t_s: last.t_s,
@@ -192,7 +199,7 @@ export default function LiveRun() {
               tracks={tracks}
               target={marks.target}
               launch={marks.launch}
-              aircraft={last ? { lonlat: [last.lon_deg, last.lat_deg], headingRad: last.yaw_rad } : null}
+              aircraft={aircraft}
               height={340}
               fitKey={id}
             />
@@ -229,6 +236,26 @@ export default function LiveRun() {
       </Section>
     </div>
   );
+}
+
+/** `value`, changing at most every `ms` (the last change always arrives). */
+function useThrottled<T>(value: T, ms: number): T {
+  const [out, setOut] = useState(value);
+  const last = useRef(0);
+  useEffect(() => {
+    const wait = last.current + ms - Date.now();
+    if (wait <= 0) {
+      last.current = Date.now();
+      setOut(value);
+      return;
+    }
+    const h = setTimeout(() => {
+      last.current = Date.now();
+      setOut(value);
+    }, wait);
+    return () => clearTimeout(h);
+  }, [value, ms]);
+  return out;
 }
 
 /** The live map's tracks: the frames' true, GPS and estimated positions, and the baseline's recorded track. */
