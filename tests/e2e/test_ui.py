@@ -134,6 +134,7 @@ def test_operator_flow(server: str, page: Any, tmp_path: Path) -> None:
         page.frame_locator("[data-testid=viewer-frame]").locator("canvas").first.wait_for(timeout=20_000)
         time.sleep(1.0)
     # the viewport only: a full-page capture of the live page with the map waits past 30 s here (see the report)
+    page.evaluate("window.scrollTo(0, 0)")  # the PFD and the map
     shot(page, "04-live-view", full_page=False)
     # stop the real-time copy
     page.goto(f"{base}/#/campaigns/{live_campaign}")
