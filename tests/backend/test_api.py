@@ -331,6 +331,7 @@ def test_every_route_declares_its_response() -> None:
         "application/x-ndjson",
         "application/zip",  # a campaign's data set
     }
+    images = {"image/png", "image/jpeg", "image/webp"}  # the map's offline tiles
     seen = 0
     for path, ops in doc["paths"].items():
         for method, op in ops.items():
@@ -341,7 +342,8 @@ def test_every_route_declares_its_response() -> None:
                     seen += 1
                     if media != "application/json":
                         relay = {"text/html"} if path.startswith("/api/v1/viewer/3d") else set()  # viser's pages
-                        assert media in files | {"application/x-matlab-data"} | relay, (method, path, media)
+                        tiles = images if path == "/api/v1/map/tiles/{z}/{x}/{y}" else set()
+                        assert media in files | {"application/x-matlab-data"} | relay | tiles, (method, path, media)
                         continue
                     schema = body["schema"]
                     typed = "$ref" in schema or (schema.get("type") == "array" and "$ref" in schema["items"])
