@@ -18,7 +18,10 @@ ChannelsQuery = Annotated[
     str | None, Query(max_length=10_000, description="comma-separated channel names; all when absent")
 ]
 MaxPointsQuery = Annotated[int | None, Query(ge=3, le=1_000_000)]
-Method = Literal["lttb", "minmax"]
+Method = Annotated[
+    Literal["lttb", "minmax", "stride"],
+    Query(description="lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all"),
+]
 
 
 def _floats(a: np.ndarray) -> list[Any]:

@@ -661,6 +661,46 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/map/config": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Map Config
+         * @description The map's optional offline tile source (UAVSIM_MAP_TILES_URL or UAVSIM_MAP_MBTILES).
+         */
+        get: operations["get_map_config_api_v1_map_config_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/map/tiles/{z}/{x}/{y}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tile
+         * @description One raster tile (XYZ numbering) out of the MBTiles file UAVSIM_MAP_MBTILES.
+         */
+        get: operations["get_tile_api_v1_map_tiles__z___x___y__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/missions": {
         parameters: {
             query?: never;
@@ -710,7 +750,7 @@ export interface paths {
         };
         /**
          * List Runs
-         * @description Runs filtered by campaign, fault, phase, outcome, status; paginated.
+         * @description Runs filtered by campaign, fault (exact or part of its id), phase, outcome, status; sorted; paginated.
          */
         get: operations["list_runs_api_v1_runs_get"];
         put?: never;
@@ -2493,6 +2533,10 @@ export interface components {
              * @default 0
              */
             gps_fix_type: number;
+            /** Gps Lat Deg */
+            gps_lat_deg?: number | null;
+            /** Gps Lon Deg */
+            gps_lon_deg?: number | null;
             /**
              * Gps Satellites
              * @default 0
@@ -2505,6 +2549,10 @@ export interface components {
             /** Lon Deg */
             lon_deg: number;
             mode: components["schemas"]["FlightMode"];
+            /** Nav East M */
+            nav_east_m?: number | null;
+            /** Nav North M */
+            nav_north_m?: number | null;
             /** North M */
             north_m: number;
             /** P Radps */
@@ -2589,6 +2637,36 @@ export interface components {
             type: "start";
         };
         LiveViewerMessage: components["schemas"]["LiveHello"] | components["schemas"]["LiveStart"] | components["schemas"]["LiveFrame"] | components["schemas"]["LiveEvent"] | components["schemas"]["LiveEnd"];
+        /**
+         * MapConfig
+         * @description The map's optional raster tile source; none means the built-in vector base (graticule, scale) only.
+         */
+        MapConfig: {
+            /**
+             * Attribution
+             * @description credit line shown on the map
+             * @default
+             */
+            attribution: string;
+            /**
+             * Max Zoom
+             * @description the deepest zoom level the source has
+             * @default 19
+             */
+            max_zoom: number;
+            /**
+             * Tiles Source
+             * @description where the tiles come from: UAVSIM_MAP_TILES_URL, or UAVSIM_MAP_MBTILES served here
+             * @default none
+             * @enum {string}
+             */
+            tiles_source: "none" | "url" | "mbtiles";
+            /**
+             * Tiles Url
+             * @description XYZ template (`{z}`, `{x}`, `{y}`) of an offline raster tile source, or none
+             */
+            tiles_url?: string | null;
+        };
         /**
          * MatrixCell
          * @description One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures.
@@ -3279,6 +3357,12 @@ export interface components {
             wall_time_s: number | null;
         };
         /**
+         * RunSort
+         * @description Columns a run list sorts on (`outcome` in severity order, best first; runs without a value last).
+         * @enum {string}
+         */
+        RunSort: "id" | "campaign_id" | "key" | "fault_id" | "phase" | "repetition" | "status" | "outcome" | "wall_time_s" | "miss_distance_m" | "started_at";
+        /**
          * RunStatus
          * @description Life cycle of a run.
          * @enum {string}
@@ -3332,6 +3416,12 @@ export interface components {
          * @enum {string}
          */
         ServoChannel: "front_left_aileron" | "front_right_aileron" | "left_ruddervator" | "right_ruddervator" | "throttle";
+        /**
+         * SortOrder
+         * @description Ascending or descending.
+         * @enum {string}
+         */
+        SortOrder: "asc" | "desc";
         /**
          * SpecCheck
          * @description A campaign spec that passed validation, as the platform reads it (defaults filled).
@@ -6353,7 +6443,8 @@ export interface operations {
                 t0?: number | null;
                 t1?: number | null;
                 max_points?: number | null;
-                method?: "lttb" | "minmax";
+                /** @description lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all */
+                method?: "lttb" | "minmax" | "stride";
             };
             header?: never;
             path: {
@@ -6484,6 +6575,137 @@ export interface operations {
             };
             /** @description the request body is larger than this route accepts */
             413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_map_config_api_v1_map_config_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MapConfig"];
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tile_api_v1_map_tiles__z___x___y__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                z: number;
+                x: number;
+                y: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the tile */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "image/jpeg": unknown;
+                    "image/png": unknown;
+                    "image/webp": unknown;
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description no MBTiles configured, or no such tile in it */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6646,9 +6868,14 @@ export interface operations {
                 campaign_id?: number | null;
                 /** @description catalog id, or 'baseline' */
                 fault_id?: string | null;
+                /** @description part of a fault id, any case (`gps.`, `spoof`) */
+                fault_q?: string | null;
                 phase?: components["schemas"]["Phase"] | null;
                 outcome?: components["schemas"]["Outcome"] | null;
                 status?: components["schemas"]["RunStatus"] | null;
+                /** @description column to sort on; ties by id, runs without a value last */
+                sort?: components["schemas"]["RunSort"];
+                order?: components["schemas"]["SortOrder"];
                 offset?: number;
                 limit?: number;
             };
@@ -7023,7 +7250,8 @@ export interface operations {
                 t0?: number | null;
                 t1?: number | null;
                 max_points?: number | null;
-                method?: "lttb" | "minmax";
+                /** @description lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all */
+                method?: "lttb" | "minmax" | "stride";
             };
             header?: never;
             path: {
@@ -7814,8 +8042,8 @@ type ReadonlyArray<T> = [
     unknown[]
 ] ? Readonly<Exclude<T, undefined>> : Readonly<Exclude<T, undefined>[]>;
 export const pathsApiV1FlightsGetParametersQuerySource_formatAnyOf0Values: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights"]["get"]["parameters"]["query"]["source_format"]> = ["ulog", "dataflash", "tlog", "csv", "parquet"];
-export const pathsApiV1FlightsFlight_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights/{flight_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
-export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax"];
+export const pathsApiV1FlightsFlight_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights/{flight_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax", "stride"];
+export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax", "stride"];
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
 export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
@@ -7841,6 +8069,7 @@ export const liveEventTypeValues: ReadonlyArray<FlattenedDeepRequired<components
 export const liveFrameTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveFrame"]["type"]> = ["frame"];
 export const liveHelloTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveHello"]["type"]> = ["hello"];
 export const liveStartTypeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LiveStart"]["type"]> = ["start"];
+export const mapConfigTiles_sourceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MapConfig"]["tiles_source"]> = ["none", "url", "mbtiles"];
 export const missionOutTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MissionOut"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const missionSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["MissionSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const outcomeValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Outcome"]> = ["nominal", "degraded", "mission_failed", "lost_control", "error"];
@@ -7849,7 +8078,9 @@ export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schem
 export const readinessStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Readiness"]["status"]> = ["ready", "unavailable"];
 export const reportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ReportFormat"]> = ["json", "html", "pdf", "csv"];
 export const roleValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Role"]> = ["admin", "operator", "viewer"];
+export const runSortValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunSort"]> = ["id", "campaign_id", "key", "fault_id", "phase", "repetition", "status", "outcome", "wall_time_s", "miss_distance_m", "started_at"];
 export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
 export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];
+export const sortOrderValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SortOrder"]> = ["asc", "desc"];
 export const weatherSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WeatherSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const workerStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WorkerStatus"]> = ["idle", "busy", "offline"];

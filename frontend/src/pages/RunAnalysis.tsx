@@ -6,6 +6,7 @@ import { type Diagnosis, type RunDiagnosis, type RunEvent, api, unwrap } from ".
 import { exportFormatValues } from "../api/schema";
 import { useRun } from "../api/queries";
 import Judgement from "../components/Judgement";
+import RunMap, { type MissionGeo } from "../components/RunMap";
 import RunReplay, { useReplayClock } from "../components/RunReplay";
 import SignalPanels from "../components/SignalPanels";
 import type { Band, Marker } from "../components/TimeChart";
@@ -55,7 +56,7 @@ export default function RunAnalysis() {
   if (run.isLoading) return <Loading what="loading run" />;
   if (run.error) return <ErrorBox error={run.error} retry={() => run.refetch()} />;
   if (!r) return null;
-  const mission = (r.spec as { mission?: { target_north_m: number; target_east_m: number; strike_radius_m: number } }).mission;
+  const mission = (r.spec as { mission?: MissionGeo }).mission;
   const rep = report.data as { metrics?: Record<string, unknown>; baseline?: { run_id: number; outcome: string; metrics: Record<string, unknown> } | null } | undefined;
   const metrics = (rep?.metrics ?? r.metrics ?? {}) as Record<string, unknown>;
   const bmetrics = (rep?.baseline?.metrics ?? {}) as Record<string, unknown>;
@@ -205,6 +206,9 @@ export default function RunAnalysis() {
         ) : (
           <Empty>{r.n_samples > 0 ? "The replay opens once the run has finished (watch it live meanwhile)." : "No time series recorded for this run."}</Empty>
         )}
+      </Section>
+      <Section title="Map: true, GPS-reported and estimated tracks">
+        {r.n_samples > 0 ? <RunMap runId={r.id} baselineId={bid} mission={mission} /> : <Empty>No track recorded for this run.</Empty>}
       </Section>
       <Section title="Signals">
         {r.n_samples > 0 ? <SignalPanels run={r} clock={clock} markers={markers} bands={bands} /> : <Empty>No time series recorded for this run.</Empty>}
