@@ -12,6 +12,7 @@ import numpy as np
 from sim_worker.model.fdm import initialize, open_exec, set_turbulence, start_gust
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.mission import MissionSpec
+from sim_worker.specs.variant import AircraftScales
 from sim_worker.units import DEG_TO_RAD, FT_TO_M, PSF_TO_PA, RANKINE_TO_KELVIN, metres_per_degree
 
 _CMD_PROPS = (
@@ -41,9 +42,22 @@ def turbulence_seed(seed: int) -> int:
 class Plant:
     """JSBSim aircraft + atmosphere, launched as the mission says."""
 
-    def __init__(self, *, aircraft: str, mission: MissionSpec, fdm_rate_hz: float, seed: int = 0) -> None:
+    def __init__(
+        self,
+        *,
+        aircraft: str,
+        mission: MissionSpec,
+        fdm_rate_hz: float,
+        seed: int = 0,
+        scales: AircraftScales | None = None,
+    ) -> None:
         self.mission = mission
         self.fdm = fdm = open_exec(aircraft=aircraft, rate_hz=fdm_rate_hz)
+        # a variant's coefficient scales, before the initial conditions (only those != 1.0 are written)
+        for prop, value in (scales.property_values() if scales is not None else {}).items():
+            if fdm.get_property_manager().get_node(prop, False) is None:
+                raise KeyError(f"aircraft {aircraft!r} has no scale property {prop!r}")
+            fdm[prop] = value
         launch_alt = mission.ground_elev_m + mission.launch_alt_agl_m
         pitch = mission.launch_pitch_deg * DEG_TO_RAD
         initialize(

@@ -77,7 +77,11 @@ def run_flight(
     fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=spec.execution.fc_rate_hz)
     try:
         plant = Plant(
-            aircraft=spec.aircraft, mission=spec.mission, fdm_rate_hz=spec.execution.fdm_rate_hz, seed=spec.seed
+            aircraft=spec.aircraft,
+            mission=spec.mission,
+            fdm_rate_hz=spec.execution.fdm_rate_hz,
+            seed=spec.seed,
+            scales=spec.aircraft_scales,
         )
         try:
             return _fly(

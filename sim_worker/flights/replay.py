@@ -27,6 +27,7 @@ from sim_worker.flights.record import FlightImportError
 from sim_worker.model.fdm import initialize
 from sim_worker.specs.common import SERVO_CHANNELS
 from sim_worker.specs.mission import MissionSpec
+from sim_worker.specs.variant import AircraftScales
 from sim_worker.units import RAD_TO_DEG, isa_density_kgpm3
 
 # model response (truth names) -> the observable a flight log records it as
@@ -150,6 +151,7 @@ def fly_open_loop(
     seed: int = 0,
     channel_map: ReplayChannelMap | None = None,
     initial_state: dict | None = None,
+    scales: AircraftScales | None = None,
 ) -> dict[str, np.ndarray]:
     """The model's true state at each record row, driven open loop by the mapped command channels."""
     cm = channel_map or ReplayChannelMap()
@@ -160,7 +162,7 @@ def fly_open_loop(
     if t.size < 2:
         raise FlightImportError("record too short to replay")
     inputs = np.stack([np.asarray(cols[c.source], dtype=np.float64) * c.scale + c.offset for c in cm.controls()], 1)
-    plant = Plant(aircraft=aircraft, mission=mission, fdm_rate_hz=fdm_rate_hz, seed=seed)
+    plant = Plant(aircraft=aircraft, mission=mission, fdm_rate_hz=fdm_rate_hz, seed=seed, scales=scales)
     if initial_state is not None:
         initialize(plant.fdm, **initial_state)
     names = list(RESPONSE_OF)

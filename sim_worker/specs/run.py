@@ -7,6 +7,7 @@ from pydantic import BaseModel, Field, model_validator
 from sim_worker.specs.common import MAX_RUN_TICKS, SPEC_CONFIG
 from sim_worker.specs.faults import ResolvedFault
 from sim_worker.specs.mission import MissionSpec
+from sim_worker.specs.variant import AircraftScales
 
 
 class ExecutionSpec(BaseModel):
@@ -44,6 +45,8 @@ class RunSpec(BaseModel):
     model_config = SPEC_CONFIG
     id: Annotated[str, Field(max_length=200)] = "run"
     aircraft: Annotated[str, Field(max_length=100)] = "coyote"
+    # a fitted variant's coefficient scales (specs/variant.py); None = the aircraft as documented
+    aircraft_scales: AircraftScales | None = None
     mission: MissionSpec = Field(default_factory=MissionSpec)
     faults: list[ResolvedFault] = Field(default_factory=list, max_length=64)
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0

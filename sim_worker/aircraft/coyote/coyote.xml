@@ -90,6 +90,14 @@
 
   <aerodynamics>
 
+    <!-- multiplicative scales on named coefficients (1.0 = the documented estimates, docs/aircraft.md);
+         a fitted variant (sim_worker/flights/fit.py) sets them before the trim. x * 1.0 is exact, so the
+         default model is unchanged bit for bit. -->
+    <property value="1.0">aero/scale/lift-slope</property>
+    <property value="1.0">aero/scale/pitch-damping</property>
+    <property value="1.0">aero/scale/elevator-power</property>
+    <property value="1.0">aero/scale/aileron-power</property>
+
     <!-- basic (untrimmed, zero-deflection) lift coefficient of the tandem pair + body, with stall -->
     <function name="aero/function/CL-basic">
       <description>CL(alpha): CL0 0.08, CLalpha 5.00/rad, front-wing stall 12-14 deg, CLmax 1.10</description>
@@ -132,7 +140,7 @@
           <property>aero/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <sum>
-            <property>aero/function/CL-basic</property>
+            <product><property>aero/function/CL-basic</property><property>aero/scale/lift-slope</property></product>
             <product><value>3.42</value><property>aero/ci2vel</property><property>velocities/q-aero-rad_sec</property></product>
             <product><value>1.81</value><property>aero/ci2vel</property><property>aero/alphadot-rad_sec</property></product>
             <product><value>0.257</value><property>fcs/elevator-eff-rad</property></product>
@@ -207,7 +215,7 @@
             <product><value>-0.10</value><property>aero/beta-rad</property></product>
             <product><value>-0.75</value><property>aero/bi2vel</property><property>velocities/p-aero-rad_sec</property></product>
             <product><value>0.25</value><property>aero/function/CL-basic</property><property>aero/bi2vel</property><property>velocities/r-aero-rad_sec</property></product>
-            <product><value>0.22</value><property>fcs/aileron-eff-rad</property></product>
+            <product><value>0.22</value><property>fcs/aileron-eff-rad</property><property>aero/scale/aileron-power</property></product>
             <product><value>0.020</value><property>fcs/rudder-eff-rad</property></product>
           </sum>
         </product>
@@ -224,9 +232,9 @@
           <sum>
             <value>0.055</value>
             <product><value>-0.12</value><property>aero/function/CL-basic</property></product>
-            <product><value>-20.9</value><property>aero/ci2vel</property><property>velocities/q-aero-rad_sec</property></product>
+            <product><value>-20.9</value><property>aero/ci2vel</property><property>velocities/q-aero-rad_sec</property><property>aero/scale/pitch-damping</property></product>
             <product><value>-3.29</value><property>aero/ci2vel</property><property>aero/alphadot-rad_sec</property></product>
-            <product><value>-0.553</value><property>fcs/elevator-eff-rad</property></product>
+            <product><value>-0.553</value><property>fcs/elevator-eff-rad</property><property>aero/scale/elevator-power</property></product>
             <product><value>0.635</value><property>fcs/flap-eff-rad</property></product>
             <table>
               <independentVar lookup="row">aero/alpha-deg</independentVar>

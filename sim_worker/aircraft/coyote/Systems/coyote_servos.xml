@@ -9,6 +9,8 @@
   <!-- servo-bypass = 1 makes every position follow its command instantly (used only while JSBSim trims:
        its iterations run the FCS one frame at a time, which a lagged servo cannot follow) -->
   <property value="0.0">fcs/servo-bypass</property>
+  <!-- surface servo lag 1/tau (1/s); a property so a fitted variant (sim_worker/flights/fit.py) can set it -->
+  <property value="25.0">fcs/servo-lag-per-s</property>
   <property value="0.0">fcs/front-left-aileron-cmd-rad</property>
   <property value="0.0">fcs/front-right-aileron-cmd-rad</property>
   <property value="0.0">fcs/left-ruddervator-cmd-rad</property>
@@ -25,7 +27,7 @@
     </fcs_function>
     <actuator name="fcs/front-left-aileron-servo">
       <input>fcs/front-left-aileron-mix-rad</input>
-      <lag>25.0</lag>
+      <lag>fcs/servo-lag-per-s</lag>
       <rate_limit>5.236</rate_limit>
       <clipto><min>-0.436332</min><max>0.436332</max></clipto>
       <output>fcs/front-left-aileron-act-rad</output>
@@ -45,7 +47,7 @@
     </fcs_function>
     <actuator name="fcs/front-right-aileron-servo">
       <input>fcs/front-right-aileron-mix-rad</input>
-      <lag>25.0</lag>
+      <lag>fcs/servo-lag-per-s</lag>
       <rate_limit>5.236</rate_limit>
       <clipto><min>-0.436332</min><max>0.436332</max></clipto>
       <output>fcs/front-right-aileron-act-rad</output>
@@ -67,7 +69,7 @@
     </fcs_function>
     <actuator name="fcs/left-ruddervator-servo">
       <input>fcs/left-ruddervator-mix-rad</input>
-      <lag>25.0</lag>
+      <lag>fcs/servo-lag-per-s</lag>
       <rate_limit>5.236</rate_limit>
       <clipto><min>-0.436332</min><max>0.436332</max></clipto>
       <output>fcs/left-ruddervator-act-rad</output>
@@ -89,7 +91,7 @@
     </fcs_function>
     <actuator name="fcs/right-ruddervator-servo">
       <input>fcs/right-ruddervator-mix-rad</input>
-      <lag>25.0</lag>
+      <lag>fcs/servo-lag-per-s</lag>
       <rate_limit>5.236</rate_limit>
       <clipto><min>-0.436332</min><max>0.436332</max></clipto>
       <output>fcs/right-ruddervator-act-rad</output>
