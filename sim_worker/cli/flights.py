@@ -139,3 +139,67 @@ def replay_cmd(
         row = "".join(f"{res.error_at_s[m.channel].get(k, float('nan')):>12.4g}" for k in cps)
         u = "-" if m.theil_u is None else f"{m.theil_u:.3f}"
         print(f"  {m.channel:<18}{row}{res.max_abs_error[m.channel]:>12.4g}{u:>9}")
+
+
+def fit_cmd(
+    record: Annotated[Path, typer.Argument(help="a flight dir (or a run's Parquet: fitted against its true state)")],
+    params: Annotated[
+        str, typer.Option("--params", help="comma-separated: lift_slope, pitch_damping, elevator_power, ...")
+    ] = "pitch_damping,elevator_power",
+    channel_map: Annotated[
+        Path | None, typer.Option("--channel-map", help="which recorded channel drives which control (YAML/JSON)")
+    ] = None,
+    channels: Annotated[
+        str, typer.Option("--channels", help="model channels to fit (replay names)")
+    ] = "p_radps,q_radps,r_radps,roll_rad,pitch_rad",
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="write the variant file (YAML, or .json)")] = None,
+    name: Annotated[str | None, typer.Option("--name", help="the variant's name (letters, digits, _.-)")] = None,
+    report: Annotated[Path | None, typer.Option("--report", help="write the full fit result (JSON)")] = None,
+    max_nfev: Annotated[int, typer.Option("--max-nfev", min=1, max=500, help="replays at most")] = 30,
+    as_json: Annotated[bool, typer.Option("--json", help="print the fit result as JSON")] = False,
+) -> None:
+    """Fit named coefficient scales to a record by open-loop replay; write a variant and a before/after report."""
+    from sim_worker.engine.parquet import read_run_parquet
+    from sim_worker.flights.fit import check_variant_name, fit_record, parse_params, report_text, variant_of
+    from sim_worker.flights.record import FlightImportError
+    from sim_worker.flights.replay import RESPONSE_OF, initial_mission, load_channel_map
+    from sim_worker.flights.store import load_record
+    from sim_worker.specs.variant import write_variant
+
+    try:
+        names = parse_params(params)
+        if name is not None:
+            check_variant_name(name)
+        chans = [c.strip() for c in channels.split(",") if c.strip()]
+        bad = [c for c in chans if c not in RESPONSE_OF]
+        if not chans or bad:
+            raise ValueError(f"--channels: {', '.join(bad) or '(none)'}: not one of {', '.join(RESPONSE_OF)}")
+        cm = load_channel_map(channel_map)
+        rec = load_record(record)
+        if rec.kind == "run":
+            run = read_run_parquet(record)
+            res = fit_record(
+                run.columns, reference=run.columns, pairs={c: c for c in RESPONSE_OF}, mission=run.spec.mission,
+                params=names, channels=chans, channel_map=cm, fdm_rate_hz=run.spec.execution.fdm_rate_hz,
+                seed=run.spec.seed, max_nfev=max_nfev, label="truth",
+            )  # fmt: skip
+        else:
+            mission, state = initial_mission(rec.columns)
+            res = fit_record(
+                rec.columns, reference=rec.columns, pairs=RESPONSE_OF, mission=mission, params=names,
+                channels=chans, initial_state=state, channel_map=cm, max_nfev=max_nfev,
+            )  # fmt: skip
+        safe = "".join(ch if ch.isalnum() or ch in "_.-" else "_" for ch in rec.name)[:96] or "record"
+        variant = variant_of(res, name=name or f"{safe}-fit")
+    except (FlightImportError, FileNotFoundError, ValueError) as exc:
+        raise _bad(str(exc)) from exc
+    if out is not None:
+        write_variant(variant, out)
+    if report is not None:
+        report.write_text(res.model_dump_json(indent=2))
+    if as_json:
+        print(res.model_dump_json(indent=2))
+        return
+    print(f"{rec.name}: {report_text(res)}")
+    if out is not None:
+        print(f"variant {variant.variant} written to {out}")

@@ -88,11 +88,12 @@ from sim_worker.cli.report import report_cmd  # noqa: E402  (campaign reports, d
 campaign_app.command("report")(report_cmd)
 
 app.add_typer(dataset_app, name="dataset")
-from sim_worker.cli.flights import compare_cmd, flights_app, replay_cmd  # noqa: E402  (flight logs, docs/flights.md)
+from sim_worker.cli.flights import compare_cmd, fit_cmd, flights_app, replay_cmd  # noqa: E402  (flight logs, docs/flights.md)
 
 app.add_typer(flights_app, name="flights")
 validate_app.command("compare")(compare_cmd)
 validate_app.command("replay")(replay_cmd)
+validate_app.command("fit")(fit_cmd)
 
 
 class FailOn(StrEnum):

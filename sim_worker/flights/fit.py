@@ -15,7 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, ValidationError
 from scipy.optimize import least_squares
 
 from sim_worker.flights.record import FlightImportError
@@ -173,6 +173,15 @@ def fit_record(
     )
 
 
+def check_variant_name(name: str) -> str:
+    """`name` if it is a valid variant name, else ValueError in one line."""
+    try:
+        AircraftVariant(variant=name)
+    except ValidationError as exc:
+        raise ValueError(f"variant name {name!r}: {exc.errors()[0]['msg']}") from exc
+    return name
+
+
 def variant_of(
     result: FitResult, *, name: str, base: str = "coyote", start: AircraftScales | None = None
 ) -> AircraftVariant:
@@ -194,7 +203,8 @@ def report_text(result: FitResult) -> str:
     for p in result.params:
         iv = result.intervals[p]
         lines.append(
-            f"  {p:15s} {result.start[p]:.4f} -> {iv.value:.4f} ± {Z95 * iv.sigma:.4f} (95 %: {iv.low:.4f} .. {iv.high:.4f})"
+            f"  {p:15s} {result.start[p]:.4f} -> {iv.value:.4f} ± {Z95 * iv.sigma:.4f}"
+            f" (95 %: {iv.low:.4f} .. {iv.high:.4f})"
         )
     lines.append(f"  {'channel':24s} {'rmse before':>12s} {'rmse after':>12s} {'U before':>9s} {'U after':>9s}")
     after = {m.channel: m for m in result.after.metrics}
