@@ -1,4 +1,4 @@
-"""Parameter fitting: perturbed coefficients recovered by replay within their intervals (docs/flights.md §6)."""
+"""Parameter fitting: perturbed coefficients recovered by replay within their intervals (docs/flights.md §9)."""
 
 import json
 from pathlib import Path

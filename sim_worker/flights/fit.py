@@ -1,4 +1,4 @@
-"""Parameter fitting: coefficient scales fitted to a record by open-loop replay (docs/flights.md §6).
+"""Parameter fitting: coefficient scales fitted to a record by open-loop replay (docs/flights.md §9).
 
 The forward model is `replay.fly_open_loop` (the plant driven by the record's commands) with the
 candidate `AircraftScales`. Residuals are (model - logged) / scale per chosen channel and sample, the scale
@@ -44,7 +44,8 @@ class FitResult(BaseModel):
     residual_rms_before: float  # in channel scales
     residual_rms_after: float
     n_residuals: int
-    nfev: int
+    nfev: int  # least_squares' function evaluations
+    replays: int  # with the finite-difference Jacobians'
     status: str
     record_sha256: str
     before: ReplayResult
@@ -120,7 +121,10 @@ def fit_record(
             channel_map=channel_map, initial_state=initial_state, scales=sc,
         )  # fmt: skip
 
+    calls = [0]
+
     def residuals(x: np.ndarray) -> np.ndarray:
+        calls[0] += 1
         model = fly(x)
         out = []
         for c, ref in zip(channels, refs, strict=True):
@@ -166,6 +170,7 @@ def fit_record(
         residual_rms_after=float(np.sqrt(np.mean(sol.fun**2))),
         n_residuals=int(m),
         nfev=int(sol.nfev),
+        replays=calls[0],
         status=str(sol.message),
         record_sha256=digest,
         before=before,
@@ -195,8 +200,10 @@ def variant_of(
 
 def report_text(result: FitResult) -> str:
     """The before/after validation report as text."""
-    lines = [f"fit of {', '.join(result.params)} over {', '.join(result.channels)} "
-             f"({result.n_residuals} residuals, {result.nfev} replays: {result.status})"]  # fmt: skip
+    lines = [
+        f"fit of {', '.join(result.params)} over {', '.join(result.channels)} ({result.n_residuals} residuals,"
+        f" {result.nfev} evaluations, {result.replays} replays: {result.status})"
+    ]
     lines.append(
         f"residual rms (channel scales): before {result.residual_rms_before:.4g}, after {result.residual_rms_after:.4g}"
     )

@@ -1,4 +1,4 @@
-"""Aircraft variants: named multiplicative scales on the model's coefficients (docs/flights.md §6).
+"""Aircraft variants: named multiplicative scales on the model's coefficients (docs/flights.md §9).
 
 Each scale multiplies one JSBSim property the aircraft XML builds its coefficients from (1.0 = the
 documented estimates of docs/aircraft.md; the default model is the all-1.0 variant, bit for bit). A fitted
