@@ -12,7 +12,7 @@ from sim_worker.engine.parquet import write_run_parquet
 from sim_worker.engine.plant import Plant
 from sim_worker.engine.result import RunResult
 from sim_worker.engine.run import run_flight
-from sim_worker.flights.fit import FitResult, fit_record, variant_of
+from sim_worker.flights.fit import FitResult, fit_record, report_text, variant_of
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import RunSpec
 from sim_worker.specs.variant import AircraftScales, load_variant, write_variant
@@ -46,6 +46,7 @@ def test_the_perturbation_changes_the_flight(perturbed: RunResult) -> None:
 
 
 def test_a_fit_from_the_default_model_recovers_the_perturbed_scales_within_their_intervals(fit: FitResult) -> None:
+    print(report_text(fit))  # the figures of docs/flights.md §9 (pytest -s)
     for p in PARAMS:
         iv = fit.intervals[p]
         truth = getattr(TRUTH, p)
