@@ -40,9 +40,9 @@ def _open(path: str) -> sqlite3.Connection:
 
 def mbtiles_tile(*, z: int, x: int, y: int) -> tuple[bytes, str]:
     """The tile (z, x, y) in XYZ numbering and its media type, from the configured MBTiles; 404 if absent."""
-    if x >= 2**z or y >= 2**z:
+    if x >= 2**z or y >= 2**z:  # no such tile (a 404 like any absent tile: the path is well formed)
         raise APIError(
-            422, f"tile ({x}, {y}) is outside zoom level {z} (0..{2**z - 1})", field="x" if x >= 2**z else "y"
+            404, f"tile ({x}, {y}) is outside zoom level {z} (0..{2**z - 1})", field="x" if x >= 2**z else "y"
         )
     con = _open(get_settings().MAP_MBTILES)
     try:

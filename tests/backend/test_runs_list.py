@@ -150,8 +150,8 @@ def test_map_config_and_mbtiles(
     assert client.get("/api/v1/map/tiles/1/1/1", headers=viewer).content == b"\x89PNG-south-east"
     r = client.get("/api/v1/map/tiles/1/0/0", headers=viewer)
     assert r.status_code == 404 and r.json()["field"] == "tile"
-    r = client.get("/api/v1/map/tiles/1/2/0", headers=viewer)
-    assert r.status_code == 422 and r.json()["field"] == "x"
+    r = client.get("/api/v1/map/tiles/1/2/0", headers=viewer)  # no such tile at zoom 1
+    assert r.status_code == 404 and r.json()["field"] == "x"
     r = client.get("/api/v1/map/tiles/25/0/0", headers=viewer)
     assert r.status_code == 422 and r.json()["field"] == "z"
     assert client.get("/api/v1/map/config").status_code == 401
