@@ -4,13 +4,21 @@ failure, first operation by operation, then statefully (chained calls with ids t
 Deterministic (derandomised) and bounded, on SQLite and PostgreSQL."""
 
 from collections import Counter
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
+import pytest
 import schemathesis
+from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
 from hypothesis import given as hyp_given
 from schemathesis.specs.openapi.checks import positive_data_acceptance
-from support.services import ADMIN_PASSWORD, login
+from support.services import ADMIN_PASSWORD, configure, create_pg_database, drop_pg_database, login
+
+from backend.core.db import get_engine, reset_caches
+from backend.core.migrate import upgrade
+from backend.main import create_app
 
 EXAMPLES_PER_OPERATION = 10
 # The live WebSocket and the workers' ingest (worker token) have their own tests.
@@ -78,7 +86,28 @@ def test_every_operation_keeps_to_the_document(client: Any, operator: dict[str, 
     assert login(client, "admin", ADMIN_PASSWORD)
 
 
-def test_chained_calls_keep_to_the_document(client: Any, admin: dict[str, str]) -> None:
+@pytest.fixture(params=["sqlite", "postgresql"])
+def own_client(
+    request: pytest.FixtureRequest, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, dispatched: Any
+) -> Iterator[Any]:
+    """An app on a database of its own: the chains run as admin and may change any user (the admin's own
+    password too), which must not reach the other tests' shared database."""
+    url = f"sqlite:///{tmp_path}/chain.db" if request.param == "sqlite" else create_pg_database()
+    try:
+        upgrade(url)
+        configure(monkeypatch, url, DATA_DIR=str(tmp_path))
+        with TestClient(create_app()) as c:
+            yield c
+    finally:
+        reset_caches()
+        get_engine.cache_clear()
+        if request.param == "postgresql":
+            drop_pg_database(url)
+
+
+def test_chained_calls_keep_to_the_document(own_client: Any) -> None:
+    client = own_client
+    admin = login(client, "admin", ADMIN_PASSWORD)
     spec = {"name": "chain", "mission": "short", "faults": [{"id": "imu.bias"}]}
     assert client.post("/api/v1/campaigns", json=spec, headers=admin).status_code == 201
     schema = schemathesis.openapi.from_asgi("/openapi.json", client.app).exclude(path_regex=EXCLUDED)
