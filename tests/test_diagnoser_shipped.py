@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2400)  # about 500 runs: beside the rest of the suite on 2 cores it passes the default 900 s
 def test_make_diagnoser_rebuilds_the_shipped_file(tmp_path: Path) -> None:
     out = tmp_path / "rebuilt.skops"
     env = {**os.environ, "DIAGNOSER_OUT": str(out), "DIAGNOSER_RUNS": str(tmp_path / "any-folder-name")}

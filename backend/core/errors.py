@@ -160,6 +160,8 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 400:  # FastAPI could not parse the body (bad JSON, bad form): bad input, named
+            return JSONResponse(_body("body", f"cannot be read: {exc.detail}"), status_code=422)
         field = {401: "authorization", 403: "authorization", 413: "body"}.get(exc.status_code, "")
         return JSONResponse(
             _body(field, str(exc.detail)), status_code=exc.status_code, headers=getattr(exc, "headers", None)

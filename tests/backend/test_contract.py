@@ -135,3 +135,9 @@ def test_chained_calls_keep_to_the_document(own_client: Any) -> None:
     # the chains went past the first call: ids from one answer fed the next operations
     print(f"\nstateful: {sum(calls.values())} calls over {len(calls)} operations")
     assert len(calls) >= 10, calls
+
+
+def test_a_body_that_cannot_be_parsed_is_a_422_naming_it(client: Any, operator: dict[str, str]) -> None:
+    headers = {**operator, "Content-Type": "application/json"}
+    r = client.post("/api/v1/campaigns/validate", content=b"\xff{not json", headers=headers)
+    assert r.status_code == 422 and r.json()["field"] == "body", r.text
