@@ -93,7 +93,7 @@ describe("uploadFlight", () => {
     const seen: number[] = [];
     const file = new File([new Uint8Array(100)], "a.csv");
     const mapping = new File(["t_s: time"], "m.yaml");
-    const req = uploadFlight({ file, mapping, name: " my flight ", onProgress: (p) => seen.push(p.loaded), xhr: xhr as unknown as XMLHttpRequest });
+    const req = uploadFlight({ file, mapping, name: " my flight ", onProgress: (p) => seen.push(p.loaded), xhr: xhr });
     expect(xhr.method).toBe("POST");
     expect(xhr.url).toBe("/api/v1/flights");
     expect((xhr.body?.get("file") as File).name).toBe("a.csv");
@@ -110,7 +110,7 @@ describe("uploadFlight", () => {
   });
   it("rejects with the server's message", async () => {
     const xhr = new FakeXhr();
-    const req = uploadFlight({ file: new File(["x"], "x.png"), xhr: xhr as unknown as XMLHttpRequest });
+    const req = uploadFlight({ file: new File(["x"], "x.png"), xhr: xhr });
     expect(xhr.body?.get("mapping")).toBeNull();
     expect(xhr.body?.get("name")).toBeNull();
     xhr.status = 422;
@@ -120,7 +120,7 @@ describe("uploadFlight", () => {
   });
   it("rejects when aborted", async () => {
     const xhr = new FakeXhr();
-    const req = uploadFlight({ file: new File(["x"], "x.tlog"), xhr: xhr as unknown as XMLHttpRequest });
+    const req = uploadFlight({ file: new File(["x"], "x.tlog"), xhr: xhr });
     req.abort();
     await expect(req.promise).rejects.toMatchObject({ message: "upload cancelled" });
   });

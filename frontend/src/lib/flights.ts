@@ -44,12 +44,26 @@ export interface UploadRequest {
   name?: string;
   onProgress?: (p: UploadProgress) => void;
   /** for tests: the request object to use */
-  xhr?: XMLHttpRequest;
+  xhr?: UploadTransport;
+}
+
+/** The part of XMLHttpRequest the upload uses (a test passes its own). */
+export interface UploadTransport {
+  status: number;
+  responseText: string;
+  upload: { onprogress: ((ev: ProgressEvent) => void) | null };
+  onload: ((ev: ProgressEvent) => unknown) | null;
+  onerror: ((ev: ProgressEvent) => unknown) | null;
+  onabort: ((ev: ProgressEvent) => unknown) | null;
+  open(method: string, url: string): void;
+  setRequestHeader(name: string, value: string): void;
+  send(body: FormData): void;
+  abort(): void;
 }
 
 /** POST the log (and mapping) to /api/v1/flights as multipart form data; resolves with the stored flight. */
 export function uploadFlight(req: UploadRequest): { promise: Promise<FlightDetail>; abort: () => void } {
-  const xhr = req.xhr ?? new XMLHttpRequest();
+  const xhr: UploadTransport = req.xhr ?? new XMLHttpRequest();
   const form = new FormData();
   form.append("file", req.file, req.file.name ?? "flight.log");
   if (req.mapping) form.append("mapping", req.mapping, req.mapping.name ?? "mapping.yaml");
