@@ -13,6 +13,7 @@ from typing import Any
 
 from celery import Celery
 from celery.signals import worker_process_init, worker_ready, worker_shutdown
+from kombu.transport import sqlalchemy as kombu_sqla
 
 from backend.core.config import get_settings
 from backend.core.db import reset_caches, session_scope
@@ -33,6 +34,10 @@ def make_celery() -> Celery:
     if settings.broker_url.startswith(("redis://", "rediss://")):
         # a task unacknowledged this long is redelivered: longer than a run may take
         transport["visibility_timeout"] = settings.RUN_TIME_LIMIT_S + 600
+    elif settings.broker_url.startswith("sqla+"):
+        # kombu's SQLAlchemy transport hands every transport option to create_engine, so its polling interval
+        # (a class attribute of the virtual transport, 1 s by default) is set on the class
+        kombu_sqla.Transport.polling_interval = settings.BROKER_POLL_INTERVAL_S
     app.conf.update(
         task_acks_late=True,
         task_reject_on_worker_lost=True,
