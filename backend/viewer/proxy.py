@@ -1,14 +1,18 @@
 """The viser 3D view behind the platform's sign-in: its page and its WebSocket relayed from the loopback port.
 
 The viser server listens on 127.0.0.1 only; the browser loads `/api/v1/viewer/3d/` (and the viser client
-opens its WebSocket on the same path) with either a bearer token or the short-lived, HttpOnly viewer cookie
-the API sets when the UI selects a run (`POST /api/v1/viewer/runs/{id}`). The WebSocket is closed when the
-user is deactivated or the credential revoked, as the live stream is.
+opens its WebSocket on `/api/v1/viewer/3d?view=<view_id>`, given in the page's `?websocket=` parameter) with
+either a bearer token or the short-lived, HttpOnly viewer cookie the API sets when the UI opens a view of a run
+(`POST /api/v1/viewer/runs/{id}`). The view id is passed on to the viser server, which gives that client the
+view's own scene; a view belongs to the user who opened it. The WebSocket is closed when the user is
+deactivated or the credential revoked, as the live stream is.
 """
 
 import asyncio
 import contextlib
+from collections.abc import Callable
 from typing import Any
+from urllib.parse import urlencode
 
 import httpx
 import websockets
@@ -52,8 +56,14 @@ def credentials(headers: Any, cookies: dict[str, str], query: Any) -> tuple[str 
 
 def allowed(bearer: str | None, cookie: str | None) -> bool:
     """True when the credentials belong to an active user (own session: call it in a thread)."""
+    return user_id_of(bearer, cookie) is not None
+
+
+def user_id_of(bearer: str | None, cookie: str | None) -> int | None:
+    """The id of the active user the credentials belong to, or None (own session: call it in a thread)."""
     with new_session() as s:
-        return viewer_user(session=s, bearer=bearer, cookie=cookie) is not None
+        user = viewer_user(session=s, bearer=bearer, cookie=cookie)
+        return user.id if user is not None else None
 
 
 async def fetch_page(*, port: int, path: str, accept_encoding: str) -> tuple[int, dict[str, str], bytes]:
@@ -68,17 +78,24 @@ async def fetch_page(*, port: int, path: str, accept_encoding: str) -> tuple[int
         return resp.status_code, headers, body
 
 
-async def relay(websocket: WebSocket, *, port: int) -> None:
-    """Accept `websocket` if its credentials are valid, then relay it to the viser server until either side
-    closes or the credentials stop being valid."""
+async def relay(
+    websocket: WebSocket, *, port: int, view_id: str | None = None, view_owner: Callable[[str], int | None]
+) -> None:
+    """Accept `websocket` if its credentials are valid (and the view, if any, is the user's), then relay it to
+    the viser server, with the view id, until either side closes or the credentials stop being valid."""
     bearer, cookie = credentials(websocket.headers, websocket.cookies, websocket.query_params)
-    if not await asyncio.to_thread(allowed, bearer, cookie):
+    uid = await asyncio.to_thread(user_id_of, bearer, cookie)
+    if uid is None:
         await websocket.close(code=1008, reason="authorization: sign in to see the 3D view")
         return
+    if view_id is not None and await asyncio.to_thread(view_owner, view_id) != uid:
+        await websocket.close(code=1008, reason="view: no such 3D view of yours (open it again)")
+        return
+    query = "?" + urlencode({"view": view_id}) if view_id else ""
     offered = [p.strip() for p in websocket.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
     try:
         upstream = await connect(
-            f"ws://{UPSTREAM_HOST}:{port}/",
+            f"ws://{UPSTREAM_HOST}:{port}/{query}",
             subprotocols=offered or None,  # type: ignore[arg-type]
             max_size=None,
             open_timeout=10,

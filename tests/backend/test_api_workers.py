@@ -1,5 +1,5 @@
 """`uavsim serve --api-workers N` (production: PostgreSQL + Redis): N processes serve the API, the duties (first
-admin, sweep, 3D viewer) run once in the supervisor, and every process agrees on what the 3D viewer shows
+admin, sweep, 3D viewer) run once in the supervisor, and every process agrees on the 3D viewer's views
 (docs/deploy.md "API processes")."""
 
 import subprocess
@@ -58,13 +58,18 @@ def test_two_api_processes_serve_one_platform(tmp_path: Path) -> None:
         rid = svc.http.get("/api/v1/runs", params={"campaign_id": done["id"]}, headers=svc.admin).json()["items"][0][
             "id"
         ]
-        assert httpx.post(f"{svc.base}/api/v1/viewer/runs/{rid}", headers=svc.admin).json()["run_id"] == rid
-        for _ in range(150):
+        view = httpx.post(f"{svc.base}/api/v1/viewer/runs/{rid}", headers=svc.admin).json()
+        assert view["run_id"] == rid
+        vid = view["view_id"]
+        for i in range(150):
             with httpx.Client(base_url=svc.base, headers=svc.admin) as fresh:
-                st = fresh.get("/api/v1/viewer").json()
-                seen_viewer.add((st["running"], st["run_id"]))
+                if i == 75:  # the replay cursor moved through whichever process
+                    assert fresh.put(f"/api/v1/viewer/views/{vid}/cursor", json={"t_s": 3.5}).status_code == 200
+                st = fresh.get(f"/api/v1/viewer/views/{vid}").json()
+                seen_viewer.add((st["running"], st["run_id"], st["t_s"]))
                 assert fresh.get("/api/v1/users").status_code == 200
-        assert seen_viewer == {(True, rid)}  # the supervisor's viewer, selected from whichever process
+        # the supervisor's viewer's views, opened and moved from whichever process
+        assert seen_viewer == {(True, rid, None), (True, rid, 3.5)}
         page = httpx.get(f"{svc.base}/api/v1/viewer/3d/", headers=svc.admin)
         assert page.status_code == 200 and "viser" in page.text.lower()
         grew = [p for p in workers if _cpu_ticks(p) > before[p]]

@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from starlette.websockets import WebSocketDisconnect
 from support.net import free_port
-from support.services import configure, login
+from support.services import SMALL_SPEC, configure, login
 
 VISER_PROTOCOL_PREFIX = "viser-v"
 
@@ -64,10 +64,14 @@ def test_viser_listens_on_loopback_only_and_the_api_relays_it_signed_in(viewer_c
     c.cookies.set("uavsim_viewer", "forged", path="/api/v1/viewer/3d")
     assert c.get("/api/v1/viewer/3d/").status_code == 401
     c.cookies.clear()
-    # a bearer token works; selecting a run sets the short-lived HttpOnly cookie the embedded page uses
+    # a bearer token works; opening a view of a run sets the short-lived HttpOnly cookie the embedded page uses
     assert c.get("/api/v1/viewer/3d/", headers=admin).status_code == 200
-    r = c.post("/api/v1/viewer/runs/1", headers=admin)
-    assert r.status_code == 200 and r.json()["run_id"] == 1
+    rid = _a_run(c, admin)
+    r = c.post(f"/api/v1/viewer/runs/{rid}", headers=admin)
+    view = r.json()
+    assert r.status_code == 200 and view["run_id"] == rid and view["t_s"] is None
+    assert view["socket_path"] == f"/api/v1/viewer/3d?view={view['view_id']}"
+    assert c.post("/api/v1/viewer/runs/999999", headers=admin).status_code == 404  # no such run
     cookie = r.headers["set-cookie"].lower()
     assert "uavsim_viewer=" in cookie and "httponly" in cookie and "samesite=strict" in cookie
     assert "path=/api/v1/viewer/3d" in cookie
@@ -76,9 +80,37 @@ def test_viser_listens_on_loopback_only_and_the_api_relays_it_signed_in(viewer_c
     assert "frame-ancestors 'self'" in page.headers["content-security-policy"]
 
 
+def _a_run(c: Any, headers: dict[str, str]) -> int:
+    """A (queued) run to open views of."""
+    r = c.post("/api/v1/campaigns", json=SMALL_SPEC, headers=headers)
+    assert r.status_code == 201, r.text
+    return int(c.get("/api/v1/runs", params={"campaign_id": r.json()["id"]}, headers=headers).json()["items"][0]["id"])
+
+
+def test_a_view_is_its_owners_and_its_cursor_is_bounded(viewer_client: tuple[Any, int]) -> None:
+    c, _port = viewer_client
+    admin = login(c, "admin", "admin-pass-123")
+    rid = _a_run(c, admin)
+    view = c.post(f"/api/v1/viewer/runs/{rid}", headers=admin).json()["view_id"]
+    r = c.put(f"/api/v1/viewer/views/{view}/cursor", json={"t_s": 12.5}, headers=admin)
+    assert r.status_code == 200 and r.json()["t_s"] == 12.5
+    assert c.get(f"/api/v1/viewer/views/{view}", headers=admin).json()["t_s"] == 12.5
+    for bad in ({"t_s": -1}, {"t_s": 1e9}, {"t_s": "x"}, {}):
+        r = c.put(f"/api/v1/viewer/views/{view}/cursor", json=bad, headers=admin)
+        assert r.status_code == 422 and "t_s" in r.text, bad
+    r = c.get("/api/v1/viewer/views/bad!", headers=admin)
+    assert r.status_code == 422 and "view_id" in r.text
+    assert c.get("/api/v1/viewer/views/" + "x" * 24, headers=admin).status_code == 404  # unknown
+    c.post("/api/v1/users", json={"username": "other3d", "password": "password-123", "role": "viewer"}, headers=admin)
+    other = login(c, "other3d", "password-123")
+    assert c.get(f"/api/v1/viewer/views/{view}", headers=other).status_code == 404  # someone else's view
+    assert c.put(f"/api/v1/viewer/views/{view}/cursor", json={"t_s": 1}, headers=other).status_code == 404
+
+
 def test_viewer_socket_relays_viser_and_closes_when_the_user_is_deactivated(viewer_client: tuple[Any, int]) -> None:
     c, _port = viewer_client
     admin = login(c, "admin", "admin-pass-123")
+    rid = _a_run(c, admin)
     r = c.post("/api/v1/users", json={"username": "v3d", "password": "password-123", "role": "viewer"}, headers=admin)
     uid = r.json()["id"]
     import viser
@@ -88,8 +120,15 @@ def test_viewer_socket_relays_viser_and_closes_when_the_user_is_deactivated(view
         pass
     assert ei.value.code == 1008  # anonymous
     viewer = login(c, "v3d", "password-123")
-    assert c.post("/api/v1/viewer/runs/1", headers=viewer).status_code == 200  # sets the cookie
-    with c.websocket_connect("/api/v1/viewer/3d", subprotocols=[proto]) as ws:
+    mine = c.post(f"/api/v1/viewer/runs/{rid}", headers=viewer)  # sets the cookie
+    assert mine.status_code == 200
+    theirs = c.post(f"/api/v1/viewer/runs/{rid}", headers=admin).json()["socket_path"]
+    c.cookies.clear()
+    assert c.post(f"/api/v1/viewer/runs/{rid}", headers=viewer).status_code == 200  # the viewer's cookie again
+    with pytest.raises(WebSocketDisconnect) as ei, c.websocket_connect(theirs, subprotocols=[proto]):
+        pass
+    assert ei.value.code == 1008  # another user's view
+    with c.websocket_connect(mine.json()["socket_path"], subprotocols=[proto]) as ws:
         assert ws.accepted_subprotocol == proto
         first = ws.receive()
         assert first.get("bytes")  # viser's scene, relayed

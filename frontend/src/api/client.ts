@@ -20,6 +20,7 @@ export type FaultParamInfo = Schemas["FaultParamInfo"];
 export type Mission = Schemas["MissionOut"];
 export type Aircraft = Schemas["AircraftInfo"];
 export type ViewerStatus = Schemas["ViewerStatus"];
+export type ViewerView = Schemas["ViewerView"];
 export type Outcome = Schemas["Outcome"];
 export type RunStatus = Schemas["RunStatus"];
 export type LiveMessage = Schemas["LiveViewerMessage"];

@@ -940,7 +940,7 @@ export interface paths {
         };
         /**
          * Viewer Status
-         * @description Whether the viser 3D viewer runs, and where the UI embeds it (`url`, signed in).
+         * @description Whether the viser 3D viewer runs, and the page the UI embeds (`url`, signed in).
          */
         get: operations["viewer_status_api_v1_viewer_get"];
         put?: never;
@@ -981,11 +981,51 @@ export interface paths {
         get?: never;
         put?: never;
         /**
-         * Viewer Show Run
-         * @description Show this run in the 3D viewer (live while it flies, else its stored path); sets the short-lived,
-         *     HttpOnly cookie that lets the embedded view (`url`) in.
+         * Viewer Open View
+         * @description Open a 3D view of this run (live while it flies, else its stored path): a `view_id` of its own, so each
+         *     embedded page shows its own run; sets the short-lived, HttpOnly cookie that lets the embedded view in.
          */
-        post: operations["viewer_show_run_api_v1_viewer_runs__run_id__post"];
+        post: operations["viewer_open_view_api_v1_viewer_runs__run_id__post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/viewer/views/{view_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Viewer View
+         * @description One of your 3D views: its run and replay cursor.
+         */
+        get: operations["viewer_view_api_v1_viewer_views__view_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/viewer/views/{view_id}/cursor": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Viewer Set Cursor
+         * @description Move one of your views' replay cursor: the view's aircraft takes the recorded pose at `t_s`.
+         */
+        put: operations["viewer_set_cursor_api_v1_viewer_views__view_id__cursor_put"];
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -1742,6 +1782,14 @@ export interface components {
              * @description high end of the searched range, in the parameter's unit
              */
             upper: number;
+        };
+        /**
+         * CursorIn
+         * @description Where the replay cursor is (s since the run's start); null follows the run's end, or live.
+         */
+        CursorIn: {
+            /** T S */
+            t_s: number | null;
         };
         /**
          * DatasetFormat
@@ -3574,15 +3622,37 @@ export interface components {
         };
         /**
          * ViewerStatus
-         * @description Whether the 3D viewer runs, what it shows, and the address the UI embeds.
+         * @description Whether the 3D viewer runs, and the page the UI embeds.
          */
         ViewerStatus: {
-            /** Run Id */
-            run_id?: number | null;
             /** Running */
             running: boolean;
             /** Url */
             url?: string | null;
+        };
+        /**
+         * ViewerView
+         * @description One embedded 3D view: its run, its replay cursor, and where its viser client connects.
+         */
+        ViewerView: {
+            /** Run Id */
+            run_id?: number | null;
+            /** Running */
+            running: boolean;
+            /**
+             * Socket Path
+             * @description the WebSocket path (with `?view=`) to pass in the page's `?websocket=` parameter
+             */
+            socket_path?: string | null;
+            /**
+             * T S
+             * @description the replay cursor (s); null: the run's end, or live
+             */
+            t_s?: number | null;
+            /** Url */
+            url?: string | null;
+            /** View Id */
+            view_id?: string | null;
         };
         /**
          * WeatherSpec
@@ -7829,7 +7899,7 @@ export interface operations {
             };
         };
     };
-    viewer_show_run_api_v1_viewer_runs__run_id__post: {
+    viewer_open_view_api_v1_viewer_runs__run_id__post: {
         parameters: {
             query?: never;
             header?: never;
@@ -7846,7 +7916,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["ViewerStatus"];
+                    "application/json": components["schemas"]["ViewerView"];
                 };
             };
             /** @description not signed in, or the token is invalid, expired or revoked */
@@ -7878,6 +7948,166 @@ export interface operations {
             };
             /** @description the resource's state forbids this action now */
             409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    viewer_view_api_v1_viewer_views__view_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                view_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ViewerView"];
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a resource named in the path (or, for a write, in the body) does not exist */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    viewer_set_cursor_api_v1_viewer_views__view_id__cursor_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                view_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["CursorIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ViewerView"];
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a resource named in the path (or, for a write, in the body) does not exist */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the resource's state forbids this action now */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the request body is larger than this route accepts */
+            413: {
                 headers: {
                     [name: string]: unknown;
                 };

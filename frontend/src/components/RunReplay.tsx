@@ -1,8 +1,9 @@
 // Replay of a finished run through the primary flight display and the trajectory, driven by its stored
 // series at full resolution (sample and hold: the display shows stored values): play/pause, speed, scrub.
 // The clock is shared with the signal panels (their cursor follows it, a click on them seeks) and its time
-// is kept in the URL (`t`) when paused, so a copied link opens at the same instant.
-import { useEffect, useMemo, useRef, useSyncExternalStore } from "react";
+// is kept in the URL (`t`) when paused, so a copied link opens at the same instant. The 3D view (on demand)
+// follows the same clock: its aircraft takes the recorded pose at the cursor (components/Viewer3D.tsx).
+import { useEffect, useMemo, useRef, useState, useSyncExternalStore } from "react";
 import { useSearchParams } from "react-router-dom";
 import type { RunDetail } from "../api/client";
 import { flightModeValues, phaseValues } from "../api/schema";
@@ -12,6 +13,7 @@ import { alignSeries } from "../lib/series";
 import { currentQuery, decodeView } from "../lib/signals";
 import Pfd, { type PfdState } from "./Pfd";
 import Trajectory, { type Path } from "./Trajectory";
+import Viewer3D from "./Viewer3D";
 import { ErrorBox, Loading } from "./ui";
 
 const REPLAY_CHANNELS = [
@@ -110,6 +112,7 @@ export default function RunReplay(props: {
   const bs = baselineId ? base.byRun[baselineId] : undefined;
   const bpath = useMemo(() => pathOf(bs?.north_m, bs?.east_m), [bs?.north_m, bs?.east_m]);
   const faultName = (run.fault as { id?: string } | null)?.id ?? "fault";
+  const [show3d, setShow3d] = useState(false);
 
   if (main.error) return <ErrorBox error={main.error} />;
   if (main.loading || !s) return <Loading what="loading the replay" />;
@@ -120,6 +123,12 @@ export default function RunReplay(props: {
       <div className="replay-views">
         <ReplayPfd clock={clock} series={s} faultName={faultName} />
         {path && <ReplayTrajectory clock={clock} series={s} path={path} baseline={bpath} target={target} />}
+      </div>
+      <div className="replay-3d no-print">
+        <button type="button" data-testid="replay-3d" onClick={() => setShow3d((x) => !x)}>
+          {show3d ? "Hide 3D" : "Show 3D (follows the replay)"}
+        </button>
+        {show3d && <Viewer3D runId={run.id} clock={clock} />}
       </div>
     </div>
   );
