@@ -1,13 +1,84 @@
+// The dashboard: each worker pool with its slots (busy with which run, or free) and every run in flight; the
+// campaigns running and queued; the most recent outcomes. All of it polls, so it follows the platform live
+// (docs/user-guide.md "Dashboard").
 import { useQuery } from "@tanstack/react-query";
 import { Link } from "react-router-dom";
-import { api, unwrap } from "../api/client";
+import { type Run, type Worker, api, unwrap } from "../api/client";
 import { useAuth } from "../auth";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Progress, Section, StatusBadge } from "../components/ui";
 import { fmtTime } from "../lib/format";
 
+export const POLL_MS = { workers: 3000, campaigns: 2000, flying: 2000, recent: 3000 };
+const MAX_FLYING = 200;
+
+/** A worker's slots: its runs in flight first (one slot each), then the free ones; a run reported by the worker
+ * but not (yet) in the list still takes a slot. */
+export function poolSlots(w: Worker, flying: Run[]): (Run | number | null)[] {
+  const mine: (Run | number)[] = flying.filter((r) => r.worker_name === w.name);
+  if (w.current_run_id && !mine.some((r) => typeof r !== "number" && r.id === w.current_run_id)) mine.push(w.current_run_id);
+  if (!w.alive) return mine;
+  const free = Math.max(0, w.concurrency - mine.length);
+  return [...mine, ...Array<null>(free).fill(null)];
+}
+
+export function WorkerPools({ workers, flying }: { workers: Worker[]; flying: Run[] }) {
+  return (
+    <table className="table" data-testid="workers">
+      <thead>
+        <tr>
+          <th>name</th>
+          <th>kind</th>
+          <th>state</th>
+          <th>slots (busy / total)</th>
+          <th>heartbeat</th>
+        </tr>
+      </thead>
+      <tbody>
+        {workers.map((w) => {
+          const slots = poolSlots(w, flying);
+          const busy = slots.filter((x) => x !== null).length;
+          return (
+            <tr key={w.id} data-worker={w.name}>
+              <td>{w.name}</td>
+              <td>
+                {w.kind}
+                {w.bench ? ` · ${w.bench}${w.link_state ? ` · link ${w.link_state}` : ""}` : ""}
+              </td>
+              <td>
+                <StatusBadge status={w.alive ? w.status : "offline"} />
+              </td>
+              <td>
+                <span className="muted" data-testid="slot-count">
+                  {busy} / {w.concurrency}
+                </span>
+                <ul className="slots" aria-label={`slots of ${w.name}`}>
+                  {slots.map((r, i) =>
+                    r === null ? (
+                      <li key={`free-${i}`} className="slot free" data-slot="free">
+                        free
+                      </li>
+                    ) : (
+                      <li key={typeof r === "number" ? r : r.id} className="slot busy" data-slot="busy">
+                        <Link to={`/runs/${typeof r === "number" ? r : r.id}/live`}>
+                          ▶ {typeof r === "number" ? `run ${r}` : r.key}
+                        </Link>
+                      </li>
+                    ),
+                  )}
+                </ul>
+              </td>
+              <td>{fmtTime(w.last_heartbeat)}</td>
+            </tr>
+          );
+        })}
+      </tbody>
+    </table>
+  );
+}
+
 export default function Dashboard() {
   const { canOperate } = useAuth();
-  const workers = useQuery({ queryKey: ["workers"], queryFn: async () => unwrap(await api.GET("/api/v1/workers")), refetchInterval: 3000 });
+  const workers = useQuery({ queryKey: ["workers"], queryFn: async () => unwrap(await api.GET("/api/v1/workers")), refetchInterval: POLL_MS.workers });
   const active = useQuery({
     queryKey: ["campaigns", "active"],
     queryFn: async () => {
@@ -17,22 +88,18 @@ export default function Dashboard() {
       ]);
       return [...running.items, ...queued.items];
     },
-    refetchInterval: 2000,
+    refetchInterval: POLL_MS.campaigns,
   });
   const live = useQuery({
     queryKey: ["runs", "running"],
-    queryFn: async () => unwrap(await api.GET("/api/v1/runs", { params: { query: { status: "running", limit: 20 } } })),
-    refetchInterval: 2000,
+    queryFn: async () => unwrap(await api.GET("/api/v1/runs", { params: { query: { status: "running", limit: MAX_FLYING } } })),
+    refetchInterval: POLL_MS.flying,
   });
   const recent = useQuery({
     queryKey: ["runs", "recent"],
-    queryFn: async () => {
-      const head = unwrap(await api.GET("/api/v1/runs", { params: { query: { status: "completed", limit: 1 } } }));
-      const offset = Math.max(0, head.total - 12);
-      const page = unwrap(await api.GET("/api/v1/runs", { params: { query: { status: "completed", offset, limit: 12 } } }));
-      return [...page.items].reverse();
-    },
-    refetchInterval: 4000,
+    queryFn: async () =>
+      unwrap(await api.GET("/api/v1/runs", { params: { query: { status: "completed", sort: "id", order: "desc", limit: 12 } } })).items,
+    refetchInterval: POLL_MS.recent,
   });
 
   return (
@@ -47,32 +114,7 @@ export default function Dashboard() {
           ) : !workers.data?.length ? (
             <Empty>No worker has registered. Start one with <code>uavsim worker</code> (or <code>uavsim serve</code> runs a local pool).</Empty>
           ) : (
-            <table className="table" data-testid="workers">
-              <thead>
-                <tr>
-                  <th>name</th>
-                  <th>kind</th>
-                  <th>bench</th>
-                  <th>state</th>
-                  <th>current run</th>
-                  <th>heartbeat</th>
-                </tr>
-              </thead>
-              <tbody>
-                {workers.data.map((w) => (
-                  <tr key={w.id}>
-                    <td>{w.name}</td>
-                    <td>{w.kind}</td>
-                    <td>{w.bench ? `${w.bench}${w.link_state ? ` · link ${w.link_state}` : ""}` : "—"}</td>
-                    <td>
-                      <StatusBadge status={w.alive ? w.status : "offline"} />
-                    </td>
-                    <td>{w.current_run_id ? <Link to={`/runs/${w.current_run_id}/live`}>run {w.current_run_id}</Link> : "—"}</td>
-                    <td>{fmtTime(w.last_heartbeat)}</td>
-                  </tr>
-                ))}
-              </tbody>
-            </table>
+            <WorkerPools workers={workers.data} flying={live.data?.items ?? []} />
           )}
         </Section>
         <Section title="Flying now">
@@ -83,7 +125,7 @@ export default function Dashboard() {
           ) : !live.data?.items.length ? (
             <Empty>No run is flying.</Empty>
           ) : (
-            <ul className="list">
+            <ul className="list" data-testid="flying">
               {live.data.items.map((r) => (
                 <li key={r.id}>
                   <Link to={`/runs/${r.id}/live`} className="button">
@@ -153,7 +195,7 @@ export default function Dashboard() {
           </table>
         )}
       </Section>
-      <Section title="Recent outcomes">
+      <Section title="Recent outcomes" actions={<span className="muted">live · updated {recent.dataUpdatedAt ? new Date(recent.dataUpdatedAt).toLocaleTimeString() : "—"}</span>}>
         {recent.isLoading ? (
           <Loading />
         ) : recent.error ? (
