@@ -5,12 +5,13 @@
 #   make frontend-build    vite build into frontend/dist (only when sources changed); served by `uavsim serve`
 #   make frontend-test     vitest run (component tests)
 #   make e2e               browser tests (pytest + Playwright + /usr/bin/chromium) against a real `uavsim serve`
+#   make docs-screenshots  the user guide's screenshots (docs/img/), from a real `uavsim serve`
 FE := frontend
 FE_STAMP := $(FE)/node_modules/.installed
 FE_SRC := $(shell find $(FE)/src -type f 2>/dev/null) $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json $(FE)/package.json
 FE_PY ?= $(if $(wildcard .venv/bin/python),.venv/bin/python,python3)
 
-.PHONY: frontend-deps frontend-client frontend-build frontend-test e2e
+.PHONY: frontend-deps frontend-client frontend-build frontend-test e2e docs-screenshots
 
 $(FE_STAMP): $(FE)/package.json $(FE)/package-lock.json
 	cd $(FE) && npm ci --no-audit --no-fund --loglevel=error
@@ -32,3 +33,7 @@ frontend-test: $(FE_STAMP)
 
 e2e: frontend-build
 	$(FE_PY) -m pytest -q -p no:cacheprovider tests/e2e
+
+# the user guide's screenshots into docs/img/ (tests/e2e/guide_screenshots.py; not part of make e2e)
+docs-screenshots: frontend-build
+	$(FE_PY) -m pytest -q -p no:cacheprovider tests/e2e/guide_screenshots.py
