@@ -43,6 +43,7 @@ log = logging.getLogger("uavsim.viewer")
 DEFAULT_PORT = 8081
 MODEL_SCALE = 25.0  # the 1 m aircraft drawn 25x so it can be seen from a kilometre away
 MAX_PATH_POINTS = 3000
+AIM_AGAIN_S = 1.5
 POSE_CHANNELS = ("t_s", "north_m", "east_m", "alt_agl_m", "roll_rad", "pitch_rad", "yaw_rad")
 # NED -> ENU (a proper rotation: swap north/east, flip down)
 NED_TO_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -152,6 +153,7 @@ class _ClientView:
     n_drawn: int = 0
     last_path_draw: float = 0.0
     next_status_check: float = 0.0
+    aim_at: float | None = None  # when to point the camera at the aircraft again (monotonic s)
     nodes: dict[str, Any] = field(default_factory=dict)
 
 
@@ -358,11 +360,16 @@ class ViewerService:
             where = "live" if series.live else ("replay" if t_s is not None else series.status)
             c.nodes["label"].text = c.nodes["readout"].content = f"run {series.run_id} · T+{p['t_s']:.1f} s · {where}"
         c.t_shown = p["t_s"]
-        if first:  # a newly shown run: point this client's camera at the aircraft
-            with contextlib.suppress(Exception):
-                # position first: viser moves look_at with it (keeping the orientation), then aim at the aircraft
-                c.client.camera.position = (pos[0] - 600.0, pos[1] - 900.0, pos[2] + 500.0)
-                c.client.camera.look_at = tuple(pos)
+        if first:  # a newly shown run: point this client's camera at the aircraft, now and once it has settled
+            ViewerService._aim(c, pos)
+            c.aim_at = time.monotonic() + AIM_AGAIN_S
+
+    @staticmethod
+    def _aim(c: _ClientView, pos: np.ndarray) -> None:
+        with contextlib.suppress(Exception):
+            # position first: viser moves look_at with it (keeping the orientation), then aim at the aircraft
+            c.client.camera.position = (pos[0] - 300.0, pos[1] - 450.0, pos[2] + 250.0)
+            c.client.camera.look_at = tuple(pos)
 
     # -- loop -------------------------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -374,6 +381,10 @@ class ViewerService:
         live: dict[int, list[dict[str, Any]]] = {}
         now = time.monotonic()
         for c in clients:
+            if c.aim_at is not None and now >= c.aim_at and "aircraft" in c.nodes:
+                # a browser that has just connected may apply the server's initial camera after our first aim
+                c.aim_at = None
+                self._aim(c, np.asarray(c.nodes["aircraft"].position))
             st = states.get(c.view_id) if c.view_id else None
             if st is None:
                 if c.run_id is None and "label" not in c.nodes:

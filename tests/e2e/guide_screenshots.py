@@ -46,7 +46,7 @@ def _page(browser: Any, viewport: dict[str, int]) -> tuple[Any, Any]:
 
 def _ready(page: Any, server: str, route: str, heading: str | None = None) -> None:
     page.goto(f"{server}/#/{route}")
-    (page.get_by_role("heading", name=heading) if heading else page.get_by_role("heading").first).wait_for(
+    (page.get_by_role("heading", name=heading, exact=True) if heading else page.get_by_role("heading")).first.wait_for(
         timeout=30_000
     )
     page.wait_for_load_state("networkidle")

@@ -18,6 +18,7 @@ import zstandard
 from scipy.spatial.transform import Rotation
 from support.net import free_port
 from viser._messages import ViewerCameraMessage
+from websockets.typing import Subprotocol
 
 from backend.viewer.service import RunSeries, ViewerService, pose_wxyz
 
@@ -62,7 +63,7 @@ async def _two_viewers(
     port: int, views: list[str], v: ViewerService
 ) -> tuple[list[bytes], dict[int, tuple[int | None, float | None]], dict[int, dict[str, Any]]]:
     """Connect one viser client per view; what each received, and what the server shows each (still connected)."""
-    proto = f"viser-v{viser.__version__}"
+    proto = Subprotocol(f"viser-v{viser.__version__}")
     deadline = time.monotonic() + 20
     while True:
         try:
