@@ -44,6 +44,15 @@ def _reset() -> None:
     reset_caches()
 
 
+def _declare_embedded_queue(queue: str) -> None:
+    """Create the embedded broker's queue row before the worker pool and the API race to: kombu's SQLAlchemy
+    transport handles a lost race (UNIQUE kombu_queue.name) with neither a retry nor a rollback."""
+    from backend.taskqueue.celery_app import make_celery
+
+    with make_celery().connection_for_write() as conn:
+        conn.default_channel.queue_declare(queue=queue)
+
+
 def _celery_argv(
     *, queue: str, concurrency: int, name: str, loglevel: str = "WARNING", pool: str = "prefork"
 ) -> list[str]:
@@ -102,6 +111,8 @@ def serve(
     n = workers if workers >= 0 else max(1, (os.cpu_count() or 2))
     child: subprocess.Popen[bytes] | None = None
     if n > 0:
+        if settings.broker_url.startswith("sqla+"):
+            _declare_embedded_queue("sitl")
         argv = _celery_argv(queue="sitl", concurrency=n, name=f"local-{os.getpid()}@%h")
         child = subprocess.Popen(
             [sys.executable, "-m", "celery", "-A", "backend.taskqueue.celery_app:celery_app", *argv],
