@@ -1,6 +1,6 @@
 """Parameter fitting: perturbed coefficients recovered by replay within their intervals (docs/flights.md §9)."""
 
-import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -98,15 +98,20 @@ def test_servo_lag_scale_slows_the_servo() -> None:
 
 def test_cli_fits_a_run_and_writes_the_variant(perturbed: RunResult, tmp_path: Path) -> None:
     write_run_parquet(perturbed, tmp_path / "run.parquet")
-    out, rep = tmp_path / "v.yaml", tmp_path / "fit.json"
+    out, rep = tmp_path / "v.yaml", tmp_path / "fit.html"
     proc = uavsim("validate", "fit", str(tmp_path / "run.parquet"), "--params", "pitch_damping", "--out", str(out),
                   "--report", str(rep), "--name", "perturbed-fit", "--max-nfev", "8")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "pitch_damping" in proc.stdout and "variant perturbed-fit written" in proc.stdout
     v = yaml.safe_load(out.read_text())
     assert v["variant"] == "perturbed-fit" and v["base"] == "coyote"
-    res = json.loads(rep.read_text())
-    assert res["residual_rms_after"] < res["residual_rms_before"]
+    # the before/after validation report: the parameter's row, the residual before and after, a figure per channel
+    page = rep.read_text()
+    assert "Fit validation report: perturbed" in page and "<tr><td>pitch_damping</td><td>1.0000</td>" in page
+    before, after = map(float, re.search(r"<td>before ([0-9.e+-]+), after ([0-9.e+-]+)</td>", page).groups())
+    assert after < before
+    for ch in ("p_radps", "q_radps", "r_radps", "roll_rad", "pitch_rad"):
+        assert f"<tr><td>{ch}</td>" in page and f"<figcaption>{ch}</figcaption>" in page
     for args, text in [
         (("--params", "cmq"), "'cmq' is not a parameter"),
         (("--params", "pitch_damping,pitch_damping"), "named twice"),

@@ -1,4 +1,4 @@
-"""`uavsim flights import` and `uavsim validate compare|replay` (docs/flights.md §7).
+"""`uavsim flights import` and `uavsim validate compare|replay|fit` (docs/flights.md §7).
 
 Errors are one line on stderr naming what is wrong (the file, the missing topic, the mapping field); exit
 code 2 for bad input.
@@ -9,9 +9,13 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+
+if TYPE_CHECKING:
+    from sim_worker.flights.store import Record
+    from sim_worker.reports.validation import Side
 
 flights_app = typer.Typer(help="Real flight logs: import ULog, DataFlash, tlog, CSV/Parquet.", no_args_is_help=True)
 
@@ -64,6 +68,9 @@ def compare_cmd(
     channels: Annotated[str | None, typer.Option("--channels", help="comma-separated channels to compare")] = None,
     max_lag_s: Annotated[float, typer.Option("--max-lag", min=0.0, max=3600.0, help="cross-correlation window")] = 60.0,
     as_json: Annotated[bool, typer.Option("--json", help="print the comparison as JSON")] = False,
+    report: Annotated[
+        Path | None, typer.Option("--report", help="write the validation report (.html, or .pdf)")
+    ] = None,
 ) -> None:
     """Compare two records: alignment, then per channel RMSE, max error, correlation, Theil's U."""
     from sim_worker.flights.compare import compare
@@ -72,6 +79,7 @@ def compare_cmd(
 
     if align_event and align_channel:
         raise _bad("--align-event and --align-channel: give one")
+    fmt = _report_format(report, allow_json=False) if report is not None else None
     try:
         ra, rb = load_record(a), load_record(b)
         c = compare(
@@ -88,6 +96,10 @@ def compare_cmd(
         )
     except (FlightImportError, ValueError) as exc:
         raise _bad(str(exc)) from exc
+    if report is not None and fmt is not None:
+        from sim_worker.reports.validation import compare_report
+
+        report.write_bytes(compare_report(ra.columns, rb.columns, c, a=_side(a, ra), b=_side(b, rb), fmt=fmt))
     if as_json:
         print(c.model_dump_json(indent=2))
         return
@@ -97,6 +109,37 @@ def compare_cmd(
         r = "-" if m.correlation is None else f"{m.correlation:.3f}"
         u = "-" if m.theil_u is None else f"{m.theil_u:.3f}"
         print(f"  {m.channel:<24}{m.rmse:>12.4g}{m.max_abs_error:>12.4g}{r:>8}{u:>9}")
+    if report is not None:
+        print(f"validation report written to {report}")
+
+
+def _report_format(path: Path, *, allow_json: bool) -> str:
+    """The report's format from its suffix (.html/.htm, .pdf; .json for a fit's raw result)."""
+    suffix = path.suffix.lower()
+    fmt = {".html": "html", ".htm": "html", ".pdf": "pdf", **({".json": "json"} if allow_json else {})}.get(suffix)
+    if fmt is None:
+        raise _bad(f"--report {path}: name a .html or .pdf file{' (or .json)' if allow_json else ''}")
+    return fmt
+
+
+def _side(path: Path, rec: Record) -> Side:
+    """How a validation report names a record: a run's spec and seed, a flight's source file."""
+    from sim_worker.engine.parquet import read_run_parquet
+    from sim_worker.flights.store import read_flight
+    from sim_worker.reports.validation import Side
+
+    items = [("kind", rec.kind), ("file", str(path))]
+    if rec.kind == "run":
+        spec = read_run_parquet(path).spec
+        items += [("seed", str(spec.seed)), ("spec", spec.model_dump_json())]
+    else:
+        m = read_flight(path).meta
+        items += [
+            ("source", f"{m.source_format}, {m.size_bytes} bytes, sha256 {m.sha256}"),
+            ("extent", f"{m.n_samples} samples at {m.rate_hz:g} Hz, {m.duration_s:.1f} s"),
+            ("start", m.start_time_utc or "-"),
+        ]
+    return Side(name=rec.name, items=items)
 
 
 def replay_cmd(
@@ -154,7 +197,10 @@ def fit_cmd(
     ] = "p_radps,q_radps,r_radps,roll_rad,pitch_rad",
     out: Annotated[Path | None, typer.Option("--out", "-o", help="write the variant file (YAML, or .json)")] = None,
     name: Annotated[str | None, typer.Option("--name", help="the variant's name (letters, digits, _.-)")] = None,
-    report: Annotated[Path | None, typer.Option("--report", help="write the full fit result (JSON)")] = None,
+    report: Annotated[
+        Path | None,
+        typer.Option("--report", help="write the before/after validation report (.html, .pdf; .json: the raw result)"),
+    ] = None,
     max_nfev: Annotated[int, typer.Option("--max-nfev", min=1, max=500, help="replays at most")] = 30,
     as_json: Annotated[bool, typer.Option("--json", help="print the fit result as JSON")] = False,
 ) -> None:
@@ -176,30 +222,43 @@ def fit_cmd(
             raise ValueError(f"--channels: {', '.join(bad) or '(none)'}: not one of {', '.join(RESPONSE_OF)}")
         cm = load_channel_map(channel_map)
         rec = load_record(record)
+        fmt = _report_format(report, allow_json=True) if report is not None else None
+        fly_kw: dict[str, Any]
         if rec.kind == "run":
             run = read_run_parquet(record)
-            res = fit_record(
-                run.columns, reference=run.columns, pairs={c: c for c in RESPONSE_OF}, mission=run.spec.mission,
-                params=names, channels=chans, channel_map=cm, fdm_rate_hz=run.spec.execution.fdm_rate_hz,
-                seed=run.spec.seed, max_nfev=max_nfev, label="truth",
-            )  # fmt: skip
+            pairs, label = {c: c for c in RESPONSE_OF}, "truth"
+            fly_kw = {"mission": run.spec.mission, "fdm_rate_hz": run.spec.execution.fdm_rate_hz, "seed": run.spec.seed}
         else:
             mission, state = initial_mission(rec.columns)
-            res = fit_record(
-                rec.columns, reference=rec.columns, pairs=RESPONSE_OF, mission=mission, params=names,
-                channels=chans, initial_state=state, channel_map=cm, max_nfev=max_nfev,
-            )  # fmt: skip
+            pairs, label = dict(RESPONSE_OF), "observables"
+            fly_kw = {"mission": mission, "initial_state": state}
+        res = fit_record(
+            rec.columns, reference=rec.columns, pairs=pairs, params=names, channels=chans, channel_map=cm,
+            max_nfev=max_nfev, label=label, **fly_kw,
+        )  # fmt: skip
         safe = "".join(ch if ch.isalnum() or ch in "_.-" else "_" for ch in rec.name)[:96] or "record"
         variant = variant_of(res, name=name or f"{safe}-fit")
     except (FlightImportError, FileNotFoundError, ValueError) as exc:
         raise _bad(str(exc)) from exc
     if out is not None:
         write_variant(variant, out)
-    if report is not None:
+    if report is not None and fmt == "json":
         report.write_text(res.model_dump_json(indent=2))
+    elif report is not None and fmt is not None:
+        from sim_worker.flights.replay import fly_open_loop
+        from sim_worker.reports.validation import fit_report
+
+        # the model's response before and after, for the report's figures: two more replays
+        before = fly_open_loop(rec.columns, channel_map=cm, **fly_kw)
+        after = fly_open_loop(rec.columns, channel_map=cm, scales=variant.scales, **fly_kw)
+        t = rec.columns["t_s"] - rec.columns["t_s"][0]
+        series = {pairs[c]: (t, rec.columns[pairs[c]], before[c], after[c]) for c in chans}
+        report.write_bytes(fit_report(res, record=_side(record, rec), fmt=fmt, series=series))
     if as_json:
         print(res.model_dump_json(indent=2))
         return
     print(f"{rec.name}: {report_text(res)}")
     if out is not None:
         print(f"variant {variant.variant} written to {out}")
+    if report is not None:
+        print(f"report written to {report}")
