@@ -1,6 +1,8 @@
 """Flights: import a log with the core's importer, store it (row + series in the caller's transaction), list,
 search, read, delete, compare with a run or another flight. Database work and the core's calls; no commit."""
 
+import json
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
@@ -17,6 +19,7 @@ from backend.timeseries import service as ts
 from sim_worker.flights.compare import DEFAULT_CHANNELS, Comparison, compare
 from sim_worker.flights.record import Flight as FlightRecord
 from sim_worker.flights.record import FlightImportError, FlightMeta, import_flight
+from sim_worker.reports.validation import Side
 from sim_worker.specs.results import Event, EventKind
 
 # the suffix a log is saved under once its content said what it is (some readers look at the suffix)
@@ -148,10 +151,21 @@ def flight_detail(*, session: Session, row: Flight) -> FlightDetail:
 MAX_XCORR_PRODUCT = 2_000_000_000
 
 
+@dataclass
+class Compared:
+    """A comparison and what it was computed from: both records' columns and how a report names them."""
+
+    comparison: Comparison
+    a_cols: dict[str, np.ndarray]
+    b_cols: dict[str, np.ndarray]
+    a: Side
+    b: Side
+
+
 def _record(
     *, session: Session, run_id: int | None, flight_id: int | None, channels: list[str]
-) -> tuple[str, dict[str, np.ndarray], list[Event]]:
-    """Name, columns (`channels` and `t_s`) and events of a run or a flight (404 naming the id)."""
+) -> tuple[Side, dict[str, np.ndarray], list[Event]]:
+    """How a report names it, columns (`channels` and `t_s`) and events of a run or a flight (404 naming the id)."""
     if run_id is not None:
         run = runs_service.get_run(session=session, run_id=run_id)
         cols = ts.load_columns(session=session, run_id=run.id, channels=channels)
@@ -161,11 +175,26 @@ def _record(
         ]
         if ts.TIME not in cols:
             raise Conflict(f"run {run.id} has no stored series (status {run.status})", field="run_id")
-        return f"run {run.id}", cols, events
+        items = [
+            ("kind", "run"),
+            ("campaign / key", f"campaign {run.campaign_id}, run {run.key}"),
+            ("status", f"{run.status}, outcome {run.outcome or '-'}"),
+            ("seed", str(run.seed)),
+            ("spec", json.dumps(run.spec, sort_keys=True)),
+        ]
+        return Side(name=f"run {run.id}", items=items), cols, events
     assert flight_id is not None
     row = get_flight(session=session, flight_id=flight_id)
     cols = ts.load_columns(session=session, flight_id=row.id, channels=channels)
-    return f"flight {row.id} ({row.name})", cols, [Event.model_validate(e) for e in row.events]
+    items = [
+        ("kind", "flight"),
+        ("source", f"{row.source_format}, {row.size_bytes} bytes, sha256 {row.sha256}"),
+        ("extent", f"{row.n_samples} samples at {row.rate_hz:g} Hz, {row.duration_s:.1f} s"),
+        ("start", row.start_time_utc.isoformat() if row.start_time_utc is not None else "-"),
+        ("uploaded", row.created_at.isoformat() if row.created_at is not None else "-"),
+    ]
+    side = Side(name=f"flight {row.id} ({row.name})", items=items)
+    return side, cols, [Event.model_validate(e) for e in row.events]
 
 
 def compare_flight(
@@ -181,13 +210,31 @@ def compare_flight(
 ) -> Comparison:
     """The flight (A, the reference) against a run or another flight (B): per-channel RMSE, max error,
     correlation and Theil's U after the alignment asked for (the core's `compare`)."""
+    return compare_records(
+        session=session, flight=flight, run_id=run_id, flight_id=flight_id, channels=channels,
+        align_event=align_event, align_channel=align_channel, max_lag_s=max_lag_s,
+    ).comparison  # fmt: skip
+
+
+def compare_records(
+    *,
+    session: Session,
+    flight: Flight,
+    run_id: int | None,
+    flight_id: int | None,
+    channels: list[str] | None,
+    align_event: str | None,
+    align_channel: str | None,
+    max_lag_s: float,
+) -> Compared:
+    """`compare_flight` with the columns it compared and the records' descriptions (for the report)."""
     if (run_id is None) == (flight_id is None):
         raise BadRequest("run_id", "give exactly one of run_id and flight_id to compare the flight with")
     if align_event is not None and align_channel is not None:
         raise BadRequest("align_channel", "align by an event or by a channel, not both")
     wanted = list(channels or DEFAULT_CHANNELS) + ([align_channel] if align_channel else [])
-    a_name, a_cols, a_events = _record(session=session, run_id=None, flight_id=flight.id, channels=wanted)
-    b_name, b_cols, b_events = _record(session=session, run_id=run_id, flight_id=flight_id, channels=wanted)
+    a, a_cols, a_events = _record(session=session, run_id=None, flight_id=flight.id, channels=wanted)
+    b, b_cols, b_events = _record(session=session, run_id=run_id, flight_id=flight_id, channels=wanted)
     if align_channel is not None and a_cols[ts.TIME].size * b_cols[ts.TIME].size > MAX_XCORR_PRODUCT:
         raise BadRequest(
             "align_channel",
@@ -195,11 +242,11 @@ def compare_flight(
             f"cross-correlation (product above {MAX_XCORR_PRODUCT:,}); align on an event instead",
         )
     try:
-        return compare(
+        c = compare(
             a_cols,
             b_cols,
-            a_name=a_name,
-            b_name=b_name,
+            a_name=a.name,
+            b_name=b.name,
             a_events=a_events,
             b_events=b_events,
             channels=channels,
@@ -217,3 +264,4 @@ def compare_flight(
             else "channels"
         )
         raise BadRequest(field, message) from exc
+    return Compared(comparison=c, a_cols=a_cols, b_cols=b_cols, a=a, b=b)

@@ -1,6 +1,7 @@
-"""Flights: upload a real flight log, list and search, detail, time series, compare, delete."""
+"""Flights: upload a real flight log, list and search, detail, time series, compare and its report, delete."""
 
 import tempfile
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -8,11 +9,23 @@ from fastapi import APIRouter, File, Form, Query, UploadFile
 from fastapi.responses import Response, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from backend.api.deps import MAX_ID, AuditDep, CurrentUser, IdPath, OffsetQuery, OperatorUser, SessionDep
+from backend.api.deps import (
+    MAX_ID,
+    AuditDep,
+    CurrentUser,
+    DownloadUser,
+    IdPath,
+    OffsetQuery,
+    OperatorUser,
+    SessionDep,
+)
 from backend.core.config import get_settings
 from backend.core.errors import BadRequest, ErrorBody
 from backend.flights import service, upload
 from backend.flights.schemas import FlightDetail, FlightPage, FlightTimeseriesOut
+from backend.reports import service as reports
+from backend.reports.schemas import HTML, PDF, ReportFormat
+from backend.reports.views import report_response
 from backend.timeseries import service as ts
 from backend.timeseries import stream
 from backend.timeseries.stream import ChannelsQuery, FiniteTime, MaxPointsQuery, Method
@@ -103,34 +116,48 @@ def get_timeseries(
     return StreamingResponse(body, media_type="application/json")
 
 
+RunIdQuery = Annotated[int | None, Query(ge=1, le=MAX_ID, description="compare with this run")]
+OtherFlightQuery = Annotated[int | None, Query(alias="flight_id", ge=1, le=MAX_ID, description="or with this flight")]
+CompareChannelsQuery = Annotated[
+    str | None, Query(max_length=2_000, description="comma-separated observables; the core's default set")
+]
+AlignEventQuery = Annotated[
+    str | None,
+    Query(min_length=1, max_length=100, pattern=NAME_PATTERN, description="'kind:name' or a phase, e.g. level"),
+]
+AlignChannelQuery = Annotated[
+    str | None, Query(max_length=100, description="align by the cross-correlation of this channel")
+]
+MaxLagQuery = Annotated[float, Query(gt=0, le=600, allow_inf_nan=False)]
+COMPARE_RESPONSES: dict[int | str, dict[str, object]] = {
+    404: {"model": ErrorBody, "description": "no such flight, run or other flight"},
+    409: {"model": ErrorBody, "description": "the run has no stored series yet: `run_id`"},
+    422: {"model": ErrorBody, "description": "a bad choice of record, channel or alignment, named"},
+}
+
+
+class ValidationReportFormat(StrEnum):
+    """The validation report as a self-contained HTML page (prints to PDF cleanly) or as a PDF."""
+
+    html = "html"
+    pdf = "pdf"
+
+
 @router.get(
     "/{flight_id}/compare",
     response_model=Comparison,
-    responses={
-        404: {"model": ErrorBody, "description": "no such flight, run or other flight"},
-        409: {"model": ErrorBody, "description": "the run has no stored series yet: `run_id`"},
-        422: {"model": ErrorBody, "description": "a bad choice of record, channel or alignment, named"},
-    },
+    responses=COMPARE_RESPONSES,
 )
 def compare_flight(
     session: SessionDep,
     _: CurrentUser,
     flight_id: IdPath,
-    run_id: Annotated[int | None, Query(ge=1, le=MAX_ID, description="compare with this run")] = None,
-    other_flight_id: Annotated[
-        int | None, Query(alias="flight_id", ge=1, le=MAX_ID, description="or with this flight")
-    ] = None,
-    channels: Annotated[
-        str | None, Query(max_length=2_000, description="comma-separated observables; the core's default set")
-    ] = None,
-    align_event: Annotated[
-        str | None,
-        Query(min_length=1, max_length=100, pattern=NAME_PATTERN, description="'kind:name' or a phase, e.g. level"),
-    ] = None,
-    align_channel: Annotated[
-        str | None, Query(max_length=100, description="align by the cross-correlation of this channel")
-    ] = None,
-    max_lag_s: Annotated[float, Query(gt=0, le=600, allow_inf_nan=False)] = 60.0,
+    run_id: RunIdQuery = None,
+    other_flight_id: OtherFlightQuery = None,
+    channels: CompareChannelsQuery = None,
+    align_event: AlignEventQuery = None,
+    align_channel: AlignChannelQuery = None,
+    max_lag_s: MaxLagQuery = 60.0,
 ) -> Comparison:
     """The flight (A, the reference) against a run or another flight (B), aligned by an event, by
     cross-correlation or not at all: per channel RMSE, max error, correlation and Theil's U."""
@@ -148,6 +175,45 @@ def compare_flight(
         align_channel=align_channel,
         max_lag_s=max_lag_s,
     )
+
+
+@router.get(
+    "/{flight_id}/compare/report",
+    responses={
+        200: {
+            "content": {HTML: {}, PDF: {}},
+            "description": "format=html (text/html): the validation report with its figures inline; pdf: the same",
+        },
+        **COMPARE_RESPONSES,
+    },
+    response_class=Response,
+)
+def compare_report(
+    session: SessionDep,
+    _: DownloadUser,
+    flight_id: IdPath,
+    run_id: RunIdQuery = None,
+    other_flight_id: OtherFlightQuery = None,
+    channels: CompareChannelsQuery = None,
+    align_event: AlignEventQuery = None,
+    align_channel: AlignChannelQuery = None,
+    max_lag_s: MaxLagQuery = 60.0,
+    format: ValidationReportFormat = ValidationReportFormat.html,
+) -> Response:
+    """The validation report of the compare route's comparison (same parameters): the inputs, the alignment,
+    per-channel RMSE, max error, correlation and Theil's U with what they mean, an overlay per channel."""
+    row = service.get_flight(session=session, flight_id=flight_id)
+    names = compare_channels(channels, field="channels")
+    if align_channel is not None:
+        compare_channels(align_channel, field="align_channel")
+    compared = service.compare_records(
+        session=session, flight=row, run_id=run_id, flight_id=other_flight_id, channels=names,
+        align_event=align_event, align_channel=align_channel, max_lag_s=max_lag_s,
+    )  # fmt: skip
+    fmt = ReportFormat(format.value)
+    body = reports.flight_compare_report_file(compared=compared, fmt=fmt)
+    other = f"run_{run_id}" if run_id is not None else f"flight_{other_flight_id}"
+    return report_response(body, fmt=fmt, name=f"flight_{row.id}_vs_{other}_validation")
 
 
 def compare_channels(raw: str | None, *, field: str) -> list[str] | None:

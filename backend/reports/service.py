@@ -20,6 +20,7 @@ from backend.campaigns.models import Campaign
 from backend.core.config import get_settings
 from backend.core.db import new_session
 from backend.core.errors import APIError, Conflict
+from backend.flights.service import Compared
 from backend.reports.schemas import DatasetFormat, ReportFormat
 from backend.runs import service as run_service
 from backend.runs.export import write_campaign_folder
@@ -28,6 +29,7 @@ from sim_worker.campaign.statistics import campaign_statistics
 from sim_worker.datasets.export import export_dataset
 from sim_worker.reports.campaign import campaign_report, write_csv
 from sim_worker.reports.run import run_report
+from sim_worker.reports.validation import compare_report
 
 CHUNK = 1 << 20
 # the runs a campaign report counts: completed ones, and failed ones as `error` (as the CLI's summary does)
@@ -49,6 +51,15 @@ def run_report_file(*, session: Session, run: Run, fmt: ReportFormat) -> bytes:
     row["id"] = f"{run.id} ({run.key})"  # the platform's id first: what the UI and the API call the run
     with _DRAWING:
         return run_report(row, result, baseline, fmt=fmt.value)
+
+
+def flight_compare_report_file(*, compared: Compared, fmt: ReportFormat) -> bytes:
+    """The validation report (html or pdf) of a flight compared with a run or another flight
+    (docs/flights.md §10): inputs, alignment, metrics per channel, overlays."""
+    with _DRAWING:
+        return compare_report(
+            compared.a_cols, compared.b_cols, compared.comparison, a=compared.a, b=compared.b, fmt=fmt.value
+        )
 
 
 def _check_size(*, campaign: Campaign, limit: int, setting: str, what: str) -> None:

@@ -1,5 +1,5 @@
 """Flights in the service: upload of real logs (made here from a flown run by the core's writers), list, search,
-detail, series, delete; bad files refused with one message naming what is wrong, and nothing half-stored.
+detail, series, compare and its validation report, delete; bad files refused with one message naming what is wrong, and nothing half-stored.
 On SQLite and PostgreSQL (the `client` fixture)."""
 
 import hashlib
@@ -307,6 +307,27 @@ def test_a_flight_is_compared_with_the_run_it_was_logged_from_and_with_another_f
         ({"flight_id": 999_999}, 404, "flight_id"),
     ):
         r = client.get(url, params=params, headers=viewer)
+        assert r.status_code == status and r.json()["field"] == field, (params, r.text)
+
+    # the validation report of the same comparison: the page, its PDF, and the compare route's refusals
+    params = {"flight_id": later["id"], "align_channel": "imu_q_radps", "channels": "imu_pitch_rad,imu_q_radps"}
+    r = client.get(f"{url}/report", params=params, headers=operator)
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html"), r.text
+    page = r.text
+    assert f"<title>Validation report: flight {whole['id']} (whole) vs flight {later['id']} (late)</title>" in page
+    assert "xcorr: by the lag maximising" in page and "sha256 " + whole["sha256"] in page
+    assert "<tr><td>imu_pitch_rad</td>" in page and "<tr><td>imu_q_radps</td>" in page
+    assert page.count("src='data:image/png;base64,") == 2 and "https://" not in page and "@media print" in page
+    r = client.get(f"{url}/report", params={"run_id": run_id, "format": "pdf"}, headers=operator)
+    assert r.status_code == 200 and r.headers["content-type"] == "application/pdf" and r.content[:5] == b"%PDF-"
+    assert "attachment" in r.headers["content-disposition"]
+    for params, status, field in (
+        ({"run_id": run_id, "format": "json"}, 422, "format"),
+        ({"run_id": run_id, "align_event": "phase:hover"}, 422, "align_event"),
+        ({"run_id": bare_run_id}, 409, "run_id"),
+        ({}, 422, "run_id"),
+    ):
+        r = client.get(f"{url}/report", params=params, headers=operator)
         assert r.status_code == status and r.json()["field"] == field, (params, r.text)
     for f in (whole, later):
         assert client.delete(f"{URL}/{f['id']}", headers=operator).status_code == 204
