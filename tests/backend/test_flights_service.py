@@ -1,5 +1,6 @@
 """Flights in the service: upload of real logs (made here from a flown run by the core's writers), list, search,
-detail, series, compare and its validation report, delete; bad files refused with one message naming what is wrong, and nothing half-stored.
+detail, series, compare and its validation report, delete; bad files refused with one message naming what is
+wrong, and nothing half-stored.
 On SQLite and PostgreSQL (the `client` fixture)."""
 
 import hashlib
@@ -17,13 +18,16 @@ from backend.core.config import get_settings
 from backend.core.db import session_scope
 from backend.flights import service
 from backend.flights.models import Flight, FlightSeries
+from sim_worker.engine.parquet import write_run_parquet
 from sim_worker.engine.run import run_flight
-from sim_worker.flights.export import write_csv, write_tlog
+from sim_worker.flights.export import write_csv, write_dataflash, write_tlog, write_ulog
 from sim_worker.flights.record import import_flight
+from sim_worker.flights.store import write_flight
 from sim_worker.specs.mission import MissionSpec
 from sim_worker.specs.run import RunSpec
 
 URL = "/api/v1/flights"
+FORMATS = {"ulog": ".ulg", "dataflash": ".bin", "parquet": ".parquet"}
 
 
 def _png() -> bytes:
@@ -69,6 +73,29 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     (d / "empty.tlog").write_bytes(b"")
     (d / "image.tlog").write_bytes(_png())
     write_csv(run.columns, d / "run.csv", d / "mapping.json")
+    # ULog, DataFlash and Parquet by the project's own writers, each whole, cut inside its last message, and
+    # lacking attitude (the ULog's topic renamed, the DataFlash ATT format renamed, a flight Parquet without yaw)
+    write_ulog(run.columns, d / "run.ulg")
+    write_dataflash(run.columns, d / "run.bin")
+    write_run_parquet(run, d / "run.parquet")
+    (d / "parquet.yaml").write_text(
+        "time: {source: t_s}\ncolumns:\n"
+        + "".join(f"  - {{source: imu_{a}_rad, observable: imu_{a}_rad}}\n" for a in ("roll", "pitch", "yaw"))
+    )
+    for name in ("run.ulg", "run.bin", "run.parquet"):
+        whole = (d / name).read_bytes()
+        (d / f"cut-{name}").write_bytes(whole[: len(whole) - 7])
+    ulog = (d / "run.ulg").read_bytes()
+    (d / "noatt.ulg").write_bytes(
+        ulog.replace(b"vehicle_attitude:", b"vehicle_attitudX:").replace(
+            b"\x00\x00\x00vehicle_attitude", b"\x00\x00\x00vehicle_attitudX"
+        )
+    )
+    df = (d / "run.bin").read_bytes()
+    (d / "noatt.bin").write_bytes(df.replace(b"\x80\x01", b"\x80\x0c", 1).replace(b"ATT\x00", b"ATX\x00", 1))
+    record = import_flight(d / "run.bin")
+    del record.columns["imu_yaw_rad"]
+    write_flight(record, d / "noyaw")
     return {
         "tlog": tlog,
         "truncated": d / "truncated.tlog",
@@ -77,6 +104,15 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "no_attitude": _without(tlog, d / "no_attitude.tlog", "ATTITUDE"),
         "csv": d / "run.csv",
         "mapping": d / "mapping.json",
+        **{
+            f"{fmt}{kind}": d / f"{pre}run{suf}"
+            for fmt, suf in FORMATS.items()
+            for kind, pre in (("", ""), ("_cut", "cut-"))
+        },
+        "ulog_noatt": d / "noatt.ulg",
+        "dataflash_noatt": d / "noatt.bin",
+        "parquet_noatt": d / "noyaw" / "flight.parquet",
+        "parquet_mapping": d / "parquet.yaml",
     }
 
 
@@ -182,6 +218,45 @@ def test_a_csv_needs_its_mapping_and_is_read_with_it(
     body = client.get(f"{URL}/{f['id']}/timeseries", params={"channels": "imu_pitch_rad"}, headers=operator).json()
     np.testing.assert_array_equal(body["channels"]["imu_pitch_rad"]["values"], reference.columns["imu_pitch_rad"])
     assert client.delete(f"{URL}/{f['id']}", headers=operator).status_code == 204
+
+
+@pytest.mark.parametrize(
+    ("fmt", "truncated", "missing"),
+    [
+        ("ulog", "truncated", "ULog without attitude: no vehicle_attitude topic"),
+        ("dataflash", "truncated", "DataFlash log without attitude"),
+        ("parquet", "not a readable parquet file", "lacks the mapped columns: imu_yaw_rad"),
+    ],
+    ids=list(FORMATS),
+)
+def test_ulog_dataflash_and_parquet_are_uploaded_and_their_bad_files_refused(
+    client: Any, operator: dict[str, str], logs: dict[str, Path], fmt: str, truncated: str, missing: str
+) -> None:
+    """A log of each format as its writer made it is stored with the importer's channels and values; cut inside
+    its last message, or lacking attitude, it is one 422 naming `file` and what is missing, and nothing is
+    stored."""
+    extra = {"mapping": logs["parquet_mapping"]} if fmt == "parquet" else {}
+    before = _counts()
+    for case, message in (("_cut", truncated), ("_noatt", missing)):
+        r = _upload(client, operator, logs[fmt + case], **extra)
+        assert r.status_code == 422, (case, r.text)
+        assert r.json()["field"] == "file" and message in r.json()["message"], (case, r.json())
+        assert _counts() == before
+    r = _upload(client, operator, logs[fmt], **extra)
+    assert r.status_code == 201, r.text
+    f = r.json()
+    reference = import_flight(logs[fmt], mapping_path=extra.get("mapping"))
+    assert f["source_format"] == fmt and f["n_samples"] == reference.meta.n_samples == 1001
+    detail = client.get(f"{URL}/{f['id']}", headers=operator).json()
+    assert detail["meta"]["channels"] == reference.meta.channels and f["n_channels"] == len(reference.columns)
+    assert detail["meta"]["raw_names"] == reference.meta.raw_names
+    names = ",".join(c for c in reference.columns if c != "t_s")
+    body = client.get(f"{URL}/{f['id']}/timeseries", params={"channels": names}, headers=operator).json()
+    assert set(body["channels"]) == set(reference.columns) - {"t_s"}
+    for c, series in body["channels"].items():
+        np.testing.assert_array_equal(series["values"], reference.columns[c], err_msg=c)
+    assert client.delete(f"{URL}/{f['id']}", headers=operator).status_code == 204
+    assert _counts() == before
 
 
 @pytest.mark.parametrize(
