@@ -70,7 +70,10 @@ class ApiTokenOut(BaseModel):
 
 
 # the GET routes a download token may open (the browser fetches them by a plain link, without a header)
-DOWNLOAD_PATH = r"^/api/v1/(runs/[1-9][0-9]{0,9}/(report|export)|campaigns/[1-9][0-9]{0,9}/(report|dataset|export))$"
+DOWNLOAD_PATH = (
+    r"^/api/v1/(runs/[1-9][0-9]{0,9}/(report|export)|campaigns/[1-9][0-9]{0,9}/(report|dataset|export)"
+    r"|flights/[1-9][0-9]{0,9}/compare/report)$"
+)
 
 
 class DownloadTokenCreate(BaseModel):

@@ -58,6 +58,7 @@ RULES: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/flights/{flight_id}"): "viewer",
     ("GET", "/api/v1/flights/{flight_id}/timeseries"): "viewer",
     ("GET", "/api/v1/flights/{flight_id}/compare"): "viewer",
+    ("GET", "/api/v1/flights/{flight_id}/compare/report"): "viewer",
     ("DELETE", "/api/v1/flights/{flight_id}"): "operator",
     ("GET", "/api/v1/workers"): "viewer",
     ("GET", "/api/v1/diagnosers"): "viewer",

@@ -396,6 +396,10 @@ def test_a_flight_is_compared_with_the_run_it_was_logged_from_and_with_another_f
     r = client.get(f"{url}/report", params={"run_id": run_id, "format": "pdf"}, headers=operator)
     assert r.status_code == 200 and r.headers["content-type"] == "application/pdf" and r.content[:5] == b"%PDF-"
     assert "attachment" in r.headers["content-disposition"]
+    # as the UI links it: a download token for the report's path, no header
+    tok = client.post("/api/v1/auth/download-token", json={"path": f"{url}/report"}, headers=viewer).json()["token"]
+    r = client.get(f"{url}/report", params={"run_id": run_id, "dl": tok})
+    assert r.status_code == 200 and "<h2>Agreement per channel</h2>" in r.text, r.text[:300]
     for params, status, field in (
         ({"run_id": run_id, "format": "json"}, 422, "format"),
         ({"run_id": run_id, "align_event": "phase:hover"}, 422, "align_event"),
