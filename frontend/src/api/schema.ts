@@ -620,6 +620,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/flights/{flight_id}/compare/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Compare Report
+         * @description The validation report of the compare route's comparison (same parameters): the inputs, the alignment,
+         *     per-channel RMSE, max error, correlation and Theil's U with what they mean, an overlay per channel.
+         */
+        get: operations["compare_report_api_v1_flights__flight_id__compare_report_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/flights/{flight_id}/timeseries": {
         parameters: {
             query?: never;
@@ -3573,6 +3594,12 @@ export interface components {
             role?: components["schemas"]["Role"] | null;
         };
         /**
+         * ValidationReportFormat
+         * @description The validation report as a self-contained HTML page (prints to PDF cleanly) or as a PDF.
+         * @enum {string}
+         */
+        ValidationReportFormat: "html" | "pdf";
+        /**
          * ViewerStatus
          * @description Whether the 3D viewer runs, what it shows, and the address the UI embeds.
          */
@@ -6435,6 +6462,100 @@ export interface operations {
             };
         };
     };
+    compare_report_api_v1_flights__flight_id__compare_report_get: {
+        parameters: {
+            query?: {
+                /** @description compare with this run */
+                run_id?: number | null;
+                /** @description or with this flight */
+                flight_id?: number | null;
+                /** @description comma-separated observables; the core's default set */
+                channels?: string | null;
+                /** @description 'kind:name' or a phase, e.g. level */
+                align_event?: string | null;
+                /** @description align by the cross-correlation of this channel */
+                align_channel?: string | null;
+                max_lag_s?: number;
+                format?: components["schemas"]["ValidationReportFormat"];
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
+            };
+            header?: never;
+            path: {
+                flight_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description format=html (text/html): the validation report with its figures inline; pdf: the same */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/pdf": unknown;
+                    "text/html; charset=utf-8": unknown;
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description no such flight, run or other flight */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the run has no stored series yet: `run_id` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_timeseries_api_v1_flights__flight_id__timeseries_get: {
         parameters: {
             query?: {
@@ -8082,5 +8203,6 @@ export const runSortValues: ReadonlyArray<FlattenedDeepRequired<components>["sch
 export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
 export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];
 export const sortOrderValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SortOrder"]> = ["asc", "desc"];
+export const validationReportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ValidationReportFormat"]> = ["html", "pdf"];
 export const weatherSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WeatherSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const workerStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WorkerStatus"]> = ["idle", "busy", "offline"];

@@ -20,17 +20,18 @@ export function signedHref(path: string, token: string | undefined, query: Recor
   return `${path}?${q.toString()}`;
 }
 
-/** "Report" (the HTML report in a new tab) and "PDF" (saved) for a run or campaign report path. */
-export function ReportLinks({ path, ready }: { path: string; ready: boolean }) {
+/** "Report" (the HTML report in a new tab) and "PDF" (saved) for a run, campaign or flight-compare report path
+ * (`query`: the report's own parameters, e.g. the run a flight is compared with). */
+export function ReportLinks({ path, ready, query = {} }: { path: string; ready: boolean; query?: Record<string, string> }) {
   const tok = useDownloadToken(path, ready);
   if (!ready) return <span className="muted">report: once a run has completed</span>;
   const token = tok.data?.token;
   return (
     <>
-      <a className="button small" data-testid="report-html" href={signedHref(path, token, { format: "html" })} target="_blank" rel="noopener">
+      <a className="button small" data-testid="report-html" href={signedHref(path, token, { ...query, format: "html" })} target="_blank" rel="noopener">
         Report
       </a>
-      <a className="button small" data-testid="report-pdf" href={signedHref(path, token, { format: "pdf" })} download>
+      <a className="button small" data-testid="report-pdf" href={signedHref(path, token, { ...query, format: "pdf" })} download>
         PDF
       </a>
     </>

@@ -1,7 +1,8 @@
 // The run's signals: panels of any recorded channels (picked by group: true, measured, estimated/commanded,
 // servo), the same channels of other runs of the campaign overlaid (its baseline, a sweep's or repetitions'
 // runs), one time base per panel so the readout has every value at the cursor, the cursor on the replay
-// clock. The view (panels, overlays, time) is the URL's query: a copied link reproduces it.
+// clock; a real flight's matching observables overlaid too, aligned by the compare route, with its metrics.
+// The view (panels, overlays, flight, time) is the URL's query: a copied link reproduces it.
 import { useQuery } from "@tanstack/react-query";
 import { useMemo, useState } from "react";
 import { useSearchParams } from "react-router-dom";
@@ -9,6 +10,9 @@ import { type Run, type RunDetail, api, unwrap } from "../api/client";
 import { useRunSeries } from "../api/series";
 import { type ReplayClock, seek } from "../lib/replay";
 import {
+  FLIGHT_ALIGN_CHANNEL,
+  type FlightAlign,
+  type FlightOverlay,
   MAX_OVERLAYS,
   MAX_PANELS,
   MAX_PANEL_CHANNELS,
@@ -16,11 +20,14 @@ import {
   currentQuery,
   decodeView,
   encodeView,
+  flightChannelsFor,
   groupChannels,
   panelSeries,
   panelTitle,
   withCounterparts,
 } from "../lib/signals";
+import { ReportLinks } from "./Downloads";
+import { ComparisonTable } from "./FlightCompare";
 import TimeChart, { type Band, type Marker } from "./TimeChart";
 import { Empty, ErrorBox, Loading } from "./ui";
 
@@ -85,6 +92,7 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
 
   const wanted = useMemo(() => [...new Set(panels.flat())], [panels]);
   const data = useRunSeries([run.id, ...overlays], wanted, PLOT_POINTS, run.n_samples > 0);
+  const fl = useFlightOverlay(run.id, view.flight ?? null, view.flightAlign ?? "none", panels);
 
   const plots = useMemo(
     () =>
@@ -97,11 +105,12 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
             label: id === run.baseline_run_id ? "baseline" : `run ${id}`,
             series: data.byRun[id] ?? {},
           })),
+          fl.overlay,
         ),
       ),
     // data.version changes whenever a series arrives
     // eslint-disable-next-line react-hooks/exhaustive-deps
-    [panels, overlays.join(","), data.version],
+    [panels, overlays.join(","), data.version, fl.overlay],
   );
 
   const sameFault = others.filter((r) => r.fault_id === run.fault_id && r.campaign_id === run.campaign_id).map((r) => r.id);
@@ -141,6 +150,39 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
             ))}
           </div>
         </details>
+        <label className="inline" data-testid="flight-overlay">
+          overlay flight
+          <select
+            aria-label="overlay flight"
+            data-testid="flight-pick"
+            value={view.flight ?? ""}
+            onChange={(e) => {
+              const f = Number(e.target.value);
+              update((v) => (f > 0 ? { ...v, flight: f, flightAlign: v.flightAlign ?? "xcorr" } : { ...v, flight: undefined, flightAlign: undefined }));
+            }}
+          >
+            <option value="">none</option>
+            {(fl.flights ?? []).map((f) => (
+              <option key={f.id} value={f.id}>
+                flight {f.id} · {f.name} · {f.source_format}
+              </option>
+            ))}
+          </select>
+        </label>
+        {view.flight ? (
+          <label className="inline">
+            aligned
+            <select
+              aria-label="flight alignment"
+              data-testid="flight-align"
+              value={view.flightAlign ?? "none"}
+              onChange={(e) => update((v) => ({ ...v, flightAlign: e.target.value as FlightAlign }))}
+            >
+              <option value="xcorr">by cross-correlation of {FLIGHT_ALIGN_CHANNEL}</option>
+              <option value="none">not (same t = 0)</option>
+            </select>
+          </label>
+        ) : null}
         <button
           type="button"
           data-testid="copy-view"
@@ -159,9 +201,24 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
       </div>
       <p className="muted no-print">
         Drag across a panel to zoom all panels, double-click to reset; click to move the replay there. Shaded:
-        degraded flight-computer modes; yellow line: the analysis’s detection; dashed: overlaid runs.
+        degraded flight-computer modes; yellow line: the analysis’s detection; dashed: overlaid runs; dotted: the
+        overlaid flight’s matching observables, shifted by the alignment’s lag.
       </p>
       {data.error ? <ErrorBox error={data.error} /> : null}
+      {view.flight ? (
+        <div className="flight-compare" data-testid="flight-compare">
+          {fl.error ? <ErrorBox error={fl.error} /> : null}
+          {fl.loading && <Loading what="comparing with the flight" />}
+          {fl.comparison ? (
+            <>
+              <ComparisonTable c={fl.comparison} />
+              <div className="exports no-print">
+                validation report: <ReportLinks path={`/api/v1/flights/${view.flight}/compare/report`} ready={true} query={fl.query} />
+              </div>
+            </>
+          ) : null}
+        </div>
+      ) : null}
       {panels.length === 0 && <Empty>No panels: add one with a channel above.</Empty>}
       <div className="charts" data-testid="analysis-charts">
         {panels.map((p, k) => (
@@ -226,3 +283,60 @@ export default function SignalPanels(props: { run: RunDetail; clock: ReplayClock
     </div>
   );
 }
+
+/**
+ * The overlaid flight: the flights to pick from, its comparison with this run (GET /flights/{id}/compare: the
+ * flight is A, the run B; its lag puts the flight on the run's time base) and the flight's channels the panels
+ * need, decimated. Without a usable lag (the comparison failed) the flight is drawn unshifted.
+ */
+function useFlightOverlay(runId: number, flightId: number | null, align: FlightAlign, panels: string[][]) {
+  const flights = useQuery({
+    queryKey: ["flights-pick"],
+    queryFn: async () => unwrap(await api.GET("/api/v1/flights", { params: { query: { limit: 200 } } })).items,
+    staleTime: 30_000,
+  });
+  const query: Record<string, string> = { run_id: String(runId), ...(align === "xcorr" ? { align_channel: FLIGHT_ALIGN_CHANNEL } : {}) };
+  const detail = useQuery({
+    queryKey: ["flight", flightId],
+    queryFn: async () => unwrap(await api.GET("/api/v1/flights/{flight_id}", { params: { path: { flight_id: flightId ?? 0 } } })),
+    enabled: flightId !== null,
+    staleTime: 600_000,
+  });
+  const comparison = useQuery({
+    queryKey: ["flight-compare", flightId, runId, align],
+    queryFn: async () =>
+      unwrap(
+        await api.GET("/api/v1/flights/{flight_id}/compare", {
+          params: { path: { flight_id: flightId ?? 0 }, query: { run_id: runId, ...(align === "xcorr" ? { align_channel: FLIGHT_ALIGN_CHANNEL } : {}) } },
+        }),
+      ),
+    enabled: flightId !== null,
+    staleTime: 600_000,
+    retry: false,
+  });
+  const channels = useMemo(() => flightChannelsFor(panels, detail.data?.meta.channels ?? []), [panels, detail.data]);
+  const series = useQuery({
+    queryKey: ["flight-series", flightId, channels.join(","), PLOT_POINTS],
+    queryFn: async () =>
+      unwrap(
+        await api.GET("/api/v1/flights/{flight_id}/timeseries", {
+          params: { path: { flight_id: flightId ?? 0 }, query: { channels: channels.join(","), max_points: PLOT_POINTS } },
+        }),
+      ).channels,
+    enabled: flightId !== null && channels.length > 0,
+    staleTime: 600_000,
+  });
+  const overlay: FlightOverlay | null = useMemo(() => {
+    if (flightId === null || !detail.data || !series.data) return null;
+    return { label: `flight ${flightId}`, channels: detail.data.meta.channels, series: series.data, lagS: comparison.data?.lag_s ?? 0 };
+  }, [flightId, detail.data, series.data, comparison.data]);
+  return {
+    flights: flights.data,
+    comparison: comparison.data ?? null,
+    overlay,
+    query,
+    loading: flightId !== null && (detail.isLoading || comparison.isLoading || series.isLoading),
+    error: detail.error ?? comparison.error ?? series.error ?? null,
+  };
+}
+

@@ -6,9 +6,12 @@ import {
   currentQuery,
   decodeView,
   encodeView,
+  flightChannelFor,
+  flightChannelsFor,
   groupChannels,
   groupOf,
   panelSeries,
+  shiftSeries,
   unitOf,
   withCounterparts,
 } from "./signals";
@@ -116,5 +119,56 @@ describe("panel series with overlays", () => {
     // the readout names the codes (sim_worker's MODE_NAMES order)
     expect(lines[0].codes?.[3]).toBe("imu_hold");
     expect(lines[1].codes).toBeUndefined();
+  });
+});
+
+describe("a real flight overlaid", () => {
+  // a flight's channels as an imported log has them: observables only (docs/flights.md §1)
+  const FLIGHT = ["t_s", "imu_roll_rad", "imu_pitch_rad", "imu_yaw_rad", "imu_q_radps", "gps_alt_m", "baro_alt_m", "fc_airspeed_mps"];
+
+  it("meets each run channel with the flight's measured one of the same quantity", () => {
+    expect(flightChannelFor("imu_roll_rad", FLIGHT)).toBe("imu_roll_rad");
+    expect(flightChannelFor("roll_rad", FLIGHT)).toBe("imu_roll_rad");
+    expect(flightChannelFor("q_radps", FLIGHT)).toBe("imu_q_radps");
+    expect(flightChannelFor("alt_m", FLIGHT)).toBe("gps_alt_m");
+    expect(flightChannelFor("airspeed_mps", FLIGHT)).toBe("fc_airspeed_mps"); // the log's own airspeed
+    expect(flightChannelFor("p_radps", FLIGHT)).toBeNull();
+    expect(flightChannelFor("pos_throttle_norm", FLIGHT)).toBeNull();
+    expect(flightChannelsFor([["roll_rad", "imu_roll_rad"], ["p_radps", "q_radps"]], FLIGHT)).toEqual(["imu_roll_rad", "imu_q_radps"]);
+  });
+
+  it("moves the flight onto the run's time base by the compare route's lag (run t = flight t + lag)", () => {
+    const s = { t_s: [0, 1, 2], values: [1, 2, 3] };
+    expect(shiftSeries(s, 2.5)?.t_s).toEqual([2.5, 3.5, 4.5]);
+    expect(shiftSeries(s, 2.5)?.values).toEqual([1, 2, 3]);
+    expect(shiftSeries(s, 0)).toBe(s);
+    expect(shiftSeries(undefined, 1)).toBeUndefined();
+  });
+
+  it("draws the flight's matching channel once per panel, dotted and shifted, beside the run's", () => {
+    const main = { roll_rad: { t_s: [0, 1, 2, 3], values: [0, 0.1, 0.2, 0.3] }, imu_roll_rad: { t_s: [0, 1, 2, 3], values: [0, 0.1, 0.2, 0.3] } };
+    const flight = { label: "flight 4", channels: FLIGHT, lagS: 1, series: { imu_roll_rad: { t_s: [0, 1, 2], values: [0.5, 0.6, 0.7] } } };
+    const { lines, data } = panelSeries(["roll_rad", "imu_roll_rad"], main, [], flight);
+    expect(lines.map((l) => l.label)).toEqual(["roll_rad", "imu_roll_rad", "imu_roll_rad · flight 4"]);
+    expect(lines[2].dash).toEqual([1, 3]);
+    expect(lines[2].unit).toBe("°");
+    expect(data[0]).toEqual([0, 1, 2, 3]);
+    const deg = 180 / Math.PI;
+    // the flight's t = 0 sample is drawn at the run's t = 1
+    expect((data[3] as (number | null)[]).map((v) => (v === null ? null : +(v / deg).toFixed(3)))).toEqual([null, 0.5, 0.6, 0.7]);
+    const none = panelSeries(["p_radps"], { p_radps: { t_s: [0, 1], values: [0, 0] } }, [], flight);
+    expect(none.lines.map((l) => l.label)).toEqual(["p_radps"]); // the flight has no roll-rate gyro: nothing drawn
+  });
+
+  it("keeps the flight and its alignment in the URL; without one the view has neither", () => {
+    const view = { panels: [["roll_rad"]], overlays: [], t: null, flight: 4, flightAlign: "xcorr" as const };
+    const sp = encodeView(view);
+    expect(sp.get("f")).toBe("4");
+    expect(sp.get("fa")).toBe("xcorr");
+    expect(decodeView(new URLSearchParams(sp.toString()))).toEqual(view);
+    expect(decodeView(new URLSearchParams("f=4&fa=bogus")).flightAlign).toBe("none");
+    const gone = encodeView({ panels: [["roll_rad"]], overlays: [], t: null }, sp);
+    expect(gone.has("f") || gone.has("fa")).toBe(false);
+    expect("flight" in decodeView(new URLSearchParams("f=-3"))).toBe(false);
   });
 });

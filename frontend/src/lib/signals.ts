@@ -1,7 +1,7 @@
 // Any recorded signal on the run analysis: channels grouped by what they are (true state, what the sensors
 // measured, what the flight computer estimated or commanded, servo positions, labels), their counterparts
 // (roll_rad, imu_roll_rad; north_m, nav_north_m; cmd_ vs pos_), display units, and the page's view (panels,
-// overlaid runs, cursor time) as a URL query so a copied link reproduces it. Names follow
+// overlaid runs and flight, cursor time) as a URL query so a copied link reproduces it. Names follow
 // sim_worker/engine/columns.py (docs/timeseries.md).
 import type uPlot from "uplot";
 import { flightModeValues, phaseValues } from "../api/schema";
@@ -114,12 +114,21 @@ export const MAX_PANELS = 16;
 export const MAX_PANEL_CHANNELS = 8;
 export const MAX_OVERLAYS = 12;
 
+export type FlightAlign = "none" | "xcorr";
+export const FLIGHT_ALIGNS: FlightAlign[] = ["none", "xcorr"];
+/** The channel a flight is aligned on by cross-correlation (sharp peaks: the lag is found well). */
+export const FLIGHT_ALIGN_CHANNEL = "imu_q_radps";
+
 export interface View {
   panels: string[][];
   /** other runs whose same channels are overlaid (dashed) */
   overlays: number[];
   /** replay cursor time (s), null when not set */
   t: number | null;
+  /** a real flight whose matching observables are overlaid (dotted), absent when none */
+  flight?: number;
+  /** how the flight is put on the run's time base (absent: not at all) */
+  flightAlign?: FlightAlign;
 }
 
 const NAME = /^[a-z][a-z0-9_]{0,63}$/;
@@ -146,7 +155,10 @@ export function decodeView(sp: URLSearchParams, baselineId: number | null = null
       : [...new Set(o.split(",").map(Number).filter((n) => Number.isSafeInteger(n) && n > 0))].slice(0, MAX_OVERLAYS);
   const tRaw = sp.get("t");
   const t = tRaw !== null && tRaw.trim() !== "" && Number.isFinite(Number(tRaw)) ? Number(tRaw) : null;
-  return { panels, overlays, t };
+  const f = Number(sp.get("f") ?? "");
+  if (!Number.isSafeInteger(f) || f <= 0) return { panels, overlays, t };
+  const fa = sp.get("fa");
+  return { panels, overlays, t, flight: f, flightAlign: FLIGHT_ALIGNS.find((a) => a === fa) ?? "none" };
 }
 
 /**
@@ -164,12 +176,60 @@ export function encodeView(view: View, sp: URLSearchParams = new URLSearchParams
   out.delete("p");
   out.delete("o");
   out.delete("t");
+  out.delete("f");
+  out.delete("fa");
   if (view.panels.length === 0) out.append("p", "");
   for (const p of view.panels) out.append("p", p.join(","));
   out.set("o", view.overlays.join(","));
   if (view.t !== null) out.set("t", view.t.toFixed(2));
+  if (view.flight) {
+    out.set("f", String(view.flight));
+    out.set("fa", view.flightAlign ?? "none");
+  }
   return out;
 }
+
+/**
+ * The flight channel a run's channel is drawn against: the same name, else the measured (or, failing that,
+ * estimated) channel of the same quantity (roll_rad → imu_roll_rad, alt_m → gps_alt_m, airspeed_mps →
+ * fc_airspeed_mps); never a target; null when the flight records none (a log has the observables only,
+ * docs/flights.md §1).
+ */
+export function flightChannelFor(ch: string, flightChannels: string[]): string | null {
+  if (flightChannels.includes(ch)) return ch;
+  const same = counterparts(ch, flightChannels).filter((c) => !c.includes("_cmd_"));
+  // a sensor's first, else the flight computer's own estimate (a log's airspeed is fc_airspeed_mps)
+  return same.find((c) => groupOf(c) === "measured") ?? same.find((c) => groupOf(c) === "estimated") ?? null;
+}
+
+/** The flight channels a set of panels needs (each once). */
+export function flightChannelsFor(panels: string[][], flightChannels: string[]): string[] {
+  const out = new Set<string>();
+  for (const ch of panels.flat()) {
+    const f = flightChannelFor(ch, flightChannels);
+    if (f) out.add(f);
+  }
+  return [...out];
+}
+
+/**
+ * A flight's series on the run's time base. The compare route has the flight as A and the run as B with
+ * "B's time = A's time + lag" (docs/flights.md §4): a flight sample at t is drawn at t + lag.
+ */
+export function shiftSeries(s: Series | undefined, lagS: number): Series | undefined {
+  if (!s || lagS === 0) return s;
+  return { ...s, t_s: s.t_s.map((t) => t + lagS) };
+}
+
+/** An overlaid flight: its label, its channels, its series (on its own time base) and the alignment lag. */
+export interface FlightOverlay {
+  label: string;
+  channels: string[];
+  series: SeriesMap;
+  lagS: number;
+}
+
+const FLIGHT_COLOR = "#eceff1";
 
 /** One line of a panel: what TimeChart draws (components/TimeChart.tsx `SeriesDef`). */
 export interface Line {
@@ -196,6 +256,7 @@ export function panelSeries(
   channels: string[],
   main: SeriesMap,
   overlays: { runId: number; label: string; series: SeriesMap }[] = [],
+  flight: FlightOverlay | null = null,
 ): { lines: Line[]; data: uPlot.AlignedData } {
   const lines: Line[] = [];
   const list: (Series | undefined)[] = [];
@@ -219,5 +280,15 @@ export function panelSeries(
       }),
     ),
   );
+  if (flight) {
+    // the flight's counterpart of each channel, once per panel (roll_rad and imu_roll_rad both meet imu_roll_rad)
+    const drawn = new Set<string>();
+    for (const ch of channels) {
+      const f = flightChannelFor(ch, flight.channels);
+      if (!f || drawn.has(f)) continue;
+      drawn.add(f);
+      add(shiftSeries(flight.series[f], flight.lagS), f, { label: `${f} · ${flight.label}`, color: FLIGHT_COLOR, dash: [1, 3], width: 1.5 });
+    }
+  }
   return { lines, data: alignSeries(list, scale, hold) };
 }
