@@ -14,10 +14,12 @@ import yaml
 from sim_worker.campaign.expand import count_runs, expand_campaign, repetition_seed
 from sim_worker.campaign.load import SpecError, campaign_from_data, load_campaign, validate_campaign
 from sim_worker.campaign.report import CampaignReport, build_matrix
+from sim_worker.engine.result import RunResult
 from sim_worker.faults.catalog import CATALOG, allowed_channels
 from sim_worker.specs.campaign import CampaignSpec
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.results import Metrics, RunSummary
+from sim_worker.specs.variant import AircraftScales, AircraftVariant
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -268,6 +270,15 @@ def test_bad_fault_lines_name_the_field(faults: list[dict[str, Any]], field: str
         ({"faults": []}, "name", "required"),
         ({"name": "x", "onset_offset_s": {"min": 5, "max": 1}}, "onset_offset_s", "max must be >= min"),
         ({"name": "x", "execution": {"fdm_rate_hz": 150, "fc_rate_hz": 40}}, "execution", "fc_rate_hz"),
+        ({"name": "x", "variant": {"variant": "v", "scales": {"cmq": 1.1}}}, "variant.scales.cmq", "unknown field"),
+        (
+            {"name": "x", "variant": {"variant": "v", "scales": {"pitch_damping": 9}}},
+            "variant.scales.pitch_damping",
+            "less than or equal to 5 (got 9)",
+        ),
+        ({"name": "x", "variant": {"variant": "v", "base": "cub"}}, "variant.base", "the campaign flies 'coyote'"),
+        ({"name": "x", "variant": {"variant": "a b"}}, "variant.variant", "pattern"),
+        ({"name": "x", "variant": {"scales": {}}}, "variant.variant", "required"),
     ],
 )
 def test_bad_campaign_fields(data: dict[str, Any], field: str, needle: str) -> None:
@@ -300,9 +311,7 @@ def test_json_spec_and_validate_campaign(tmp_path: Path) -> None:
     spec = load_campaign(p)
     assert spec.faults[0].id == "servo.loose"
     # validate_campaign works on a spec built from a JSON body (pydantic only, no catalog yet)
-    raw = CampaignSpec.model_validate(
-        {"name": "j", "faults": [{"id": "servo.loose", "params": {"gain": 2.0}}]}
-    )
+    raw = CampaignSpec.model_validate({"name": "j", "faults": [{"id": "servo.loose", "params": {"gain": 2.0}}]})
     with pytest.raises(SpecError) as ei:
         validate_campaign(raw)
     assert ei.value.field == "faults[0].params.gain"
@@ -488,3 +497,31 @@ def test_sample_flies_a_seeded_subset_of_each_repetition() -> None:
     picks = [sorted(i.split("-", 1)[1] for i in fault_ids if i.startswith(f"r{r}-")) for r in range(3)]
     assert len({tuple(p) for p in picks}) > 1
     assert expand_campaign(spec) == plan
+
+
+# ---------------------------------------------------------------------------------- aircraft variant
+
+
+def test_a_campaign_without_a_variant_plans_exactly_the_documented_model(baseline_run: RunResult) -> None:
+    """Without `variant` the planned runs have no scales: a baseline planned at seed 0 is the very spec the
+    shared fixture flew (RunSpec(seed=0), the reference mission), so the default model's runs stay bit for bit."""
+    plan = expand_campaign(campaign_from_data({"name": "t", "faults": [{"id": "gps.spoofing"}]}))
+    assert all(p.run.aircraft_scales is None for p in plan)
+    same = plan[0].run.model_copy(update={"id": baseline_run.spec.id, "seed": baseline_run.spec.seed})
+    assert same == baseline_run.spec
+    assert same.model_dump_json() == baseline_run.spec.model_dump_json()
+
+
+def test_a_variant_flies_every_run_of_the_campaign_and_changes_nothing_else() -> None:
+    variant: dict[str, Any] = {"variant": "perturbed-fit", "base": "coyote", "scales": {"pitch_damping": 1.3, "elevator_power": 0.8},
+               "fitted_from": "sha256:ab", "intervals": {"pitch_damping": {"value": 1.3, "sigma": 0.01, "low": 1.28,
+                                                                             "high": 1.32}}}  # fmt: skip
+    plain = expand_campaign(spec_of(faults=[{"id": "gps.spoofing"}]))
+    fitted = expand_campaign(spec_of(faults=[{"id": "gps.spoofing"}], variant=variant))
+    assert len(plain) == len(fitted) == 3
+    for a, b in zip(plain, fitted, strict=True):
+        assert b.run.aircraft_scales is not None
+        assert b.run.aircraft_scales.model_dump() == {**AircraftScales().model_dump(), **variant["scales"]}
+        assert b.run.model_copy(update={"aircraft_scales": None}) == a.run
+    # a variant file as `uavsim validate fit --out` writes it loads into the spec as it is
+    assert spec_of(variant=variant).variant == AircraftVariant.model_validate(variant)

@@ -108,7 +108,9 @@ def test_cli_fits_a_run_and_writes_the_variant(perturbed: RunResult, tmp_path: P
     # the before/after validation report: the parameter's row, the residual before and after, a figure per channel
     page = rep.read_text()
     assert "Fit validation report: perturbed" in page and "<tr><td>pitch_damping</td><td>1.0000</td>" in page
-    before, after = map(float, re.search(r"<td>before ([0-9.e+-]+), after ([0-9.e+-]+)</td>", page).groups())
+    m = re.search(r"<td>before ([0-9.e+-]+), after ([0-9.e+-]+)</td>", page)
+    assert m is not None, page[:2000]
+    before, after = map(float, m.groups())
     assert after < before
     for ch in ("p_radps", "q_radps", "r_radps", "roll_rad", "pitch_rad"):
         assert f"<tr><td>{ch}</td>" in page and f"<figcaption>{ch}</figcaption>" in page

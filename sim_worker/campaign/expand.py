@@ -60,13 +60,9 @@ def repetition_seed(seed: int, repetition: int) -> int:
     return int(state) & (2**63 - 1)
 
 
-def draw_rng(
-    seed: int, repetition: int, line: int, phase_index: int, sweep_index: int
-) -> np.random.Generator:
+def draw_rng(seed: int, repetition: int, line: int, phase_index: int, sweep_index: int) -> np.random.Generator:
     """The stream of a fault run's random choices."""
-    return np.random.default_rng(
-        np.random.SeedSequence([seed, DRAW_TAG, repetition, line, phase_index, sweep_index])
-    )
+    return np.random.default_rng(np.random.SeedSequence([seed, DRAW_TAG, repetition, line, phase_index, sweep_index]))
 
 
 def repetition_mission(spec: CampaignSpec, repetition: int) -> MissionSpec:
@@ -160,6 +156,7 @@ def _fault_run(
     run = RunSpec(
         id=run_id,
         aircraft=spec.aircraft,
+        aircraft_scales=spec.aircraft_scales(),
         mission=mission,
         faults=[resolved],
         seed=seed,
@@ -193,7 +190,12 @@ def expand_campaign(spec: CampaignSpec) -> list[PlannedRun]:
             bid = f"baseline-r{r}"
             baseline_ids[r] = bid
             run = RunSpec(
-                id=bid, aircraft=spec.aircraft, mission=missions[r], seed=seeds[r], execution=spec.execution
+                id=bid,
+                aircraft=spec.aircraft,
+                aircraft_scales=spec.aircraft_scales(),
+                mission=missions[r],
+                seed=seeds[r],
+                execution=spec.execution,
             )
             out.append(PlannedRun(id=bid, run=run, repetition=r))
     slots = _slots(spec)

@@ -9,6 +9,7 @@ from sim_worker.specs.critical import CriticalSearch
 from sim_worker.specs.faults import ParamValue, RunTime, UniformRange, Window
 from sim_worker.specs.mission import BUILTIN_MISSIONS, MissionSpec, Turbulence
 from sim_worker.specs.run import ExecutionSpec, check_run_size
+from sim_worker.specs.variant import AircraftScales, AircraftVariant
 
 CatalogName = Annotated[str, Field(max_length=100)]
 MAX_FAULT_LINES = 1000
@@ -97,6 +98,11 @@ class CampaignSpec(BaseModel):
     name: Annotated[str, Field(min_length=1, max_length=200)]
     description: Annotated[str, Field(max_length=10_000)] = ""
     aircraft: CatalogName = "coyote"
+    variant: AircraftVariant | None = Field(
+        default=None,
+        description="a fitted aircraft variant its runs fly with (a variant file's content: name, base, scales; "
+        "docs/flights.md §11); None: the aircraft as documented",
+    )
     mission: str | MissionSpec = "reference"
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     repetitions: Annotated[int, Field(ge=1, le=1000)] = 1
@@ -123,6 +129,11 @@ class CampaignSpec(BaseModel):
             known = ", ".join(sorted(BUILTIN_MISSIONS))
             raise ValueError(f"mission: unknown mission {self.mission!r} (known: {known})")
         check_run_size(mission=self.mission_spec(), execution=self.execution)
+        if self.variant is not None and self.variant.base != self.aircraft:
+            raise ValueError(
+                f"variant.base: variant {self.variant.variant!r} is of {self.variant.base!r}, "
+                f"the campaign flies {self.aircraft!r}"
+            )
         if not self.baselines and self.searched_lines():
             raise ValueError("baselines: a critical-amplitude search judges its probes against the baselines")
         return self
@@ -130,6 +141,10 @@ class CampaignSpec(BaseModel):
     def searched_lines(self) -> list[int]:
         """Indices of the fault lines with a critical-amplitude search."""
         return [i for i, line in enumerate(self.faults) if line.critical is not None]
+
+    def aircraft_scales(self) -> AircraftScales | None:
+        """The coefficient scales every run of the campaign flies with (None: the documented model)."""
+        return self.variant.scales if self.variant is not None else None
 
     def mission_spec(self) -> MissionSpec:
         """The mission as a full spec, resolving a built-in name."""

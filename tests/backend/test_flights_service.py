@@ -235,7 +235,7 @@ def test_ulog_dataflash_and_parquet_are_uploaded_and_their_bad_files_refused(
     """A log of each format as its writer made it is stored with the importer's channels and values; cut inside
     its last message, or lacking attitude, it is one 422 naming `file` and what is missing, and nothing is
     stored."""
-    extra = {"mapping": logs["parquet_mapping"]} if fmt == "parquet" else {}
+    extra: dict[str, Any] = {"mapping": logs["parquet_mapping"]} if fmt == "parquet" else {}
     before = _counts()
     for case, message in (("_cut", truncated), ("_noatt", missing)):
         r = _upload(client, operator, logs[fmt + case], **extra)
