@@ -278,6 +278,29 @@ def test_validate_endpoint(client: Any, viewer: dict[str, str]) -> None:
     assert r.status_code == 422 and r.json()["field"] == "seed"
 
 
+def test_a_campaign_flies_a_fitted_variant_and_refuses_a_bad_one(client: Any, operator: dict[str, str]) -> None:
+    """The variant's scales reach every planned run's spec (what the worker flies); a bad variant is one 422
+    naming its field and stores nothing."""
+    variant = {"variant": "perturbed-fit", "base": "coyote", "scales": {"pitch_damping": 1.3}}
+    for bad, field in (
+        ({**variant, "scales": {"pitch_damping": 7.0}}, "variant.scales.pitch_damping"),
+        ({**variant, "scales": {"cmq": 1.1}}, "variant.scales.cmq"),
+        ({**variant, "base": "cub"}, "variant.base"),
+    ):
+        before = client.get("/api/v1/campaigns", headers=operator).json()["total"]
+        r = client.post("/api/v1/campaigns", json={**SMALL_SPEC, "variant": bad}, headers=operator)
+        assert r.status_code == 422 and r.json()["field"] == field, r.text
+        assert client.get("/api/v1/campaigns", headers=operator).json()["total"] == before
+    r = client.post("/api/v1/campaigns", json={**SMALL_SPEC, "variant": variant}, headers=operator)
+    assert r.status_code == 201, r.text
+    assert r.json()["spec"]["variant"]["variant"] == "perturbed-fit"
+    runs = client.get("/api/v1/runs", params={"campaign_id": r.json()["id"]}, headers=operator).json()["items"]
+    assert runs
+    for run in runs:
+        spec = client.get(f"/api/v1/runs/{run['id']}", headers=operator).json()["spec"]
+        assert spec["aircraft_scales"]["pitch_damping"] == 1.3 and spec["aircraft_scales"]["lift_slope"] == 1.0
+
+
 def test_a_critical_amplitude_search_is_refused_not_ignored(client: Any, operator: dict[str, str]) -> None:
     """The service has no search rounds: a spec with `critical` is a 422 naming the line, nothing is stored."""
     search = {"param": "gain", "lower": 0.0, "upper": 1.0, "tolerance": 0.1}

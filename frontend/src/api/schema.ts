@@ -1108,6 +1108,57 @@ export interface components {
             wingspan_rear_m: number;
         };
         /**
+         * AircraftScales
+         * @description Multiplicative scales on the named coefficients (1.0 = unchanged).
+         */
+        AircraftScales: {
+            /**
+             * Aileron Power
+             * @default 1
+             */
+            aileron_power: number;
+            /**
+             * Elevator Power
+             * @default 1
+             */
+            elevator_power: number;
+            /**
+             * Lift Slope
+             * @default 1
+             */
+            lift_slope: number;
+            /**
+             * Pitch Damping
+             * @default 1
+             */
+            pitch_damping: number;
+            /**
+             * Servo Lag
+             * @default 1
+             */
+            servo_lag: number;
+        };
+        /**
+         * AircraftVariant
+         * @description A named variant of a base aircraft.
+         */
+        AircraftVariant: {
+            /**
+             * Base
+             * @default coyote
+             */
+            base: string;
+            /** Fitted From */
+            fitted_from?: string | null;
+            /** Intervals */
+            intervals?: {
+                [key: string]: components["schemas"]["Interval"];
+            };
+            scales?: components["schemas"]["AircraftScales"];
+            /** Variant */
+            variant: string;
+        };
+        /**
          * ApiTokenCreate
          * @description A new API token.
          */
@@ -1608,6 +1659,8 @@ export interface components {
              * @default 0
              */
             seed: number;
+            /** @description a fitted aircraft variant its runs fly with (a variant file's content: name, base, scales; docs/flights.md §11); None: the aircraft as documented */
+            variant?: components["schemas"]["AircraftVariant"] | null;
             /** @description wind and turbulence drawn per repetition; None: the mission's own */
             weather?: components["schemas"]["WeatherSpec"] | null;
         };
@@ -2469,6 +2522,20 @@ export interface components {
             p90: number | null;
             /** Runs */
             runs: number;
+        };
+        /**
+         * Interval
+         * @description A fitted scale's 95 % confidence interval (value +- 1.96 sigma).
+         */
+        Interval: {
+            /** High */
+            high: number;
+            /** Low */
+            low: number;
+            /** Sigma */
+            sigma: number;
+            /** Value */
+            value: number;
         };
         /**
          * Layers

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import { ApiError } from "../api/client";
-import { commandPanel, flightPanels, fmtBytes, uploadError, uploadFlight, uploadFraction } from "./flights";
+import { aircraftText, commandPanel, flightPanels, fmtBytes, uploadError, uploadFlight, uploadFraction } from "./flights";
 
 describe("fmtBytes", () => {
   it("uses binary units", () => {
@@ -125,3 +125,16 @@ describe("uploadFlight", () => {
     await expect(req.promise).rejects.toMatchObject({ message: "upload cancelled" });
   });
 });
+
+describe("aircraftText", () => {
+  it("names the documented model, or the variant and the scales it changes", () => {
+    expect(aircraftText({ aircraft: "coyote" })).toBe("coyote (as documented)");
+    expect(aircraftText({ aircraft: "coyote", variant: null })).toBe("coyote (as documented)");
+    const v = { variant: "perturbed-fit", scales: { lift_slope: 1, pitch_damping: 1.3, elevator_power: 0.8 }, fitted_from: "sha256:0123456789abcdef0123" };
+    expect(aircraftText({ aircraft: "coyote", variant: v })).toBe(
+      "coyote · variant perturbed-fit (pitch_damping ×1.3, elevator_power ×0.8) · fitted from sha256:0123456789ab…",
+    );
+    expect(aircraftText({ aircraft: "coyote", variant: { variant: "same", scales: { lift_slope: 1 } } })).toBe("coyote · variant same (all scales 1)");
+  });
+});
+

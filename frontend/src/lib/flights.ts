@@ -151,3 +151,14 @@ export function commandPanel(channels: readonly string[]): Panel | null {
     colors: ch.map((_, i) => C[i % C.length]),
   };
 }
+
+/** The aircraft a campaign flies: its name, and a fitted variant's name and the scales it changes. */
+export function aircraftText(spec: Record<string, unknown>): string {
+  const v = spec.variant as { variant?: string; scales?: Record<string, number>; fitted_from?: string | null } | null | undefined;
+  if (!v) return `${String(spec.aircraft)} (as documented)`;
+  const changed = Object.entries(v.scales ?? {})
+    .filter(([, x]) => x !== 1)
+    .map(([k, x]) => `${k} ×${x}`);
+  return `${String(spec.aircraft)} · variant ${v.variant}${changed.length ? ` (${changed.join(", ")})` : " (all scales 1)"}${v.fitted_from ? ` · fitted from ${v.fitted_from.slice(0, 19)}…` : ""}`;
+}
+

@@ -2,6 +2,7 @@ import { keepPreviousData, useMutation, useQuery, useQueryClient } from "@tansta
 import { useState } from "react";
 import { Link, useNavigate, useParams } from "react-router-dom";
 import { api, errorMessage, unwrap } from "../api/client";
+import { aircraftText } from "../lib/flights";
 import { exportFormatValues } from "../api/schema";
 import { useCampaign } from "../api/queries";
 import { useAuth } from "../auth";
@@ -152,7 +153,7 @@ export default function CampaignDetail() {
             <dt>mission</dt>
             <dd>{typeof spec.mission === "string" ? spec.mission : "custom"}</dd>
             <dt>aircraft</dt>
-            <dd>{String(spec.aircraft)}</dd>
+            <dd data-testid="campaign-aircraft">{aircraftText(spec)}</dd>
             <dt>phases</dt>
             <dd>{(spec.phases as string[]).join(", ")}</dd>
             <dt>faults</dt>
