@@ -129,6 +129,25 @@ describe("campaign builder", () => {
     const back = toSpec(fromSpec(spec), catalog);
     expect(back).toEqual(spec);
   });
+
+  it("takes a pasted aircraft variant, refuses one that is not a variant, and sends none when empty", () => {
+    const s = base();
+    expect("variant" in toSpec(s, catalog)).toBe(false); // the documented model: the spec says nothing
+    for (const [text, msg] of [
+      ["{", "not JSON"],
+      ["[1]", "a variant is an object"],
+      ['{"scales": {}}', "needs its name"],
+      ['{"variant": "v", "scales": 3}', "scales: an object"],
+    ]) {
+      s.variant = text;
+      expect(validate(s, catalog).variant).toContain(msg);
+    }
+    s.variant = '{"variant": "perturbed-fit", "base": "coyote", "scales": {"pitch_damping": 1.3}}';
+    expect(validate(s, catalog)).toEqual({});
+    const spec = toSpec(s, catalog);
+    expect(spec.variant).toEqual({ variant: "perturbed-fit", base: "coyote", scales: { pitch_damping: 1.3 } });
+    expect(toSpec(fromSpec(spec), catalog)).toEqual(spec); // a clone keeps it
+  });
 });
 
 describe("referenceState", () => {

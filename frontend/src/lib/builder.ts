@@ -30,6 +30,8 @@ export interface BuilderState {
   name: string;
   description: string;
   aircraft: string;
+  /** a fitted aircraft variant as JSON (a file of `uavsim validate fit --out v.json`); "" for none */
+  variant: string;
   mission: string;
   seed: string;
   repetitions: string;
@@ -57,6 +59,7 @@ export function emptyState(): BuilderState {
     name: "",
     description: "",
     aircraft: "coyote",
+    variant: "",
     mission: "short",
     seed: "1",
     repetitions: "1",
@@ -178,6 +181,10 @@ export function validate(s: BuilderState, catalog: FaultInfo[]): Errors {
   if (reps === null || Number.isNaN(reps) || !Number.isInteger(reps) || reps < 1 || reps > 1000)
     e.repetitions = "a whole number from 1 to 1000";
   if (!s.phases.length) e.phases = "pick at least one phase";
+  if (s.variant.trim()) {
+    const v = parseVariant(s.variant);
+    if (typeof v === "string") e.variant = v;
+  }
   checkOnset(e, "onset_offset_s", s.onsetRandom, s.onset, s.onsetMin, s.onsetMax);
   if (!s.faults.length && !s.baselines) e.faults = "add a fault (or keep the baselines)";
   s.faults.forEach((line, i) => {
@@ -232,6 +239,25 @@ function onsetValue(random: boolean, v: string, lo: string, hi: string): number 
   return random ? { min: Number(lo), max: Number(hi) } : Number(v);
 }
 
+/**
+ * A pasted aircraft variant (docs/flights.md §11): the object, or what is wrong with it in one line. The
+ * scales' names and bounds are the server's to check (its 422 names the field).
+ */
+export function parseVariant(text: string): Record<string, unknown> | string {
+  let v: unknown;
+  try {
+    v = JSON.parse(text);
+  } catch {
+    return "not JSON (paste the variant file written with uavsim validate fit --out v.json)";
+  }
+  if (!v || typeof v !== "object" || Array.isArray(v)) return "a variant is an object: {variant, base, scales}";
+  const o = v as Record<string, unknown>;
+  if (typeof o.variant !== "string" || !o.variant) return "the variant needs its name (variant)";
+  if (o.scales !== undefined && (typeof o.scales !== "object" || o.scales === null || Array.isArray(o.scales)))
+    return "scales: an object of name → scale";
+  return o;
+}
+
 /** The campaign spec (JSON) of a valid form. */
 export function toSpec(s: BuilderState, catalog: FaultInfo[]): Record<string, unknown> {
   const cat = catalogOf(catalog);
@@ -239,6 +265,7 @@ export function toSpec(s: BuilderState, catalog: FaultInfo[]): Record<string, un
     name: s.name.trim(),
     description: s.description,
     aircraft: s.aircraft,
+    ...(s.variant.trim() && typeof parseVariant(s.variant) !== "string" ? { variant: parseVariant(s.variant) } : {}),
     mission: s.mission,
     seed: Number(s.seed),
     repetitions: Number(s.repetitions),
@@ -287,6 +314,7 @@ export function fromSpec(spec: Record<string, unknown>, queue = "sitl"): Builder
   s.name = String(spec.name ?? "");
   s.description = String(spec.description ?? "");
   s.aircraft = String(spec.aircraft ?? "coyote");
+  s.variant = spec.variant && typeof spec.variant === "object" ? JSON.stringify(spec.variant, null, 2) : "";
   s.mission = typeof spec.mission === "string" ? spec.mission : "reference";
   s.seed = String(spec.seed ?? 0);
   s.repetitions = String(spec.repetitions ?? 1);

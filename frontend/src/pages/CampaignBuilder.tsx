@@ -345,6 +345,17 @@ export default function CampaignBuilder() {
               ))}
             </select>
           </Field>
+          <Field label="aircraft variant (JSON, optional)" error={errors.variant} hint="a fitted variant: the file of uavsim validate fit --out v.json; empty: the aircraft as documented">
+            <textarea
+              name="variant"
+              aria-label="aircraft variant"
+              rows={s.variant ? 4 : 1}
+              cols={40}
+              value={s.variant}
+              onChange={(e) => set({ variant: e.target.value })}
+              placeholder='{"variant": "my-fit", "base": "coyote", "scales": {"pitch_damping": 1.3}}'
+            />
+          </Field>
           <Field label="mission" hint={mission ? `target ${mission.target_north_m / 1000} km N, ${mission.target_east_m} m E · cruise ${mission.cruise_alt_agl_m} m at ${mission.cruise_speed_mps} m/s` : undefined}>
             <select name="mission" value={s.mission} onChange={(e) => set({ mission: e.target.value })}>
               {(missions.data ?? []).map((m) => (
