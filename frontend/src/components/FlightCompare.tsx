@@ -1,9 +1,11 @@
 // Model validation on a flight's page: compare it (A, the reference) with a run or another flight (B) through
-// GET /flights/{id}/compare, and show per channel RMSE, max error, correlation and Theil's U.
+// GET /flights/{id}/compare, and show per channel RMSE, max error, correlation and Theil's U, with links to
+// the comparison's validation report (HTML, PDF).
 import { useMutation } from "@tanstack/react-query";
 import { useState } from "react";
 import { api, type Schemas, unwrap } from "../api/client";
 import { fmt } from "../lib/format";
+import { ReportLinks } from "./Downloads";
 import { ErrorBox } from "./ui";
 
 export type Comparison = Schemas["Comparison"];
@@ -119,6 +121,16 @@ export default function FlightCompare({ flightId }: { flightId: number }) {
       </form>
       {run.error && <ErrorBox error={run.error} />}
       {run.data && <ComparisonTable c={run.data} />}
+      {run.data && run.variables && (
+        <div className="exports no-print" data-testid="validation-report">
+          validation report:{" "}
+          <ReportLinks
+            path={`/api/v1/flights/${flightId}/compare/report`}
+            ready={true}
+            query={Object.fromEntries(Object.entries(compareParams(run.variables)).map(([k, v]) => [k, String(v)]))}
+          />
+        </div>
+      )}
     </div>
   );
 }
