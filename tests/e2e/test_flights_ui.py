@@ -1,5 +1,6 @@
 """Flights in a real browser: upload a tlog (made from a flown run by the core's writer) through the page with
-its progress bar, land on its charts, compare it, find it in the list, see a refused file's message, delete it."""
+its progress bar, land on its charts, compare it and open the comparison's report, find it in the list, see a
+refused file's message, delete it."""
 
 import re
 from pathlib import Path
@@ -62,6 +63,16 @@ def test_upload_a_flight_through_the_page_and_see_it_listed(server: str, page: A
     table.wait_for(timeout=20_000)
     roll = table.locator("tr", has_text="imu_roll_rad").inner_text()
     assert "0.000 °" in roll and "1.0000" in roll, roll
+    # its validation report: a plain link signed with a download token, opening the page with its figures
+    link = page.get_by_test_id("validation-report").get_by_test_id("report-html")
+    page.wait_for_function(
+        "document.querySelector('[data-testid=validation-report] [data-testid=report-html]')?.href.includes('dl=')"
+    )
+    href = link.get_attribute("href") or ""
+    assert f"flights/{fid}/compare/report?" in href and f"flight_id={fid}" in href and "format=html" in href
+    report = page.request.get(server + href)
+    assert report.status == 200 and report.headers["content-type"].startswith("text/html")
+    assert "Agreement per channel" in report.text() and "data:image/png;base64," in report.text()
     shot(page, "flights-detail")
 
     # listed and found by name; deleted after the confirmation
