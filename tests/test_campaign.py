@@ -513,9 +513,13 @@ def test_a_campaign_without_a_variant_plans_exactly_the_documented_model(baselin
 
 
 def test_a_variant_flies_every_run_of_the_campaign_and_changes_nothing_else() -> None:
-    variant: dict[str, Any] = {"variant": "perturbed-fit", "base": "coyote", "scales": {"pitch_damping": 1.3, "elevator_power": 0.8},
-               "fitted_from": "sha256:ab", "intervals": {"pitch_damping": {"value": 1.3, "sigma": 0.01, "low": 1.28,
-                                                                             "high": 1.32}}}  # fmt: skip
+    variant: dict[str, Any] = {
+        "variant": "perturbed-fit",
+        "base": "coyote",
+        "scales": {"pitch_damping": 1.3, "elevator_power": 0.8},
+        "fitted_from": "sha256:ab",
+        "intervals": {"pitch_damping": {"value": 1.3, "sigma": 0.01, "low": 1.28, "high": 1.32}},
+    }
     plain = expand_campaign(spec_of(faults=[{"id": "gps.spoofing"}]))
     fitted = expand_campaign(spec_of(faults=[{"id": "gps.spoofing"}], variant=variant))
     assert len(plain) == len(fitted) == 3
