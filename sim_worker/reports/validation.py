@@ -62,6 +62,11 @@ def _fmt(v: float | None, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
+def _r(v: float | None) -> str:
+    """A correlation to four decimals (0.99995 reads 1.0000, never a bare 1)."""
+    return "-" if v is None else f"{v:.4f}"
+
+
 def _thin(*arrays: np.ndarray) -> list[np.ndarray]:
     step = max(1, math.ceil(arrays[0].size / MAX_PLOT_POINTS))
     return [a[::step] for a in arrays]
@@ -99,7 +104,7 @@ def overlay_figures(
         ax.plot(t, y, color="#1565c0", lw=1, label=f"B: {comparison.b}")
         ax.set_ylabel(m.channel, fontsize=7)
         ax.legend(fontsize=6, loc="best")
-        scores = f"RMSE {_fmt(m.rmse)}, r {_fmt(m.correlation, 3)}, U {_fmt(m.theil_u, 3)}"
+        scores = f"RMSE {_fmt(m.rmse)}, r {_r(m.correlation)}, U {_fmt(m.theil_u, 3)}"
         ax.set_title(f"{m.channel}: {scores}", fontsize=8)
         ae.plot(t, y - x, color="#c62828", lw=0.8)
         ae.axhline(0.0, color="#9e9e9e", lw=0.6)
@@ -115,7 +120,7 @@ def _metric_rows(channels: Sequence[ChannelMetrics]) -> Rows:
     return [
         ["channel", "samples", "RMSE", "max |error|", "Pearson r", "Theil's U"],
         *[
-            [m.channel, str(m.n), _fmt(m.rmse), _fmt(m.max_abs_error), _fmt(m.correlation, 3), _fmt(m.theil_u, 3)]
+            [m.channel, str(m.n), _fmt(m.rmse), _fmt(m.max_abs_error), _r(m.correlation), _fmt(m.theil_u, 3)]
             for m in channels
         ],
     ]
@@ -221,7 +226,7 @@ _CSS = (
     "body{font-family:sans-serif;max-width:1000px;margin:auto;color:#111}"
     "table{border-collapse:collapse;font-size:12px;margin-bottom:8px}"
     "td,th{border:1px solid #ccc;padding:2px 6px;vertical-align:top;word-break:break-word;text-align:left}"
-    "th{background:#eee}figure{margin:6px 0}img{max-width:100%}figcaption{font-size:11px;color:#555}"
+    "th{background:#eee}td:first-child,th:first-child{white-space:nowrap}figure{margin:6px 0}img{max-width:100%}figcaption{font-size:11px;color:#555}"
     "section{margin-bottom:10px}"
     "@page{size:A4;margin:12mm}"
     "@media print{body{max-width:none}h1,h2{break-after:avoid;page-break-after:avoid}"
