@@ -620,6 +620,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/flights/{flight_id}/compare/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Compare Report
+         * @description The validation report of the compare route's comparison (same parameters): the inputs, the alignment,
+         *     per-channel RMSE, max error, correlation and Theil's U with what they mean, an overlay per channel.
+         */
+        get: operations["compare_report_api_v1_flights__flight_id__compare_report_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/flights/{flight_id}/timeseries": {
         parameters: {
             query?: never;
@@ -1127,6 +1148,57 @@ export interface components {
             wingspan_rear_m: number;
         };
         /**
+         * AircraftScales
+         * @description Multiplicative scales on the named coefficients (1.0 = unchanged).
+         */
+        AircraftScales: {
+            /**
+             * Aileron Power
+             * @default 1
+             */
+            aileron_power: number;
+            /**
+             * Elevator Power
+             * @default 1
+             */
+            elevator_power: number;
+            /**
+             * Lift Slope
+             * @default 1
+             */
+            lift_slope: number;
+            /**
+             * Pitch Damping
+             * @default 1
+             */
+            pitch_damping: number;
+            /**
+             * Servo Lag
+             * @default 1
+             */
+            servo_lag: number;
+        };
+        /**
+         * AircraftVariant
+         * @description A named variant of a base aircraft.
+         */
+        AircraftVariant: {
+            /**
+             * Base
+             * @default coyote
+             */
+            base: string;
+            /** Fitted From */
+            fitted_from?: string | null;
+            /** Intervals */
+            intervals?: {
+                [key: string]: components["schemas"]["Interval"];
+            };
+            scales?: components["schemas"]["AircraftScales"];
+            /** Variant */
+            variant: string;
+        };
+        /**
          * ApiTokenCreate
          * @description A new API token.
          */
@@ -1627,6 +1699,8 @@ export interface components {
              * @default 0
              */
             seed: number;
+            /** @description a fitted aircraft variant its runs fly with (a variant file's content: name, base, scales; docs/flights.md §11); None: the aircraft as documented */
+            variant?: components["schemas"]["AircraftVariant"] | null;
             /** @description wind and turbulence drawn per repetition; None: the mission's own */
             weather?: components["schemas"]["WeatherSpec"] | null;
         };
@@ -2496,6 +2570,20 @@ export interface components {
             p90: number | null;
             /** Runs */
             runs: number;
+        };
+        /**
+         * Interval
+         * @description A fitted scale's 95 % confidence interval (value +- 1.96 sigma).
+         */
+        Interval: {
+            /** High */
+            high: number;
+            /** Low */
+            low: number;
+            /** Sigma */
+            sigma: number;
+            /** Value */
+            value: number;
         };
         /**
          * Layers
@@ -3620,6 +3708,12 @@ export interface components {
             password?: string | null;
             role?: components["schemas"]["Role"] | null;
         };
+        /**
+         * ValidationReportFormat
+         * @description The validation report as a self-contained HTML page (prints to PDF cleanly) or as a PDF.
+         * @enum {string}
+         */
+        ValidationReportFormat: "html" | "pdf";
         /**
          * ViewerStatus
          * @description Whether the 3D viewer runs, and the page the UI embeds.
@@ -6505,6 +6599,100 @@ export interface operations {
             };
         };
     };
+    compare_report_api_v1_flights__flight_id__compare_report_get: {
+        parameters: {
+            query?: {
+                /** @description compare with this run */
+                run_id?: number | null;
+                /** @description or with this flight */
+                flight_id?: number | null;
+                /** @description comma-separated observables; the core's default set */
+                channels?: string | null;
+                /** @description 'kind:name' or a phase, e.g. level */
+                align_event?: string | null;
+                /** @description align by the cross-correlation of this channel */
+                align_channel?: string | null;
+                max_lag_s?: number;
+                format?: components["schemas"]["ValidationReportFormat"];
+                /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
+                dl?: string | null;
+            };
+            header?: never;
+            path: {
+                flight_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description format=html (text/html): the validation report with its figures inline; pdf: the same */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/pdf": unknown;
+                    "text/html; charset=utf-8": unknown;
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description no such flight, run or other flight */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the run has no stored series yet: `run_id` */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_timeseries_api_v1_flights__flight_id__timeseries_get: {
         parameters: {
             query?: {
@@ -8312,5 +8500,6 @@ export const runSortValues: ReadonlyArray<FlattenedDeepRequired<components>["sch
 export const runStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["RunStatus"]> = ["pending", "queued", "running", "completed", "failed", "cancelled"];
 export const servoChannelValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ServoChannel"]> = ["front_left_aileron", "front_right_aileron", "left_ruddervator", "right_ruddervator", "throttle"];
 export const sortOrderValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SortOrder"]> = ["asc", "desc"];
+export const validationReportFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ValidationReportFormat"]> = ["html", "pdf"];
 export const weatherSpecTurbulenceValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WeatherSpec"]["turbulence"]> = ["none", "light", "moderate", "severe"];
 export const workerStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["WorkerStatus"]> = ["idle", "busy", "offline"];
