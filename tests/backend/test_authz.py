@@ -73,6 +73,8 @@ RULES: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/viewer"): "viewer",
     ("POST", "/api/v1/viewer/runs/{run_id}"): "viewer",
     ("GET", "/api/v1/viewer/3d/{path}"): "viewer",
+    ("GET", "/api/v1/viewer/views/{view_id}"): "viewer",
+    ("PUT", "/api/v1/viewer/views/{view_id}/cursor"): "viewer",
     ("GET", "/api/v1/map/config"): "viewer",
     ("GET", "/api/v1/map/tiles/{z}/{x}/{y}"): "viewer",
     ("GET", "/api/v1/audit"): "admin",
@@ -80,7 +82,12 @@ RULES: dict[tuple[str, str], str] = {
 }
 RANK = {"viewer": 0, "operator": 1, "admin": 2}
 # path parameters: ids that exist nowhere (nothing is changed by an allowed call), names that are valid
-PATH_VALUES = {"fault_id": "gps.spoofing", "mission_id": "short", "path": "index.html"}
+PATH_VALUES = {
+    "fault_id": "gps.spoofing",
+    "mission_id": "short",
+    "path": "index.html",
+    "view_id": "0123456789abcdef0123",  # well formed, nobody's
+}
 MISSING_ID = "999999"
 BODIES: dict[tuple[str, str], Any] = {
     ("POST", "/api/v1/campaigns"): SMALL_SPEC,
@@ -92,6 +99,7 @@ BODIES: dict[tuple[str, str], Any] = {
     ("POST", "/api/v1/ingest/runs/{run_id}/live"): [],
     ("POST", "/api/v1/diagnosers"): {"name": "matrix", "campaign_ids": [999999]},
     ("POST", "/api/v1/diagnosers/{diagnoser_id}/evaluate"): {"campaign_id": 999999},
+    ("PUT", "/api/v1/viewer/views/{view_id}/cursor"): {"t_s": 1.0},
 }
 
 
