@@ -162,7 +162,9 @@ def store_result(*, session: Session, run: Run, result: RunResult) -> None:
     """Store a flown run's series and flight events (replacing any from an earlier attempt)."""
     columns = result.columns
     run.n_samples = int(np.asarray(columns["t_s"]).shape[0]) if "t_s" in columns else 0
-    ts.store_columns(session=session, run_id=run.id, columns=columns)
+    # a baseline is what its fault runs are judged against, read back from here (backend.taskqueue.service,
+    # as the CLI reads its lossless Parquet): kept bit for bit so the judgements match (docs/timeseries.md)
+    ts.store_columns(session=session, run_id=run.id, columns=columns, lossless=run.is_baseline)
     platform = [k.value for k in PLATFORM_EVENT_KINDS]
     session.execute(delete(RunEvent).where(RunEvent.run_id == run.id, RunEvent.kind.notin_(platform)))
     first = next_event_seqs(session=session, run_id=run.id, n=len(result.events))

@@ -13,6 +13,7 @@ from backend.core.errors import BadRequest
 from backend.flights.models import FlightSeries
 from backend.runs.models import RunSeries
 from backend.timeseries import codec
+from backend.timeseries.plan import column
 
 TIME = "t_s"
 SeriesTable = type[RunSeries] | type[FlightSeries]
@@ -29,17 +30,22 @@ def _owner(run_id: int | None, flight_id: int | None) -> tuple[SeriesTable, Any,
 
 
 def store_columns(
-    *, session: Session, columns: dict[str, np.ndarray], run_id: int | None = None, flight_id: int | None = None
+    *,
+    session: Session,
+    columns: dict[str, np.ndarray],
+    run_id: int | None = None,
+    flight_id: int | None = None,
+    lossless: bool = False,
 ) -> int:
-    """Replace the stored series of a run (or flight) with `columns`; returns the number of samples stored."""
+    """Replace the stored series of a run (or flight) with `columns` by the storage plan; returns the number of
+    samples stored. Lossless (bit for bit) when `lossless` and always for a flight (docs/timeseries.md)."""
     table, key, owner = _owner(run_id, flight_id)
+    # an imported log's channels come from another aircraft's sensors: the plan's steps are not theirs
+    exact = lossless or flight_id is not None
     rows = []
     total = 0
     for name, values in columns.items():
-        arr = np.asarray(values)
-        if arr.ndim != 1:
-            arr = arr.reshape(arr.shape[0], -1)[:, 0] if arr.ndim > 1 else arr.reshape(1)
-        dtype, blob = codec.encode(arr)
+        dtype, blob, arr = codec.plan_encode(name, column(values), lossless=exact)
         finite = arr[np.isfinite(arr)] if arr.dtype.kind == "f" else arr
         rows.append(
             {
@@ -83,12 +89,12 @@ def load_columns(
 ) -> dict[str, np.ndarray]:
     """Decode the columns of a run (or flight): all, or `channels` plus `t_s`; `t_s` first."""
     table, key, owner = _owner(run_id, flight_id)
-    stmt = select(table.channel, table.dtype, table.n, table.data).where(key == owner)
+    stmt = select(table.channel, table.codec, table.dtype, table.n, table.data).where(key == owner)
     if channels is not None:
         stmt = stmt.where(table.channel.in_([TIME, *channels]))
     out: dict[str, np.ndarray] = {}
-    for name, dtype, n, blob in session.execute(stmt.order_by(table.id)):
-        out[name] = codec.decode(dtype, blob, n)
+    for name, kind, dtype, n, blob in session.execute(stmt.order_by(table.id)):
+        out[name] = codec.decode_any(kind, dtype, blob, n)
     if TIME in out:
         out = {TIME: out.pop(TIME), **out}
     return out
@@ -99,8 +105,10 @@ def load_channel(
 ) -> np.ndarray | None:
     """One decoded channel of a run (or flight), None when it has no such channel."""
     table, key, owner = _owner(run_id, flight_id)
-    row = session.execute(select(table.dtype, table.data, table.n).where(key == owner, table.channel == name)).first()
-    return None if row is None else codec.decode(row[0], row[1], row[2])
+    row = session.execute(
+        select(table.codec, table.dtype, table.data, table.n).where(key == owner, table.channel == name)
+    ).first()
+    return None if row is None else codec.decode_any(row[0], row[1], row[2], row[3])
 
 
 def parse_channels(raw: str | None, available: Iterable[str]) -> list[str] | None:
