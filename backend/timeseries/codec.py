@@ -57,10 +57,6 @@ def decode(dtype: str, blob: bytes, n: int) -> np.ndarray:
     return _unshuffle(zstandard.ZstdDecompressor().decompress(blob, max_output_size=n * dt.itemsize), dt, n)
 
 
-def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
-    return bool(np.array_equal(a.view(np.int64), b.view(np.int64)))
-
-
 def _delta(k: np.ndarray, order: int) -> np.ndarray:
     for _ in range(order):
         k = np.diff(k, prepend=np.int64(0))  # int64 wraps alike both ways: exact
@@ -93,18 +89,10 @@ def plan_encode(name: str, values: np.ndarray, *, lossless: bool = False) -> tup
     """`plan-v2`: one channel to (dtype string, blob, the values as stored) by the storage plan; `lossless`
     keeps every value bit for bit (quantised channels as float64, codes and ticks only where exact)."""
     arr = _native(values)
-    if arr.dtype == np.float64 and arr.size:
-        if name == plan.TICK:
-            grid = plan.ticks(arr)
-            if grid is not None:
-                return arr.dtype.str, _pack_steps(grid[0], grid[1]), arr
-        step = plan.step_of(name)
-        if step is not None:
-            k = plan.quantise(arr, step)
-            if k is not None:
-                stored = k.astype(np.float64) * step
-                if not lossless or _same_bits(stored, arr):
-                    return arr.dtype.str, _pack_steps(k, step), stored
+    planned = plan.steps(name, arr, lossless=lossless) if arr.size else None
+    if planned is not None:
+        k, step = planned
+        return arr.dtype.str, _pack_steps(k, step), k.astype(np.float64) * step
     head = _HEADER.pack(_RAW, 0, arr.dtype.itemsize, 0.0)
     return arr.dtype.str, head + zstandard.ZstdCompressor(level=_LEVEL).compress(_shuffle(arr)), arr
 

@@ -167,13 +167,28 @@ def column(values: np.ndarray) -> np.ndarray:
     return arr
 
 
+def steps(name: str, values: np.ndarray, *, lossless: bool = False) -> tuple[np.ndarray, float] | None:
+    """The channel as (integer steps, step) when the plan stores it so, else None (stored lossless float64):
+    `t_s` on its grid, codes only when they are integers, quantised channels unless `lossless`."""
+    if name == TICK:
+        return ticks(values)
+    step = step_of(name)
+    if step is None or (lossless and step != CODE):
+        return None
+    k = quantise(values, step)
+    if k is None:
+        return None
+    if step == CODE and not np.array_equal(k.astype(np.float64).view(np.int64), values.view(np.int64)):
+        return None  # a code that is not an integer: kept as it is
+    return k, step
+
+
 def to_stored(columns: dict[str, np.ndarray], *, lossless: bool = False) -> dict[str, np.ndarray]:
     """The columns as they are stored (and `load_columns` returns them): what the determinism checks compare.
     `lossless`: stored bit for bit (a baseline, an imported flight: `backend.timeseries.service.store_columns`)."""
     out: dict[str, np.ndarray] = {}
     for name, values in columns.items():
         arr = column(values)
-        step = None if lossless else step_of(name)
-        k = quantise(arr, step) if step is not None else None
-        out[name] = k.astype(np.float64) * step if k is not None and step is not None else arr
+        planned = steps(name, arr, lossless=lossless)
+        out[name] = arr if planned is None else planned[0].astype(np.float64) * planned[1]
     return out

@@ -194,7 +194,8 @@ def test_runs_timeseries_report_exports(client: Any, operator: dict[str, str], v
     full = client.get(f"/api/v1/runs/{rid}/timeseries", headers=viewer).json()
     assert full["method"] == "full" and full["n_total"] == 1500
     assert len(full["channels"]["alt_m"]["values"]) == 1500
-    np.testing.assert_allclose(full["channels"]["alt_m"]["values"], fake_columns()["alt_m"])
+    # within the storage plan's step for alt_m (docs/timeseries.md)
+    np.testing.assert_allclose(full["channels"]["alt_m"]["values"], fake_columns()["alt_m"], rtol=0, atol=5e-5)
     # window + channel selection
     win = client.get(
         f"/api/v1/runs/{rid}/timeseries",

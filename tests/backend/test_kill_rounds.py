@@ -20,6 +20,7 @@ from support.stack import Stack
 
 from backend.core.db import new_session
 from backend.timeseries import service as ts
+from backend.timeseries.plan import to_stored
 from sim_worker.engine.run import run_flight
 from sim_worker.specs.run import RunSpec
 
@@ -125,8 +126,9 @@ def test_twenty_random_sigkills_leave_no_run_stranded_duplicated_or_different(st
             assert len(cols["t_s"]) == r["n_samples"] and np.all(np.diff(cols["t_s"]) > 0), r["id"]
             retried += r["attempt"] > 1
             if r["attempt"] > 1 or rng.random() < 0.2:
-                local = run_flight(RunSpec.model_validate(detail["spec"]))
-                for name, col in local.columns.items():
+                # compared as stored (docs/timeseries.md, storage plan): a baseline bit for bit
+                local = to_stored(run_flight(RunSpec.model_validate(detail["spec"])).columns, lossless=r["is_baseline"])
+                for name, col in local.items():
                     assert np.array_equal(col, cols[name]), f"run {r['id']} (attempt {r['attempt']}): {name} differs"
     assert retried >= 1, f"no run was retried after {killed}"
     n = sum(len(_runs(stack, c)) for c in campaigns)

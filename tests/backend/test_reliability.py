@@ -24,6 +24,7 @@ from backend.core.migrate import upgrade
 from backend.runs.models import Run
 from backend.taskqueue import dispatch
 from backend.timeseries import service as ts
+from backend.timeseries.plan import to_stored
 from sim_worker.engine.run import run_flight
 from sim_worker.specs.run import RunSpec
 
@@ -70,12 +71,15 @@ def _assert_all_ended_once(stack: Stack, cid: int, n_runs: int) -> list[dict[str
 
 def _assert_same_as_core(stack: Stack, run_id: int) -> None:
     """The run's stored series are the core's, flying its stored spec here (unpaced: pacing only waits)."""
-    spec = RunSpec.model_validate(stack.http.get(f"/api/v1/runs/{run_id}").json()["spec"])
-    local = run_flight(spec.model_copy(update={"execution": spec.execution.model_copy(update={"pacing": "fast"})}))
+    detail = stack.http.get(f"/api/v1/runs/{run_id}").json()
+    spec = RunSpec.model_validate(detail["spec"])
+    flown = run_flight(spec.model_copy(update={"execution": spec.execution.model_copy(update={"pacing": "fast"})}))
+    # compared as stored (docs/timeseries.md, storage plan): a baseline bit for bit
+    local = to_stored(flown.columns, lossless=detail["is_baseline"])
     with new_session() as s:
         stored = ts.load_columns(session=s, run_id=run_id)
-    assert list(stored) == list(local.columns)
-    for name, col in local.columns.items():
+    assert list(stored) == list(local)
+    for name, col in local.items():
         assert np.array_equal(col, stored[name], equal_nan=True), f"run {run_id}: {name} differs from the core's"
 
 

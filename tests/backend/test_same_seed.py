@@ -14,6 +14,7 @@ import pytest
 from support.services import LIVE_SPEC
 from test_worker_e2e import Stack
 
+from backend.timeseries.plan import to_stored
 from sim_worker.analysis.integrity import STATE_COLUMNS
 
 # the fault of the report (servo.damage) and two more, on a short mission; the onsets are absolute
@@ -106,5 +107,10 @@ def test_same_spec_and_seed_give_the_same_runs_beside_a_paced_campaign(pool: Sta
     damage = next(k for k in ref if "servo.damage" in k)
     spec = RunSpec.model_validate(stack.http.get(f"/api/v1/runs/{ref[damage]['id']}").json()["spec"])
     local = run_flight(spec)
-    for name, col in local.columns.items():
+    # as stored (docs/timeseries.md, storage plan); the baseline bit for bit
+    for name, col in to_stored(local.columns).items():
         assert np.array_equal(col, ref_series[damage][name]), f"core vs service: {name} differs"
+    base = next(k for k in ref if ref[k]["is_baseline"])
+    spec = RunSpec.model_validate(stack.http.get(f"/api/v1/runs/{ref[base]['id']}").json()["spec"])
+    for name, col in run_flight(spec).columns.items():
+        assert np.array_equal(col.view(np.int64), ref_series[base][name].view(np.int64)), f"baseline: {name} differs"

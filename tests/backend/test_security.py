@@ -345,6 +345,7 @@ def test_timeseries_bounds_and_streamed_full_resolution(client: Any, operator: d
     from backend.core.db import session_scope
     from backend.runs.models import Run
     from backend.timeseries import service as ts
+    from backend.timeseries.plan import to_stored
 
     cid = client.post("/api/v1/campaigns", json=SMALL_SPEC, headers=operator).json()["id"]
     run_id = client.get("/api/v1/runs", params={"campaign_id": cid}, headers=operator).json()["items"][0]["id"]
@@ -360,6 +361,7 @@ def test_timeseries_bounds_and_streamed_full_resolution(client: Any, operator: d
     r = client.get(url, params={"channels": "alt_m,roll_rad", "t0": 100, "t1": 200}, headers=operator)
     assert r.status_code == 200 and r.headers["content-type"] == "application/json"
     doc = r.json()  # valid JSON (a NaN sample is null)
+    cols = to_stored(cols)  # as store_columns stores them (docs/timeseries.md, storage plan)
     t = cols["t_s"]
     sel = (t >= 100) & (t <= 200)
     assert doc["n_total"] == int(sel.sum()) and doc["method"] == "full"
