@@ -20,7 +20,7 @@ OLD_CODEC = "shuffle-zstd"
 # 30x the encode time; 3 is within 1 % of 9
 _LEVEL = 3
 _HEADER = struct.Struct("<BBBd")  # kind, delta order, stored width (bytes), step
-_RAW, _STEPS = 0, 1
+_RAW, _STEPS, _DECIMAL = 0, 1, 2  # lossless bytes; k * step; k / (1 / step) (plan.from_steps)
 _UINT = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
 
 
@@ -69,7 +69,7 @@ def _undelta(d: np.ndarray, order: int) -> np.ndarray:
     return d
 
 
-def _pack_steps(k: np.ndarray, step: float) -> bytes:
+def _pack_steps(k: np.ndarray, step: float, divide: bool) -> bytes:
     """Integer steps delta-coded to the order (0-2) that compresses best, narrowest width, shuffled, zstd."""
     best: bytes | None = None
     zc = zstandard.ZstdCompressor(level=_LEVEL)
@@ -78,7 +78,8 @@ def _pack_steps(k: np.ndarray, step: float) -> bytes:
         u = ((d << 1) ^ (d >> 63)).view(np.uint64)  # zig-zag: small magnitudes, either sign, stay small
         top = int(u.max()) if u.size else 0
         width = next(w for w in (1, 2, 4, 8) if top < 1 << (8 * w))
-        blob = _HEADER.pack(_STEPS, order, width, step) + zc.compress(_shuffle(u.astype(_UINT[width])))
+        head = _HEADER.pack(_DECIMAL if divide else _STEPS, order, width, step)
+        blob = head + zc.compress(_shuffle(u.astype(_UINT[width])))
         if best is None or len(blob) < len(best):
             best = blob
     assert best is not None
@@ -91,8 +92,8 @@ def plan_encode(name: str, values: np.ndarray, *, lossless: bool = False) -> tup
     arr = _native(values)
     planned = plan.steps(name, arr, lossless=lossless) if arr.size else None
     if planned is not None:
-        k, step = planned
-        return arr.dtype.str, _pack_steps(k, step), k.astype(np.float64) * step
+        k, step, divide = planned
+        return arr.dtype.str, _pack_steps(k, step, divide), plan.from_steps(k, step, divide=divide)
     head = _HEADER.pack(_RAW, 0, arr.dtype.itemsize, 0.0)
     return arr.dtype.str, head + zstandard.ZstdCompressor(level=_LEVEL).compress(_shuffle(arr)), arr
 
@@ -106,11 +107,11 @@ def plan_decode(dtype: str, blob: bytes, n: int) -> np.ndarray:
     body = zstandard.ZstdDecompressor().decompress(blob[_HEADER.size :], max_output_size=n * max(width, dt.itemsize))
     if kind == _RAW:
         return _unshuffle(body, dt, n)
-    if kind != _STEPS:
+    if kind not in (_STEPS, _DECIMAL):
         raise ValueError(f"unknown plan-v2 block kind {kind}")
     u = _unshuffle(body, np.dtype(_UINT[width]), n).astype(np.uint64)
     d = (u >> np.uint64(1)).view(np.int64) ^ -(u & np.uint64(1)).view(np.int64)
-    return (_undelta(d, order).astype(np.float64) * step).astype(dt, copy=False)
+    return plan.from_steps(_undelta(d, order), step, divide=kind == _DECIMAL).astype(dt, copy=False)
 
 
 def decode_any(codec: str, dtype: str, blob: bytes, n: int) -> np.ndarray:

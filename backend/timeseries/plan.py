@@ -2,8 +2,9 @@
 "Storage plan"). Defined once here: `backend.timeseries.codec` stores by it and the determinism tests compare
 the core's columns through `to_stored`, so both see the same values.
 
-A quantised channel is stored as integer steps `round(x / step)` (exact back to `k * step`, error <= step / 2),
-the step at most a thousandth of the channel's noise (docs/domain.md §4, `sim_worker/sensors/config.py`) or,
+A quantised channel is stored as integer steps `round(x / step)` (read back as `from_steps`, error <= step / 2),
+its rms error (step / sqrt 12) under a thousandth of the channel's noise (docs/domain.md §4,
+`sim_worker/sensors/config.py`) or,
 for the true state and the flight computer's own values, far below what the model resolves. Codes and counts
 are stored as integers, `t_s` as its tick index on the record grid; both are exact. The true position
 (`lat_deg`, `lon_deg`, `north_m`, `east_m`) stays float64 bit for bit: the impact scoring and the viewer read it.
@@ -136,14 +137,29 @@ def step_of(name: str) -> float | None:
     return STEP.get(name)
 
 
+def scale_of(step: float) -> float | None:
+    """`1 / step` when it is a whole number (a decimal step such as 1e-6), else None."""
+    inv = round(1.0 / step)
+    return float(inv) if inv >= 1 and abs(inv * step - 1.0) < 1e-12 else None
+
+
 def quantise(values: np.ndarray, step: float) -> np.ndarray | None:
     """The integer steps of `values` (float64), or None when a step cannot hold them (non-finite, too large)."""
     if values.dtype != np.float64 or not np.all(np.isfinite(values)):
         return None
-    k = np.round(values / step)
+    scale = scale_of(step)
+    k = np.round(values * scale) if scale is not None else np.round(values / step)
     if k.size and float(np.max(np.abs(k))) >= 2.0**52:
         return None
     return k.astype(np.int64)
+
+
+def from_steps(k: np.ndarray, step: float, *, divide: bool) -> np.ndarray:
+    """The float64 values of integer steps: `k / (1 / step)` for a decimal step (the double nearest the decimal
+    `k * step`, so it prints short: `0.057987`), `k * step` for a tick period (the grid as recorded)."""
+    kf = k.astype(np.float64)
+    scale = scale_of(step) if divide else None
+    return kf / scale if scale is not None else kf * step
 
 
 def ticks(values: np.ndarray) -> tuple[np.ndarray, float] | None:
@@ -167,11 +183,13 @@ def column(values: np.ndarray) -> np.ndarray:
     return arr
 
 
-def steps(name: str, values: np.ndarray, *, lossless: bool = False) -> tuple[np.ndarray, float] | None:
-    """The channel as (integer steps, step) when the plan stores it so, else None (stored lossless float64):
-    `t_s` on its grid, codes only when they are integers, quantised channels unless `lossless`."""
+def steps(name: str, values: np.ndarray, *, lossless: bool = False) -> tuple[np.ndarray, float, bool] | None:
+    """The channel as (integer steps, step, divide: see `from_steps`) when the plan stores it so, else None
+    (stored lossless float64): `t_s` on its grid, codes only when they are integers, quantised channels unless
+    `lossless`."""
     if name == TICK:
-        return ticks(values)
+        grid = ticks(values)
+        return None if grid is None else (grid[0], grid[1], False)
     step = step_of(name)
     if step is None or (lossless and step != CODE):
         return None
@@ -180,7 +198,7 @@ def steps(name: str, values: np.ndarray, *, lossless: bool = False) -> tuple[np.
         return None
     if step == CODE and not np.array_equal(k.astype(np.float64).view(np.int64), values.view(np.int64)):
         return None  # a code that is not an integer: kept as it is
-    return k, step
+    return k, step, True
 
 
 def to_stored(columns: dict[str, np.ndarray], *, lossless: bool = False) -> dict[str, np.ndarray]:
@@ -190,5 +208,5 @@ def to_stored(columns: dict[str, np.ndarray], *, lossless: bool = False) -> dict
     for name, values in columns.items():
         arr = column(values)
         planned = steps(name, arr, lossless=lossless)
-        out[name] = arr if planned is None else planned[0].astype(np.float64) * planned[1]
+        out[name] = arr if planned is None else from_steps(planned[0], planned[1], divide=planned[2])
     return out

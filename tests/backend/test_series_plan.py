@@ -54,7 +54,7 @@ def test_every_channel_round_trips_within_its_step_and_as_to_stored_says() -> No
         if step is None or step == plan.CODE:  # lossless, codes, the tick index of t_s: bit for bit
             assert _bits(back) == _bits(values), name
         else:
-            assert np.max(np.abs(back - values)) <= step / 2 * (1 + 1e-9), name
+            assert np.all(np.abs(back - values) <= step / 2 + 4 * np.spacing(np.abs(values))), name
             assert len(blob) < values.nbytes / 2, name  # it is a compression, too
     whole = sum(len(codec.plan_encode(n, v)[1]) for n, v in cols.items())
     old = sum(len(codec.encode(v)[1]) for v in cols.values())

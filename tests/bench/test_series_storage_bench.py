@@ -18,7 +18,7 @@ from backend.campaigns.models import Campaign
 from backend.core.db import reset_caches, session_scope
 from backend.core.migrate import upgrade
 from backend.runs.models import Run, RunSeries
-from backend.timeseries import codec, plan
+from backend.timeseries import codec, plan, stream
 from backend.timeseries import service as ts
 
 pytestmark = pytest.mark.bench
@@ -67,6 +67,14 @@ def _stored_bytes(run_id: int) -> int:
         return int(s.scalar(select(func.sum(func.octet_length(RunSeries.data))).where(RunSeries.run_id == run_id)))
 
 
+def _served(run_id: int, names: list[str]) -> int:
+    """Bytes of the run's series document at the run-analysis default (`max_points=2000`, LTTB, all channels)."""
+    body = stream.series_body(
+        owner="run_id", owner_id=run_id, names=names, t0=None, t1=None, max_points=2000, method="lttb"
+    )
+    return sum(len(b) for b in body)
+
+
 def _read(run_id: int) -> dict[str, np.ndarray]:
     with session_scope() as s:
         return ts.load_columns(session=s, run_id=run_id)
@@ -106,6 +114,16 @@ def test_series_storage_old_codec_against_the_plan(pg_url: str, monkeypatch: pyt
         )
         if not lossless:
             assert mb_new <= 0.3 and old_b / new_b >= 3.0  # the issue's goal, on a real run
+            names = [n for n in cols if n != "t_s"]
+            _store_old(old_id, cols)
+            doc_old, doc_new = _served(old_id, names), _served(new_id, names)
+            s_old = _best(lambda: _served(old_id, names))  # noqa: B023
+            s_new = _best(lambda: _served(new_id, names))  # noqa: B023
+            print(
+                f"[bench] {what}: series request (max_points=2000, all {len(names)} channels) plan/old "
+                f"{doc_new / doc_old:.2f}x the bytes ({doc_new / 1e6:.2f} / {doc_old / 1e6:.2f} MB JSON: a step's "
+                f"value prints short), {s_new / s_old:.2f}x the time ({s_new * 1e3:.0f} / {s_old * 1e3:.0f} ms)"
+            )
     cols = flown["fault run (gps.spoofing)"]
     minutes = float(cols["t_s"][-1]) / 60.0
     sizes = []
