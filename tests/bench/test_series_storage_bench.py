@@ -143,9 +143,9 @@ def test_series_storage_old_codec_against_the_plan(pg_url: str, monkeypatch: pyt
         f"[bench] the alternative: float32 for every quantised channel, the rest as plan-v2's lossless: "
         f"{f32 / 1e6 / minutes:.3f} MB/run-min (plan-v2 {per_min['fault run (gps.spoofing)']:.3f})"
     )
-    frac = 1 / 34  # one baseline per repetition; the reference campaign flies 33 fault runs beside it
+    frac = 1 / 35  # one baseline per repetition: examples/reference.yaml flies 34 fault runs beside it
     mixed = (1 - frac) * per_min["fault run (gps.spoofing)"] + frac * per_min["baseline"]
     print(
-        f"[bench] a campaign of 1 baseline per 33 fault runs: {mixed:.3f} MB/run-min; 10,000 runs of 3 min: "
-        f"{mixed * 3 * 10_000 / 1e3:.1f} GB of series"
+        f"[bench] a campaign of 1 baseline per 34 fault runs (examples/reference.yaml): {mixed:.3f} MB/run-min; "
+        f"10,000 runs of 3 min: {mixed * 3 * 10_000 / 1e3:.1f} GB of series"
     )
