@@ -132,7 +132,8 @@ class RunEvent(Base):
 
 
 class RunSeries(Base):
-    """One channel of one run: the whole column as a byte-shuffled, zstd-compressed blob plus stats."""
+    """One channel of one run: the whole column as a compressed blob (`codec`: docs/timeseries.md, storage
+    plan) plus stats of the values as stored."""
 
     __tablename__ = "run_series"
     __table_args__ = (UniqueConstraint("run_id", "channel", name="uq_run_series_run_channel"),)

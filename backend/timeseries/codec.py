@@ -1,7 +1,7 @@
 """Column codecs (docs/timeseries.md).
 
 - `plan-v2` (written since issue 14): each channel by the storage plan (`backend.timeseries.plan`): integer
-  steps (a quantised channel, a code, the tick index of `t_s`) delta-coded to the order that compresses best,
+  steps (a quantised channel, a code, the tick index of `t_s`) delta-coded to the order that needs fewest bits,
   zig-zag mapped to the narrowest unsigned width, byte-shuffled, zstd; or, lossless, the float64 bytes
   byte-shuffled and zstd. The blob starts with an 11-byte header saying which.
 - `shuffle-zstd` (before): the column's native bytes byte-shuffled then zstd; still read.
@@ -70,20 +70,17 @@ def _undelta(d: np.ndarray, order: int) -> np.ndarray:
 
 
 def _pack_steps(k: np.ndarray, step: float, divide: bool) -> bytes:
-    """Integer steps delta-coded to the order (0-2) that compresses best, narrowest width, shuffled, zstd."""
-    best: bytes | None = None
-    zc = zstandard.ZstdCompressor(level=_LEVEL)
-    for order in (0, 1, 2):
-        d = _delta(k, order)
-        u = ((d << 1) ^ (d >> 63)).view(np.uint64)  # zig-zag: small magnitudes, either sign, stay small
-        top = int(u.max()) if u.size else 0
-        width = next(w for w in (1, 2, 4, 8) if top < 1 << (8 * w))
-        head = _HEADER.pack(_DECIMAL if divide else _STEPS, order, width, step)
-        blob = head + zc.compress(_shuffle(u.astype(_UINT[width])))
-        if best is None or len(blob) < len(best):
-            best = blob
-    assert best is not None
-    return best
+    """Integer steps delta-coded to the order (0-2) with the fewest significant bits (within 0.1 % of trying
+    all three through zstd, at a third of the time: docs/timeseries.md), zig-zag, narrowest width, shuffled, zstd."""
+    deltas = [_delta(k, order) for order in (0, 1, 2)]
+    bits = [float(np.log2(np.abs(d[2:]).astype(np.float64) + 1.0).sum()) for d in deltas]
+    order = int(np.argmin(bits))
+    d = deltas[order]
+    u = ((d << 1) ^ (d >> 63)).view(np.uint64)  # zig-zag: small magnitudes, either sign, stay small
+    top = int(u.max()) if u.size else 0
+    width = next(w for w in (1, 2, 4, 8) if top < 1 << (8 * w))
+    head = _HEADER.pack(_DECIMAL if divide else _STEPS, order, width, step)
+    return head + zstandard.ZstdCompressor(level=_LEVEL).compress(_shuffle(u.astype(_UINT[width])))
 
 
 def plan_encode(name: str, values: np.ndarray, *, lossless: bool = False) -> tuple[str, bytes, np.ndarray]:

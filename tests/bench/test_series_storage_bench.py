@@ -37,12 +37,23 @@ def pg_url() -> Iterator[str]:
 
 
 def _store_old(run_id: int, columns: dict[str, np.ndarray]) -> None:
-    """The store as it was before the plan (`shuffle-zstd` of every column in its own dtype)."""
+    """The store as it was before the plan (`shuffle-zstd` of every column in its own dtype, stats alike)."""
     rows = []
     for name, values in columns.items():
         dtype, blob = codec.encode(values)
-        rows.append({"run_id": run_id, "channel": name, "dtype": dtype, "codec": codec.OLD_CODEC, "n": values.size})
-        rows[-1]["data"] = blob
+        finite = values[np.isfinite(values)]
+        rows.append(
+            {
+                "run_id": run_id,
+                "channel": name,
+                "dtype": dtype,
+                "codec": codec.OLD_CODEC,
+                "n": values.size,
+                "vmin": float(finite.min()) if finite.size else None,
+                "vmax": float(finite.max()) if finite.size else None,
+                "data": blob,
+            }
+        )
     with session_scope() as s:
         s.execute(delete(RunSeries).where(RunSeries.run_id == run_id))
         s.execute(insert(RunSeries), rows)
