@@ -16,8 +16,8 @@ from backend.timeseries import plan
 
 CODEC = "plan-v2"
 OLD_CODEC = "shuffle-zstd"
-# zstd level by measurement (docs/timeseries.md): 1 -> 19 gains under 3 % on the plan's integer steps at
-# 30x the encode time; 3 is within 1 % of 9
+# zstd level by measurement (docs/timeseries.md): 1, 3 and 9 within 1 % of each other on the plan's steps, 19
+# saves 4.5 % at 10x the encode time
 _LEVEL = 3
 _HEADER = struct.Struct("<BBBd")  # kind, delta order, stored width (bytes), step
 _RAW, _STEPS, _DECIMAL = 0, 1, 2  # lossless bytes; k * step; k / (1 / step) (plan.from_steps)
