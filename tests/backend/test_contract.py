@@ -23,6 +23,9 @@ from backend.main import create_app
 EXAMPLES_PER_OPERATION = 10
 # The live WebSocket and the workers' ingest (worker token) have their own tests.
 EXCLUDED = r"/(ws|ingest)/"
+# A 3D view's id is random by design (a capability): chained into the next calls it makes hypothesis draw
+# differently when it replays a chain (FlakyStrategyDefinition). The stateless pass covers those routes.
+EXCLUDED_FROM_CHAINS = r"/(ws|ingest|viewer)/"
 # Rules beyond JSON Schema: a campaign spec is checked against the catalog and the mission (fault ids, onset
 # inside the flight, ...), an uploaded diagnoser must be a skops file, an uploaded flight a log the importer
 # reads (docs/flights.md). A schema-valid request may be refused with 422 naming the field; everywhere else
@@ -110,7 +113,7 @@ def test_chained_calls_keep_to_the_document(own_client: Any) -> None:
     admin = login(client, "admin", ADMIN_PASSWORD)
     spec = {"name": "chain", "mission": "short", "faults": [{"id": "imu.bias"}]}
     assert client.post("/api/v1/campaigns", json=spec, headers=admin).status_code == 201
-    schema = schemathesis.openapi.from_asgi("/openapi.json", client.app).exclude(path_regex=EXCLUDED)
+    schema = schemathesis.openapi.from_asgi("/openapi.json", client.app).exclude(path_regex=EXCLUDED_FROM_CHAINS)
     headers = dict(admin)
     calls: Counter[str] = Counter()
 
