@@ -257,7 +257,8 @@ export default function CampaignBuilder() {
   const missions = useMissions();
   const aircraft = useAircraft();
   const source = useCampaign(Number(from ?? 0));
-  const [s, setS] = useState<BuilderState>(emptyState);
+  const [initial] = useState<BuilderState>(emptyState);
+  const [s, setS] = useState<BuilderState>(initial);
   const [serverCheck, setServerCheck] = useState<{ ok: boolean; msg: string; field?: string } | null>(null);
   const [addId, setAddId] = useState("");
   const [loadedFrom, setLoadedFrom] = useState<string | null>(null);
@@ -274,6 +275,9 @@ export default function CampaignBuilder() {
   const cat = catalog.data ?? [];
   const errors = useMemo(() => validate(s, cat), [s, cat]);
   const valid = Object.keys(errors).length === 0;
+  // no error before the operator has typed or loaded anything: an empty form is not a mistake
+  const pristine = s === initial;
+  const shown: typeof errors = pristine ? {} : errors;
   const nRuns = countRuns(s);
 
   // the server's own check of the spec, debounced, once the form is valid locally
@@ -328,7 +332,7 @@ export default function CampaignBuilder() {
       {save.error && <ErrorBox error={save.error} />}
       <Section title="Campaign">
         <div className="row">
-          <Field label="name" error={errors.name}>
+          <Field label="name" error={shown.name}>
             <input name="name" value={s.name} onChange={(e) => set({ name: e.target.value })} placeholder="e.g. imu bias sweep" />
           </Field>
           <Field label="description">
@@ -345,7 +349,7 @@ export default function CampaignBuilder() {
               ))}
             </select>
           </Field>
-          <Field label="aircraft variant (JSON, optional)" error={errors.variant} hint="a fitted variant: the file of uavsim validate fit --out v.json; empty: the aircraft as documented">
+          <Field label="aircraft variant (JSON, optional)" error={shown.variant} hint="a fitted variant: the file of uavsim validate fit --out v.json; empty: the aircraft as documented">
             <textarea
               name="variant"
               aria-label="aircraft variant"
@@ -365,10 +369,10 @@ export default function CampaignBuilder() {
               ))}
             </select>
           </Field>
-          <Field label="seed" error={errors.seed}>
+          <Field label="seed" error={shown.seed}>
             <input value={s.seed} onChange={(e) => set({ seed: e.target.value })} size={8} />
           </Field>
-          <Field label="repetitions" error={errors.repetitions}>
+          <Field label="repetitions" error={shown.repetitions}>
             <input value={s.repetitions} onChange={(e) => set({ repetitions: e.target.value })} size={4} />
           </Field>
           <Field label="queue" hint="sitl, or hil.<bench>">
@@ -383,8 +387,8 @@ export default function CampaignBuilder() {
         </div>
         <div className="row">
           <PhasePicker value={s.phases} onChange={(v) => set({ phases: v })} label="phases of onset" />
-          {errors.phases && <span className="ferror">{errors.phases}</span>}
-          <Field label="onset into the phase" error={errors.onset_offset_s}>
+          {shown.phases && <span className="ferror">{shown.phases}</span>}
+          <Field label="onset into the phase" error={shown.onset_offset_s}>
             <select value={s.onsetRandom ? "random" : "fixed"} onChange={(e) => set({ onsetRandom: e.target.value === "random" })}>
               <option value="fixed">fixed</option>
               <option value="random">random (uniform)</option>
@@ -445,7 +449,7 @@ export default function CampaignBuilder() {
           </>
         }
       >
-        {errors.faults && <div className="ferror">{errors.faults}</div>}
+        {shown.faults && <div className="ferror">{shown.faults}</div>}
         {!s.faults.length && <div className="state empty">No fault yet: pick one from the catalog above.</div>}
         {s.faults.map((line, i) => (
           <FaultEditor
@@ -453,7 +457,7 @@ export default function CampaignBuilder() {
             line={line}
             index={i}
             catalog={cat}
-            errors={errors}
+            errors={shown}
             onChange={(l) => set({ faults: s.faults.map((x) => (x.key === l.key ? l : x)) })}
             onRemove={() => set({ faults: s.faults.filter((x) => x.key !== line.key) })}
           />
@@ -469,6 +473,8 @@ export default function CampaignBuilder() {
           ) : (
             <span className="muted">checking…</span>
           )
+        ) : pristine ? (
+          <span className="muted" data-testid="builder-pristine">name the campaign and pick a fault from the catalog</span>
         ) : (
           <span className="ferror">{Object.keys(errors).length} problem(s) to fix before saving</span>
         )}
