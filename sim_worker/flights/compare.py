@@ -17,6 +17,7 @@ from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
+from scipy.signal import correlate
 
 from sim_worker.specs.results import Event
 
@@ -94,7 +95,8 @@ def xcorr_lag(
     xb = np.interp(gb, t_b, b)
     na, nb = xa.size, xb.size
     # Pearson correlation of the overlapping parts at every shift (sums over the overlap from cumulative sums)
-    sab = np.correlate(xb, xa, mode="full")  # index k <-> b shifted by (k - (na - 1)) samples
+    # index k <-> b shifted by (k - (na - 1)) samples; by FFT when that is faster (a long flight: O(n log n))
+    sab = correlate(xb, xa, mode="full", method="auto")
     shifts = np.arange(sab.size) - (na - 1)
     ca, ca2 = np.concatenate(([0.0], np.cumsum(xa))), np.concatenate(([0.0], np.cumsum(xa * xa)))
     cb, cb2 = np.concatenate(([0.0], np.cumsum(xb))), np.concatenate(([0.0], np.cumsum(xb * xb)))
