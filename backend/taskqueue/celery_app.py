@@ -64,14 +64,33 @@ _stop = threading.Event()
 _state: dict[str, str] = {}
 
 
-def _heartbeat_loop(name: str, interval: float) -> None:
+def _register_row(row: dict[str, Any]) -> bool:
+    """Create or refresh this worker's row; False (logged) while the database cannot take it, e.g. not yet
+    migrated by a `uavsim serve` starting beside this worker."""
+    try:
+        with session_scope() as s:
+            worker_service.register(session=s, **row)
+        return True
+    except Exception as exc:
+        log.warning("worker %s not registered yet (%s); retrying with the heartbeat", row["name"], exc)
+        return False
+
+
+def _heartbeat_loop(row: dict[str, Any], interval: float, registered: bool) -> None:
+    name = row["name"]
     while not _stop.wait(interval):
+        if not registered:
+            registered = _register_row(row)
+            if registered:
+                log.info("worker %s registered", name)
+            continue
         try:
             host = current()
             with session_scope() as s:
-                worker_service.heartbeat(
+                found = worker_service.heartbeat(
                     session=s, name=name, link_state=host.link_state() if host is not None else None
                 )
+            registered = found  # a row deleted meanwhile is made again at the next beat
         except Exception as exc:
             log.warning("heartbeat failed: %s", exc)
 
@@ -90,21 +109,21 @@ def _register(sender: Any = None, **_: Any) -> None:
     _state["name"] = name
     concurrency = int(getattr(getattr(sender, "controller", None), "concurrency", 1) or 1)
     host = current()  # a bench worker opens its bench (listener, MAVLink out) here, in its only process
-    with session_scope() as s:
-        worker_service.register(
-            session=s,
-            name=name,
-            kind="hil" if host is not None else settings.WORKER_KIND,
-            bench=host.name if host is not None else settings.WORKER_BENCH or None,
-            hostname=socket.gethostname(),
-            pid=os.getpid(),
-            concurrency=concurrency,
-            link=host.info() if host is not None else None,
-        )
+    row: dict[str, Any] = {
+        "name": name,
+        "kind": "hil" if host is not None else settings.WORKER_KIND,
+        "bench": host.name if host is not None else settings.WORKER_BENCH or None,
+        "hostname": socket.gethostname(),
+        "pid": os.getpid(),
+        "concurrency": concurrency,
+        "link": host.info() if host is not None else None,
+    }
+    registered = _register_row(row)
     threading.Thread(
-        target=_heartbeat_loop, args=(name, settings.HEARTBEAT_INTERVAL_S), daemon=True, name="heartbeat"
+        target=_heartbeat_loop, args=(row, settings.HEARTBEAT_INTERVAL_S, registered), daemon=True, name="heartbeat"
     ).start()
-    log.info("worker %s registered", name)
+    if registered:
+        log.info("worker %s registered", name)
 
 
 @worker_shutdown.connect

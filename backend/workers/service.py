@@ -51,15 +51,17 @@ def register(
     return w
 
 
-def heartbeat(*, session: Session, name: str, link_state: str | None = None) -> None:
-    """Refresh a worker's heartbeat (and a bench worker's link state)."""
+def heartbeat(*, session: Session, name: str, link_state: str | None = None) -> bool:
+    """Refresh a worker's heartbeat (and a bench worker's link state); False when it has no row."""
     w = _by_name(session, name)
-    if w is not None:
-        w.last_heartbeat = utcnow()
-        if link_state is not None:
-            w.link_state = link_state
-        if w.status == WorkerStatus.offline.value:
-            w.status = WorkerStatus.idle.value
+    if w is None:
+        return False
+    w.last_heartbeat = utcnow()
+    if link_state is not None:
+        w.link_state = link_state
+    if w.status == WorkerStatus.offline.value:
+        w.status = WorkerStatus.idle.value
+    return True
 
 
 def set_current(*, session: Session, name: str, run_id: int | None) -> None:

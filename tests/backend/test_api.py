@@ -367,7 +367,14 @@ def test_every_route_declares_its_response() -> None:
                     if media != "application/json":
                         relay = {"text/html"} if path.startswith("/api/v1/viewer/3d") else set()  # viser's pages
                         tiles = images if path == "/api/v1/map/tiles/{z}/{x}/{y}" else set()
-                        assert media in files | {"application/x-matlab-data"} | relay | tiles, (method, path, media)
+                        # the validation report: a document to read or print (docs/flights.md §10)
+                        report = (
+                            {"text/html; charset=utf-8", "application/pdf"}
+                            if path == "/api/v1/flights/{flight_id}/compare/report"
+                            else set()
+                        )
+                        allowed = files | {"application/x-matlab-data"} | relay | tiles | report
+                        assert media in allowed, (method, path, media)
                         continue
                     schema = body["schema"]
                     typed = "$ref" in schema or (schema.get("type") == "array" and "$ref" in schema["items"])
