@@ -6,6 +6,7 @@ import math
 import struct
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import httpx
@@ -117,7 +118,9 @@ def test_each_viewer_sees_its_own_run_and_replay_cursor() -> None:
         state = v.view(a)
         assert state is not None and state.run_id == 7
         v.set_cursor(a, state, 2.0)  # viewer A replays at T+2 s, viewer B follows the end of its run
-        wire, shown, nodes = asyncio.run(_two_viewers(port, [a, b], v))
+        # in a thread of its own: Playwright's sync API leaves an event loop running in this one (the e2e session)
+        with ThreadPoolExecutor(1) as pool:
+            wire, shown, nodes = pool.submit(asyncio.run, _two_viewers(port, [a, b], v)).result()
         assert sorted(shown.values()) == [(7, 2.0), (8, 9.5)]
         by_run = {run: cid for cid, (run, _t) in shown.items()}
         # each client's own aircraft at its run's recorded pose at its cursor (ENU: y north, z up)
