@@ -20,9 +20,8 @@ class Settings(BaseSettings):
     # Empty: embedded mode, Celery on a kombu SQLAlchemy broker next to the database, no Redis.
     REDIS_URL: str = ""
     BROKER_URL: str = ""
-    # How often an idle worker looks for a message on the embedded SQLite broker (kombu polls it; Redis pushes).
-    # kombu's default, 1 s, left a worker idle up to a second after every run: a short run flies in about that
-    # (docs/deploy.md "Embedded default").
+    # How often an idle worker looks for a message on the embedded SQLite broker (kombu polls it, by default
+    # every 1 s; Redis pushes). docs/deploy.md "Embedded" has what it measured.
     BROKER_POLL_INTERVAL_S: float = Field(default=0.05, gt=0, le=5)
     # Empty (or a placeholder) outside production: a random secret generated on first start and kept in
     # DATA_DIR/secrets.json (mode 0600), shared by the API and the local workers. Production: required,
