@@ -197,25 +197,6 @@ def _record(
     return side, cols, [Event.model_validate(e) for e in row.events]
 
 
-def compare_flight(
-    *,
-    session: Session,
-    flight: Flight,
-    run_id: int | None,
-    flight_id: int | None,
-    channels: list[str] | None,
-    align_event: str | None,
-    align_channel: str | None,
-    max_lag_s: float,
-) -> Comparison:
-    """The flight (A, the reference) against a run or another flight (B): per-channel RMSE, max error,
-    correlation and Theil's U after the alignment asked for (the core's `compare`)."""
-    return compare_records(
-        session=session, flight=flight, run_id=run_id, flight_id=flight_id, channels=channels,
-        align_event=align_event, align_channel=align_channel, max_lag_s=max_lag_s,
-    ).comparison  # fmt: skip
-
-
 def compare_records(
     *,
     session: Session,
@@ -227,7 +208,9 @@ def compare_records(
     align_channel: str | None,
     max_lag_s: float,
 ) -> Compared:
-    """`compare_flight` with the columns it compared and the records' descriptions (for the report)."""
+    """The flight (A, the reference) against a run or another flight (B): per-channel RMSE, max error,
+    correlation and Theil's U after the alignment asked for (the core's `compare`), with the columns it
+    compared and the records' descriptions (for the report)."""
     if (run_id is None) == (flight_id is None):
         raise BadRequest("run_id", "give exactly one of run_id and flight_id to compare the flight with")
     if align_event is not None and align_channel is not None:

@@ -165,7 +165,7 @@ def compare_flight(
     names = compare_channels(channels, field="channels")
     if align_channel is not None:
         compare_channels(align_channel, field="align_channel")
-    return service.compare_flight(
+    return service.compare_records(
         session=session,
         flight=row,
         run_id=run_id,
@@ -174,7 +174,7 @@ def compare_flight(
         align_event=align_event,
         align_channel=align_channel,
         max_lag_s=max_lag_s,
-    )
+    ).comparison
 
 
 @router.get(
