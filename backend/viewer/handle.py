@@ -4,12 +4,12 @@
 from dataclasses import dataclass, field
 
 from backend.core.config import get_settings
-from backend.viewer.selection import ViewState, ViewStore, new_view_id, valid_view_id
+from backend.viewer.selection import ViewAccess, ViewStore
 from backend.viewer.service import ViewerService, get_viewer
 
 
 @dataclass
-class RemoteViewer:
+class RemoteViewer(ViewAccess):
     """The supervisor's viewer seen from a worker process: same `port`, `open_view`, `view` and `set_cursor` as a
     local one."""
 
@@ -19,20 +19,6 @@ class RemoteViewer:
 
     def __post_init__(self) -> None:
         self.views = ViewStore(self.redis_url)
-
-    def open_view(self, *, run_id: int, user_id: int) -> str:
-        """A new view of this run for this user."""
-        view_id = new_view_id()
-        self.views.put(view_id, ViewState(run_id=run_id, user_id=user_id))
-        return view_id
-
-    def view(self, view_id: str) -> ViewState | None:
-        """A view's state (None when unknown or expired)."""
-        return self.views.get(view_id) if valid_view_id(view_id) else None
-
-    def set_cursor(self, view_id: str, state: ViewState, t_s: float | None) -> None:
-        """Move a view's replay cursor."""
-        self.views.put(view_id, ViewState(run_id=state.run_id, user_id=state.user_id, t_s=t_s))
 
 
 _remote: RemoteViewer | None = None

@@ -79,3 +79,24 @@ class ViewStore:
         """Close the Redis connection, if any."""
         if self._redis is not None:
             self._redis.close()
+
+
+class ViewAccess:
+    """Opening, reading and moving views through `self.views`: the same for the viewer in this process
+    (`ViewerService`) and for one in the supervisor (`RemoteViewer`)."""
+
+    views: ViewStore
+
+    def open_view(self, *, run_id: int, user_id: int) -> str:
+        """A new view of this run for this user; its id goes into the viser client's WebSocket URL."""
+        view_id = new_view_id()
+        self.views.put(view_id, ViewState(run_id=run_id, user_id=user_id))
+        return view_id
+
+    def view(self, view_id: str) -> ViewState | None:
+        """A view's state (None when unknown or expired)."""
+        return self.views.get(view_id) if valid_view_id(view_id) else None
+
+    def set_cursor(self, view_id: str, state: ViewState, t_s: float | None) -> None:
+        """Move a view's replay cursor (None: back to the run's end, or live)."""
+        self.views.put(view_id, ViewState(run_id=state.run_id, user_id=state.user_id, t_s=t_s))

@@ -36,7 +36,7 @@ from backend.core.db import session_scope
 from backend.live.hub import STREAM_KEY, MemoryHub, get_hub
 from backend.runs.models import FINAL_RUN, Run
 from backend.timeseries import service as ts
-from backend.viewer.selection import ViewState, ViewStore, new_view_id, valid_view_id
+from backend.viewer.selection import ViewAccess, ViewStore, valid_view_id
 
 log = logging.getLogger("uavsim.viewer")
 
@@ -167,7 +167,7 @@ def _connection_query(server: Any, client_id: int) -> dict[str, list[str]]:
         return {}
 
 
-class ViewerService:
+class ViewerService(ViewAccess):
     """The viser server, one scene per connected client, and the thread that keeps each on its view."""
 
     def __init__(
@@ -207,19 +207,6 @@ class ViewerService:
         self._thread.start()
 
     # -- public -----------------------------------------------------------------------------------------
-    def open_view(self, *, run_id: int, user_id: int) -> str:
-        """A new view of this run for this user; its id goes into the viser client's WebSocket URL."""
-        view_id = new_view_id()
-        self.views.put(view_id, ViewState(run_id=run_id, user_id=user_id))
-        return view_id
-
-    def view(self, view_id: str) -> ViewState | None:
-        """A view's state (None when unknown or expired)."""
-        return self.views.get(view_id) if valid_view_id(view_id) else None
-
-    def set_cursor(self, view_id: str, state: ViewState, t_s: float | None) -> None:
-        """Move a view's replay cursor (None: back to the run's end, or live)."""
-        self.views.put(view_id, ViewState(run_id=state.run_id, user_id=state.user_id, t_s=t_s))
 
     def shown(self) -> dict[int, tuple[int | None, float | None]]:
         """What each connected client shows: client id -> (run id, cursor time shown)."""
