@@ -21,7 +21,7 @@ import redis
 import uvicorn
 from sqlalchemy import select
 from support.net import free_port
-from support.services import ADMIN_PASSWORD, configure, create_pg_database, drop_pg_database, pg_available
+from support.services import ADMIN_PASSWORD, configure
 from support.services import REDIS_URL as REDIS
 from websockets.sync.client import connect
 
@@ -29,8 +29,7 @@ from backend import flows
 from backend.campaigns import service as cs
 from backend.campaigns.models import FINAL_CAMPAIGN, Campaign
 from backend.core.config import get_settings
-from backend.core.db import reset_caches, session_scope
-from backend.core.migrate import upgrade
+from backend.core.db import session_scope
 from backend.live.publisher import LivePublisher
 from backend.main import create_app
 from backend.runs.models import Run
@@ -53,17 +52,6 @@ def _columns(seed: int) -> dict[str, np.ndarray]:
     for i in range(N_CH - 1):
         cols[f"ch{i:02d}"] = np.cumsum(rng.normal(0, 0.01, n)) + np.sin(t / (5 + i))
     return cols
-
-
-@pytest.fixture(scope="module")
-def pg_url() -> Any:
-    if not pg_available():
-        pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
-    url = create_pg_database()
-    upgrade(url)
-    yield url
-    reset_caches()
-    drop_pg_database(url)
 
 
 def _make_runs(n: int) -> list[int]:

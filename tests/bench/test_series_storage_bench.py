@@ -4,7 +4,7 @@ float32 alternative the plan was measured against (docs/timeseries.md, "Storage 
 timed assertions; the sizes are asserted (they are not timings)."""
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -12,28 +12,16 @@ import pytest
 import zstandard
 from sqlalchemy import delete, func, insert, select
 from support.flights import fly
-from support.services import configure, create_pg_database, drop_pg_database, pg_available
+from support.services import configure
 
 from backend.campaigns.models import Campaign
-from backend.core.db import reset_caches, session_scope
-from backend.core.migrate import upgrade
+from backend.core.db import session_scope
 from backend.runs.models import Run, RunSeries
 from backend.timeseries import codec, plan, stream
 from backend.timeseries import service as ts
 
 pytestmark = pytest.mark.bench
 REPEAT = 5
-
-
-@pytest.fixture(scope="module")
-def pg_url() -> Iterator[str]:
-    if not pg_available():
-        pytest.fail("PostgreSQL not running: the tests need the real service (scripts/services.sh starts it)")
-    url = create_pg_database()
-    upgrade(url)
-    yield url
-    reset_caches()
-    drop_pg_database(url)
 
 
 def _store_old(run_id: int, columns: dict[str, np.ndarray]) -> None:
