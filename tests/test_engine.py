@@ -1,5 +1,6 @@
 """The run engine: determinism, recording, rates, ends of a run."""
 
+import itertools
 import math
 import time
 
@@ -147,6 +148,27 @@ def test_frames_are_streamed_at_the_asked_rate() -> None:
     assert f.north_m > 200.0  # the aircraft moved: the checks above compare moving positions
     # before the first fix (fix_type < 2) the frame carries no GPS position rather than 0°, 0°
     assert all((x.gps_lat_deg is None) == (x.gps_fix_type < 2) for x in frames)
+
+
+def test_frames_limited_on_the_wall_clock_are_skipped_not_delayed() -> None:
+    """`frame_max_wall_hz`: a frame due sooner than that on the wall clock is not built; the rest are the
+    sim-rate frames unchanged (a subset, in order), and the flight itself is the same."""
+    spec = RunSpec(mission=MissionSpec(max_duration_s=10.0))
+    every: list[TelemetryFrame] = []
+    full = run_flight(spec, on_frame=every.append, frame_rate_hz=25.0)
+    stamps: list[float] = []
+    some: list[TelemetryFrame] = []
+
+    def keep(f: TelemetryFrame) -> None:
+        stamps.append(time.monotonic())
+        some.append(f)
+
+    limited = run_flight(spec, on_frame=keep, frame_rate_hz=25.0, frame_max_wall_hz=20.0)
+    assert 1 <= len(some) < len(every)  # hundreds of times real time: 10 simulated seconds are not 250 frames
+    assert all(b - a >= 1.0 / 20.0 for a, b in itertools.pairwise(stamps))
+    by_t = {f.t_s: f for f in every}
+    assert all(f == by_t[f.t_s] for f in some)
+    assert all(np.array_equal(full.columns[k], limited.columns[k], equal_nan=True) for k in full.columns)
 
 
 def test_realtime_pacing_follows_the_wall_clock() -> None:

@@ -5,9 +5,11 @@ XADD to the run's capped Redis stream. The simulation never waits on the network
 """
 
 import contextlib
+import functools
 import json
 import logging
 import queue
+import ssl
 import threading
 import time
 from typing import Any
@@ -28,11 +30,14 @@ log = logging.getLogger("uavsim.live")
 class LivePublisher:
     """Publishes one run's live messages; call `frame()` from `on_frame`, `close()` at the end."""
 
-    def __init__(self, *, settings: Settings, run_id: int, task_id: str = "", max_rate_hz: float = 50.0) -> None:
+    def __init__(self, *, settings: Settings, run_id: int, task_id: str = "", max_rate_hz: float | None = None) -> None:
         self.settings = settings
         self.run_id = run_id
         self.task_id = task_id  # proves the claim to the ingest endpoint (embedded mode)
-        self.min_interval = 1.0 / max_rate_hz if max_rate_hz > 0 else 0.0
+        # frames per wall-clock second, by default the simulated frame rate: a paced run loses none, an unpaced one
+        # (hundreds of times real time) sends what a live view can draw, not what it flies
+        self.max_rate_hz = settings.LIVE_FRAME_RATE_HZ if max_rate_hz is None else max_rate_hz
+        self.min_interval = 1.0 / self.max_rate_hz if self.max_rate_hz > 0 else 0.0
         self._last_sent = 0.0
         self._q: queue.Queue[dict[str, Any] | None] = queue.Queue(maxsize=2000)
         self._thread = threading.Thread(target=self._loop, name=f"live-{run_id}", daemon=True)
@@ -50,6 +55,10 @@ class LivePublisher:
         if now - self._last_sent < self.min_interval:
             return
         self._last_sent = now
+        self.send_frame(frame)
+
+    def send_frame(self, frame: TelemetryFrame) -> None:
+        """A frame whatever the rate: for an engine that limits it itself (`run_flight(frame_max_wall_hz=...)`)."""
         fields = frame.model_dump()
         fields["run_id"] = self.run_id
         self.put(LiveFrame(type="frame", **fields, sent_at=time.time()))
@@ -98,11 +107,17 @@ class LivePublisher:
             sender.close()
 
 
+@functools.cache
+def _tls_context() -> ssl.SSLContext:
+    """One TLS context per process: httpx builds a new one per client otherwise, a few ms of every run."""
+    return ssl.create_default_context()
+
+
 class _HttpSender:
     def __init__(self, settings: Settings, run_id: int, task_id: str) -> None:
         self.url = f"{settings.API_URL.rstrip('/')}/api/v1/ingest/runs/{run_id}/live"
         headers = {"Authorization": f"Bearer {settings.WORKER_TOKEN}", "X-Uavsim-Task": task_id}
-        self.client = httpx.Client(timeout=2.0, headers=headers)
+        self.client = httpx.Client(timeout=2.0, headers=headers, verify=_tls_context())
 
     def send(self, batch: list[dict[str, Any]]) -> None:
         self.client.post(self.url, content=json.dumps(batch), headers={"Content-Type": "application/json"})

@@ -96,7 +96,13 @@ def _fly(settings: Settings, run_id: int, publisher: LivePublisher, tlog_path: P
         if host is None:
             monitor = _online_monitor(spec)
             return run_flight(
-                spec, on_frame=publisher.frame, frame_rate_hz=rate, should_stop=stop, on_event=event, monitor=monitor
+                spec,
+                on_frame=publisher.send_frame,  # limited before it is built: most frames of a fast run are not
+                frame_rate_hz=rate,
+                frame_max_wall_hz=publisher.max_rate_hz,
+                should_stop=stop,
+                on_event=event,
+                monitor=monitor,
             )
         # the detector watches the rates the bench flies at
         monitor = _online_monitor(host.bench.run_spec(spec))

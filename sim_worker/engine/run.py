@@ -59,6 +59,7 @@ def run_flight(
     *,
     on_frame: FrameCallback | None = None,
     frame_rate_hz: float = 25.0,
+    frame_max_wall_hz: float = 0.0,
     should_stop: Callable[[], bool] | None = None,
     link: FlightComputerLink | None = None,
     sensor_config: SensorConfig | None = None,
@@ -73,6 +74,8 @@ def run_flight(
     damage analysis's online detector) is fed the recorded rows as they accumulate; the events it reports
     join the run's events. `on_event` (the live view) gets every event of the run once, as it happens: the
     flight computer's and the faults' within the tick that made them, the monitor's, the `end` last.
+    `frame_max_wall_hz` (0: no limit) skips frames due sooner than that on the wall clock before they are built:
+    an unpaced run flies hundreds of times faster than real time, and a live view shows no more than it draws.
     """
     wall0 = time.perf_counter()
     fc: FlightComputerLink = link if link is not None else builtin_link(spec=spec, fc_rate_hz=spec.execution.fc_rate_hz)
@@ -91,6 +94,7 @@ def run_flight(
                 fc,
                 on_frame,
                 frame_rate_hz,
+                frame_max_wall_hz,
                 should_stop,
                 stop_poll_s,
                 sensor_config,
@@ -110,6 +114,7 @@ def _fly(
     fc: FlightComputerLink,
     on_frame: FrameCallback | None,
     frame_rate_hz: float,
+    frame_max_wall_hz: float,
     should_stop: Callable[[], bool] | None,
     stop_poll_s: float,
     sensor_config: SensorConfig | None,
@@ -149,6 +154,8 @@ def _fly(
     fed, next_feed_s = 0, time.monotonic()  # rows handed to the monitor so far
     seen = (0, 0)  # flight-computer and fault events handed to `on_event` so far
     frame_every = max(1, round(ex.fc_rate_hz / frame_rate_hz)) if on_frame else 0
+    frame_gap_s = 1.0 / frame_max_wall_hz if frame_max_wall_hz > 0 else 0.0
+    next_frame_s = 0.0  # wall clock (monotonic) of the next frame worth building
     pacer = Pacer(period_s=fc_dt) if ex.pacing == "realtime" else None
 
     commands = [0.0] * 5
@@ -278,7 +285,10 @@ def _fly(
                 fdm_run()
                 step += 1
         if frame_every and tick % frame_every == 0 and on_frame is not None:
-            on_frame(_frame(spec.id, t, fc, truth, positions, gps, injector))
+            now_s = time.monotonic() if frame_gap_s else 0.0
+            if now_s >= next_frame_s:
+                next_frame_s = now_s + frame_gap_s
+                on_frame(_frame(spec.id, t, fc, truth, positions, gps, injector))
         if monitor is not None and (
             row - fed >= monitor.chunk_rows or (pacer is not None and time.monotonic() >= next_feed_s)
         ):
