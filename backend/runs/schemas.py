@@ -116,6 +116,35 @@ class TimeseriesOut(BaseModel):
     channels: dict[str, SeriesOut]
 
 
+class PackedArray(BaseModel):
+    """An array as integer steps: value i is `(k_i * mul) / div` in float64, bit for bit the JSON form's value, with
+    `k` the running sum of `dk`; or, where no step holds every value exactly (`dk` null), the values `v` as is."""
+
+    dk: list[int] | None
+    mul: float
+    div: float
+    v: list[float | None] | None
+
+
+class PackedSeries(BaseModel):
+    """One channel of a packed time-series response."""
+
+    t_s: PackedArray
+    values: PackedArray
+
+
+class TimeseriesPacked(BaseModel):
+    """`TimeseriesOut` with each array packed as integer steps (`PackedArray`): the same values, fewer bytes."""
+
+    run_id: int
+    method: str
+    max_points: int | None
+    n_total: int
+    t0: float | None
+    t1: float | None
+    channels: dict[str, PackedSeries]
+
+
 class ReportEvent(BaseModel):
     """An event as a run report lists it."""
 

@@ -24,6 +24,7 @@ from backend.runs.schemas import (
     RunSort,
     SortOrder,
     TimeseriesOut,
+    TimeseriesPacked,
 )
 from backend.timeseries import service as ts
 from backend.timeseries import stream
@@ -118,6 +119,27 @@ def get_tlog(session: SessionDep, _: CurrentUser, run_id: IdPath) -> Response:
     )
 
 
+def _series(
+    session: SessionDep,
+    run_id: int,
+    channels: str | None,
+    t0: float | None,
+    t1: float | None,
+    max_points: int | None,
+    method: str,
+    *,
+    packed: bool,
+) -> StreamingResponse:
+    run = service.get_run(session=session, run_id=run_id)
+    stored = service.channel_names(session=session, run_id=run.id)
+    wanted = stream.wanted_channels(stored=stored, channels=channels, t0=t0, t1=t1)
+    body = stream.series_body(
+        owner="run_id", owner_id=run.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method,
+        packed=packed,
+    )  # fmt: skip
+    return StreamingResponse(body, media_type="application/json")
+
+
 @router.get("/{run_id}/timeseries", response_model=TimeseriesOut)
 def get_timeseries(
     session: SessionDep,
@@ -130,13 +152,23 @@ def get_timeseries(
     method: Method = "lttb",
 ) -> Response:
     """Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed."""
-    run = service.get_run(session=session, run_id=run_id)
-    stored = service.channel_names(session=session, run_id=run.id)
-    wanted = stream.wanted_channels(stored=stored, channels=channels, t0=t0, t1=t1)
-    body = stream.series_body(
-        owner="run_id", owner_id=run.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method
-    )
-    return StreamingResponse(body, media_type="application/json")
+    return _series(session, run_id, channels, t0, t1, max_points, method, packed=False)
+
+
+@router.get("/{run_id}/timeseries/packed", response_model=TimeseriesPacked)
+def get_timeseries_packed(
+    session: SessionDep,
+    _: CurrentUser,
+    run_id: IdPath,
+    channels: ChannelsQuery = None,
+    t0: FiniteTime = None,
+    t1: FiniteTime = None,
+    max_points: MaxPointsQuery = None,
+    method: Method = "lttb",
+) -> Response:
+    """The time series of `GET /runs/{id}/timeseries`, each array as integer steps (`PackedArray`): the same
+    values bit for bit, a fraction of the bytes and encoding time (the run-analysis page reads this)."""
+    return _series(session, run_id, channels, t0, t1, max_points, method, packed=True)
 
 
 @router.get("/{run_id}/report", response_model=RunReport, responses=REPORT_RESPONSES)

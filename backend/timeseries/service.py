@@ -2,6 +2,7 @@
 `flight_series`, blob + n/min/max. Every function takes exactly one of `run_id` and `flight_id`."""
 
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -104,11 +105,34 @@ def load_channel(
     *, session: Session, name: str, run_id: int | None = None, flight_id: int | None = None
 ) -> np.ndarray | None:
     """One decoded channel of a run (or flight), None when it has no such channel."""
+    blob = load_blobs(session=session, names=[name], run_id=run_id, flight_id=flight_id).get(name)
+    return None if blob is None else blob.decode()
+
+
+@dataclass(frozen=True)
+class Blob:
+    """A stored channel as read, not yet decoded (compressed: a fraction of its decoded size)."""
+
+    codec: str
+    dtype: str
+    data: bytes
+    n: int
+
+    def decode(self) -> np.ndarray:
+        """The channel's values."""
+        return codec.decode_any(self.codec, self.dtype, self.data, self.n)
+
+
+def load_blobs(
+    *, session: Session, names: Sequence[str], run_id: int | None = None, flight_id: int | None = None
+) -> dict[str, Blob]:
+    """The stored blobs of `names` of a run (or flight), in one query (a round trip per channel costs more than
+    its decoding: docs/timeseries.md); a name it has not is left out."""
     table, key, owner = _owner(run_id, flight_id)
-    row = session.execute(
-        select(table.codec, table.dtype, table.data, table.n).where(key == owner, table.channel == name)
-    ).first()
-    return None if row is None else codec.decode_any(row[0], row[1], row[2], row[3])
+    stmt = select(table.channel, table.codec, table.dtype, table.data, table.n).where(
+        key == owner, table.channel.in_(list(names))
+    )
+    return {row[0]: Blob(row[1], row[2], bytes(row[3]), row[4]) for row in session.execute(stmt)}
 
 
 def parse_channels(raw: str | None, available: Iterable[str]) -> list[str] | None:

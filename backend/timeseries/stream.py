@@ -1,5 +1,6 @@
 """The streamed time-series document (`TimeseriesOut` of a run, `FlightTimeseriesOut` of a flight), one channel
-at a time: a request holds one decoded channel (plus the time base), never the whole record or JSON text."""
+at a time: a request holds one decoded channel (plus the time base and the compressed blobs), never the whole
+decoded record or JSON text. `packed` (`TimeseriesPacked`): the same values as integer steps."""
 
 import json
 from collections.abc import Iterator
@@ -10,6 +11,7 @@ from fastapi import Query
 
 from backend.core.db import new_session
 from backend.core.errors import BadRequest
+from backend.timeseries import plan
 from backend.timeseries import service as ts
 
 # the query parameters both timeseries routes take
@@ -48,6 +50,55 @@ def wanted_channels(*, stored: list[str], channels: str | None, t0: float | None
     return [c for c in (names if names is not None else stored) if c != ts.TIME]
 
 
+def _steps(a: np.ndarray, *, mul: float, div: float) -> np.ndarray | None:
+    """`a` as integers k with `(k * mul) / div` equal to it bit for bit (a plan step, the record grid), else None."""
+    f = np.asarray(a, dtype=np.float64)
+    if not np.all(np.isfinite(f)):
+        return None
+    k = np.round(f / mul * div)
+    if k.size and float(np.max(np.abs(k))) >= 2.0**52:
+        return None
+    if not np.array_equal(((k * mul) / div).view(np.int64), f.view(np.int64)):
+        return None
+    return k.astype(np.int64)
+
+
+def _packed_array(raw: np.ndarray, k: np.ndarray | None, *, mul: float, div: float) -> Iterator[bytes]:
+    """A `PackedArray`: the steps `k` as first differences (small integers print short and fast), or `v` as is."""
+    if k is None:
+        yield b'{"dk":null,"mul":1.0,"div":1.0,"v":'
+        yield from _json_array(raw)
+    else:
+        yield b'{"dk":['
+        d = np.diff(k, prepend=np.int64(0))
+        for i in range(0, d.shape[0], 20_000):
+            yield (("," if i else "") + json.dumps(d[i : i + 20_000].tolist(), separators=(",", ":"))[1:-1]).encode()
+        yield f'],"mul":{json.dumps(mul)},"div":{json.dumps(div)},"v":null'.encode()
+    yield b"}"
+
+
+def _value_steps(name: str, y: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """The channel's values as steps of its storage plan (`k / scale`) when they are exactly so, and the scale."""
+    step = plan.step_of(name)
+    scale = plan.scale_of(step) if step is not None else None
+    return (None, 1.0) if scale is None else (_steps(y, mul=1.0, div=scale), scale)
+
+
+def _time_steps(t: np.ndarray, tw: np.ndarray) -> tuple[np.ndarray | None, float, float]:
+    """The window `tw` of the time base `t` as ticks of its grid, once for every channel: `k * period` (as the
+    plan stores it) or `k / rate` (`np.arange(n) / rate`), with (mul, div); (None, 1, 1) when neither holds."""
+    period = float(t[1] - t[0]) if t.shape[0] > 1 else 0.0
+    if not period > 0.0:
+        return None, 1.0, 1.0
+    rate = plan.scale_of(period)
+    for mul, div in ((period, 1.0), (1.0, rate)):
+        if div is not None:
+            k = _steps(tw, mul=mul, div=div)
+            if k is not None:
+                return k, mul, div
+    return None, 1.0, 1.0
+
+
 def series_body(
     *,
     owner: Literal["run_id", "flight_id"],
@@ -57,40 +108,49 @@ def series_body(
     t1: float | None,
     max_points: int | None,
     method: str,
+    packed: bool = False,
 ) -> Iterator[bytes]:
-    """The document of the run (owner `run_id`) or flight (`flight_id`) `owner_id`, streamed in its own session."""
+    """The document of the run (owner `run_id`) or flight (`flight_id`) `owner_id`: `TimeseriesOut` or, `packed`,
+    `TimeseriesPacked` (the same values as integer steps); the blobs read in one query in its own session, then
+    decoded and sent one channel at a time."""
     run_id = owner_id if owner == "run_id" else None
     flight_id = owner_id if owner == "flight_id" else None
     with new_session() as s:
-        t = ts.load_channel(session=s, name=ts.TIME, run_id=run_id, flight_id=flight_id)
-        sl = ts.window(t, t0, t1) if t is not None else slice(0, 0)
-        tw = t[sl] if t is not None else np.empty(0)
-        head = {
-            owner: owner_id,
-            "method": method if max_points else "full",
-            "max_points": max_points,
-            "n_total": int(tw.shape[0]),
-            "t0": t0,
-            "t1": t1,
-        }
-        yield json.dumps(head, separators=(",", ":"))[:-1].encode() + b',"channels":{'
-        if t is not None:
-            first = True
-            for name in names:
-                y = ts.load_channel(session=s, name=name, run_id=run_id, flight_id=flight_id)
-                if y is None:
-                    continue
-                yw = y[sl]
-                yield (("" if first else ",") + json.dumps(name) + ':{"t_s":').encode()
-                first = False
-                if max_points:
-                    idx = ts.downsample(tw, yw, n_out=max_points, method=method)
-                    yield from _json_array(tw[idx])
-                    yield b',"values":'
-                    yield from _json_array(yw[idx])
-                else:
-                    yield from _json_array(tw)
-                    yield b',"values":'
-                    yield from _json_array(yw)
-                yield b"}"
+        blobs = ts.load_blobs(session=s, names=[ts.TIME, *names], run_id=run_id, flight_id=flight_id)
+    tb = blobs.pop(ts.TIME, None)
+    t = tb.decode() if tb is not None else None
+    sl = ts.window(t, t0, t1) if t is not None else slice(0, 0)
+    tw = t[sl] if t is not None else np.empty(0)
+    head = {
+        owner: owner_id,
+        "method": method if max_points else "full",
+        "max_points": max_points,
+        "n_total": int(tw.shape[0]),
+        "t0": t0,
+        "t1": t1,
+    }
+    yield json.dumps(head, separators=(",", ":"))[:-1].encode() + b',"channels":{'
+    if t is None:
         yield b"}}"
+        return
+    tk, t_mul, t_div = _time_steps(t, tw) if packed else (None, 1.0, 1.0)
+    first = True
+    for name in names:
+        b = blobs.pop(name, None)  # dropped once sent
+        if b is None:
+            continue
+        yw = b.decode()[sl]
+        idx = ts.downsample(tw, yw, n_out=max_points, method=method) if max_points else np.arange(tw.shape[0])
+        yield (("" if first else ",") + json.dumps(name) + ':{"t_s":').encode()
+        first = False
+        if packed:
+            yield from _packed_array(tw[idx], None if tk is None else tk[idx], mul=t_mul, div=t_div)
+            yield b',"values":'
+            k, scale = _value_steps(name, yw[idx])
+            yield from _packed_array(yw[idx], k, mul=1.0, div=scale)
+        else:
+            yield from _json_array(tw[idx])
+            yield b',"values":'
+            yield from _json_array(yw[idx])
+        yield b"}"
+    yield b"}}"

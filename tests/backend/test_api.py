@@ -14,6 +14,7 @@ from backend.core.db import session_scope
 from backend.main import create_app
 from backend.runs import service as run_service
 from backend.runs.models import Run
+from backend.timeseries import service as ts
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.results import EndReason, Event, EventKind, Metrics
@@ -444,3 +445,58 @@ def test_the_campaign_report_carries_the_sensitivity_curves(client: Any, operato
     assert curve["amplitude"] == [0.3, 0.6, 0.9] and curve["runs"] == [1, 1, 1]
     assert curve["worse_than_nominal"] == [1.0, 1.0, 0.0]
     assert curve["miss_distance_m"] == [12.5, 12.5, 12.5]
+
+
+def _unpack(a: dict[str, Any]) -> list[float | None]:
+    """A `PackedArray`'s values, computed as a client does: `(k * mul) / div`, `k` the running sum of `dk`."""
+    if a["dk"] is None:
+        return a["v"]
+    k = np.cumsum(np.asarray(a["dk"], dtype=np.int64))
+    return ((k.astype(np.float64) * a["mul"]) / a["div"]).tolist()
+
+
+def _bits(v: list[float | None]) -> list[int | None]:
+    return [None if x is None else int(np.float64(x).view(np.int64)) for x in v]
+
+
+def test_runs_timeseries_packed_equals_json(client: Any, operator: dict[str, str], viewer: dict[str, str]) -> None:
+    c = _create(client, operator)
+    runs = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=viewer).json()["items"]
+    fault_run = next(r for r in runs if not r["is_baseline"])
+    base_run = next(r for r in runs if r["is_baseline"])
+    _store_fake(base_run["id"], "nominal")  # a baseline is stored lossless: no step holds its values
+    _store_fake(fault_run["id"], "degraded")
+    with session_scope() as s:  # a non-finite sample: that channel goes as it is, null in both forms
+        cols = fake_columns()
+        cols["airspeed_mps"][7] = np.nan
+        ts.store_columns(session=s, run_id=fault_run["id"], columns=cols)
+    packed_kinds: set[bool] = set()
+    for rid in (fault_run["id"], base_run["id"]):
+        for params in [
+            {},
+            {"channels": "alt_m,roll_rad", "t0": 10.01, "t1": 20},
+            {"max_points": 100, "method": "lttb"},
+            {"max_points": 100, "method": "minmax"},
+            {"max_points": 100, "method": "stride", "channels": "gps_satellites,phase_code,airspeed_mps"},
+        ]:
+            plain = client.get(f"/api/v1/runs/{rid}/timeseries", params=params, headers=viewer).json()
+            r = client.get(f"/api/v1/runs/{rid}/timeseries/packed", params=params, headers=viewer)
+            assert r.status_code == 200 and r.headers["content-type"] == "application/json"
+            packed = r.json()
+            assert {k: v for k, v in packed.items() if k != "channels"} == {
+                k: v for k, v in plain.items() if k != "channels"
+            }
+            assert list(packed["channels"]) == list(plain["channels"]), params
+            for name, ch in packed["channels"].items():
+                for part in ("t_s", "values"):
+                    assert _bits(_unpack(ch[part])) == _bits(plain["channels"][name][part]), (rid, params, name)
+                    packed_kinds.add(ch[part]["dk"] is not None)
+    assert packed_kinds == {True, False}  # both kinds of array were compared
+    one = client.get(f"/api/v1/runs/{fault_run['id']}/timeseries/packed", headers=viewer).json()["channels"]
+    assert one["alt_m"]["values"]["div"] == 1e4 and one["roll_rad"]["values"]["div"] == 1e6
+    assert one["alt_m"]["t_s"]["div"] == 50.0 and one["airspeed_mps"]["values"]["dk"] is None
+    assert None in one["airspeed_mps"]["values"]["v"]
+    for params, field in [({"channels": "nope"}, "channels"), ({"max_points": 1}, "max_points")]:
+        r = client.get(f"/api/v1/runs/{fault_run['id']}/timeseries/packed", params=params, headers=viewer)
+        assert r.status_code == 422 and r.json()["field"] == field, (params, r.text)
+    assert client.get("/api/v1/runs/999999/timeseries/packed", headers=viewer).status_code == 404

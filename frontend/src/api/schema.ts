@@ -883,6 +883,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/runs/{run_id}/timeseries/packed": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Timeseries Packed
+         * @description The time series of `GET /runs/{id}/timeseries`, each array as integer steps (`PackedArray`): the same
+         *     values bit for bit, a fraction of the bytes and encoding time (the run-analysis page reads this).
+         */
+        get: operations["get_timeseries_packed_api_v1_runs__run_id__timeseries_packed_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/runs/{run_id}/tlog": {
         parameters: {
             query?: never;
@@ -3159,6 +3180,29 @@ export interface components {
          */
         Outcome: "nominal" | "degraded" | "mission_failed" | "lost_control" | "error";
         /**
+         * PackedArray
+         * @description An array as integer steps: value i is `(k_i * mul) / div` in float64, bit for bit the JSON form's value, with
+         *     `k` the running sum of `dk`; or, where no step holds every value exactly (`dk` null), the values `v` as is.
+         */
+        PackedArray: {
+            /** Div */
+            div: number;
+            /** Dk */
+            dk: number[] | null;
+            /** Mul */
+            mul: number;
+            /** V */
+            v: (number | null)[] | null;
+        };
+        /**
+         * PackedSeries
+         * @description One channel of a packed time-series response.
+         */
+        PackedSeries: {
+            t_s: components["schemas"]["PackedArray"];
+            values: components["schemas"]["PackedArray"];
+        };
+        /**
          * ParamUnit
          * @description The units a fault parameter may be given in (what an operator thinks in; the injector converts).
          * @enum {string}
@@ -3575,6 +3619,28 @@ export interface components {
             /** Channels */
             channels: {
                 [key: string]: components["schemas"]["SeriesOut"];
+            };
+            /** Max Points */
+            max_points: number | null;
+            /** Method */
+            method: string;
+            /** N Total */
+            n_total: number;
+            /** Run Id */
+            run_id: number;
+            /** T0 */
+            t0: number | null;
+            /** T1 */
+            t1: number | null;
+        };
+        /**
+         * TimeseriesPacked
+         * @description `TimeseriesOut` with each array packed as integer steps (`PackedArray`): the same values, fewer bytes.
+         */
+        TimeseriesPacked: {
+            /** Channels */
+            channels: {
+                [key: string]: components["schemas"]["PackedSeries"];
             };
             /** Max Points */
             max_points: number | null;
@@ -7577,6 +7643,83 @@ export interface operations {
             };
         };
     };
+    get_timeseries_packed_api_v1_runs__run_id__timeseries_packed_get: {
+        parameters: {
+            query?: {
+                /** @description comma-separated channel names; all when absent */
+                channels?: string | null;
+                t0?: number | null;
+                t1?: number | null;
+                max_points?: number | null;
+                /** @description lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all */
+                method?: "lttb" | "minmax" | "stride";
+            };
+            header?: never;
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TimeseriesPacked"];
+                };
+            };
+            /** @description not signed in, or the token is invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a resource named in the path (or, for a write, in the body) does not exist */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description a parameter or body field is invalid (`field` names it; `errors` lists every one) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description the database cannot be reached right now; try again after `Retry-After` seconds */
+            503: {
+                headers: {
+                    /** @description seconds to wait */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_tlog_api_v1_runs__run_id__tlog_get: {
         parameters: {
             query?: never;
@@ -8462,6 +8605,7 @@ type ReadonlyArray<T> = [
 export const pathsApiV1FlightsGetParametersQuerySource_formatAnyOf0Values: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights"]["get"]["parameters"]["query"]["source_format"]> = ["ulog", "dataflash", "tlog", "csv", "parquet"];
 export const pathsApiV1FlightsFlight_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/flights/{flight_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax", "stride"];
 export const pathsApiV1RunsRun_idTimeseriesGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax", "stride"];
+export const pathsApiV1RunsRun_idTimeseriesPackedGetParametersQueryMethodValues: ReadonlyArray<FlattenedDeepRequired<paths>["/api/v1/runs/{run_id}/timeseries/packed"]["get"]["parameters"]["query"]["method"]> = ["lttb", "minmax", "stride"];
 export const auditFormatValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["AuditFormat"]> = ["csv", "jsonl"];
 export const campaignStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["CampaignStatus"]> = ["draft", "queued", "running", "completed", "failed", "cancelled"];
 export const candidateComponentValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Candidate"]["component"]> = ["gps", "imu", "airspeed", "baro", "mag", "servo", "none"];
