@@ -1,7 +1,8 @@
 // A run's stored series, one react-query entry per (run, channel, resolution) so that adding a channel to a
-// panel fetches that channel only; the entries asked for in the same tick go out as one request.
+// panel fetches that channel only; the entries asked for in the same tick go out as one request (only the
+// channels the panels plot, packed: GET /runs/{id}/timeseries/packed).
 import { useQueries } from "@tanstack/react-query";
-import type { Series } from "../lib/series";
+import { type Series, unpackSeries } from "../lib/series";
 import { api, unwrap } from "./client";
 
 type Waiter = { resolve: (s: Series | null) => void; reject: (e: unknown) => void };
@@ -13,12 +14,17 @@ async function flush(key: string): Promise<void> {
   if (!batch) return;
   const names = [...batch.channels.keys()];
   try {
+    // the packed form: the same values as the JSON form, a fraction of its bytes and encoding time
     const out = unwrap(
-      await api.GET("/api/v1/runs/{run_id}/timeseries", {
+      await api.GET("/api/v1/runs/{run_id}/timeseries/packed", {
         params: { path: { run_id: batch.runId }, query: { channels: names.join(","), max_points: batch.maxPoints } },
       }),
     ).channels;
-    for (const [name, ws] of batch.channels) for (const w of ws) w.resolve(out[name] ?? null);
+    for (const [name, ws] of batch.channels) {
+      const p = out[name];
+      const s = p ? unpackSeries(p) : null;
+      for (const w of ws) w.resolve(s);
+    }
   } catch (e) {
     for (const ws of batch.channels.values()) for (const w of ws) w.reject(e);
   }

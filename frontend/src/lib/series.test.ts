@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { alignSeries, joinSeries, unwrapSeries } from "./series";
+import { alignSeries, joinSeries, unpackArray, unpackSeries, unwrapSeries } from "./series";
 
 describe("joinSeries", () => {
   it("joins per-channel time bases and scales values", () => {
@@ -44,5 +44,27 @@ describe("alignSeries: one time base for the hover readout", () => {
     expect(d[0]).toEqual([0, 1, 1.5, 2, 2.5, 3]);
     expect(d[1]).toEqual([2, null, null, 6, 7, 8]);
     expect(d[2]).toEqual([null, null, 10, 10, 20, null]);
+  });
+});
+
+describe("unpackArray", () => {
+  // pairs written by the backend (backend/timeseries/stream.py) for the same arrays: packed, and as JSON
+  it("gives the JSON form's doubles: the record grid k * period", () => {
+    const packed = { dk: [0, 3, 4, 28, 4], mul: 0.02, div: 1.0, v: null };
+    expect(unpackArray(packed)).toEqual([0.0, 0.06, 0.14, 0.7000000000000001, 0.78]);
+  });
+
+  it("gives the JSON form's doubles: a plan step k / scale", () => {
+    const packed = { dk: [57987, -177988, 120004, -3, 999999], mul: 1.0, div: 1000000.0, v: null };
+    expect(unpackArray(packed)).toEqual([0.057987, -0.120001, 3e-6, 0.0, 0.999999]);
+  });
+
+  it("passes values no step holds as they are, nulls included", () => {
+    expect(unpackArray({ dk: null, mul: 1, div: 1, v: [1.5, null, 2] })).toEqual([1.5, null, 2]);
+  });
+
+  it("unpacks a channel to the JSON form's series", () => {
+    const s = unpackSeries({ t_s: { dk: [0, 1, 1], mul: 0.02, div: 1, v: null }, values: { dk: null, mul: 1, div: 1, v: [null, 1, 2] } });
+    expect(s).toEqual({ t_s: [0, 0.02, 0.04], values: [null, 1, 2] });
   });
 });

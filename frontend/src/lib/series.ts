@@ -3,6 +3,27 @@ import type uPlot from "uplot";
 import type { Schemas } from "../api/client";
 
 export type Series = Schemas["SeriesOut"];
+export type PackedArray = Schemas["PackedArray"];
+
+/**
+ * A packed array's values (GET /runs/{id}/timeseries/packed): `(k * mul) / div` with `k` the running sum of
+ * `dk`, the same double the JSON form sends (integers below 2^53 add exactly); or `v` as it is.
+ */
+export function unpackArray(a: PackedArray): (number | null)[] {
+  if (a.dk === null) return a.v ?? [];
+  const out = new Array<number>(a.dk.length);
+  let k = 0;
+  for (let i = 0; i < a.dk.length; i++) {
+    k += a.dk[i];
+    out[i] = (k * a.mul) / a.div;
+  }
+  return out;
+}
+
+/** A packed channel as the JSON form's series. */
+export function unpackSeries(p: Schemas["PackedSeries"]): Series {
+  return { t_s: unpackArray(p.t_s).map((t) => t ?? Number.NaN), values: unpackArray(p.values) };
+}
 
 /**
  * Outer-join several (t, v) series onto the union of their time stamps; a series has null where it has no
