@@ -73,7 +73,7 @@ def _packed_array(raw: np.ndarray, k: np.ndarray | None, *, mul: float, div: flo
         d = np.diff(k, prepend=np.int64(0))
         for i in range(0, d.shape[0], 20_000):
             yield (("," if i else "") + json.dumps(d[i : i + 20_000].tolist(), separators=(",", ":"))[1:-1]).encode()
-        yield f'],"mul":{json.dumps(mul)},"div":{json.dumps(div)},"v":null'.encode()
+        yield f'],"mul":{mul!r},"div":{div!r},"v":null'.encode()  # finite: repr is the JSON number
     yield b"}"
 
 
@@ -141,16 +141,18 @@ def series_body(
             continue
         yw = b.decode()[sl]
         idx = ts.downsample(tw, yw, n_out=max_points, method=method) if max_points else np.arange(tw.shape[0])
-        yield (("" if first else ",") + json.dumps(name) + ':{"t_s":').encode()
+        parts = [(("" if first else ",") + json.dumps(name) + ':{"t_s":').encode()]
         first = False
         if packed:
-            yield from _packed_array(tw[idx], None if tk is None else tk[idx], mul=t_mul, div=t_div)
-            yield b',"values":'
+            parts += _packed_array(tw[idx], None if tk is None else tk[idx], mul=t_mul, div=t_div)
+            parts.append(b',"values":')
             k, scale = _value_steps(name, yw[idx])
-            yield from _packed_array(yw[idx], k, mul=1.0, div=scale)
+            parts += _packed_array(yw[idx], k, mul=1.0, div=scale)
         else:
-            yield from _json_array(tw[idx])
-            yield b',"values":'
-            yield from _json_array(yw[idx])
-        yield b"}"
+            parts += _json_array(tw[idx])
+            parts.append(b',"values":')
+            parts += _json_array(yw[idx])
+        parts.append(b"}")
+        # one piece per channel: the server sends each piece from a worker thread, a hop per piece
+        yield b"".join(parts)
     yield b"}}"

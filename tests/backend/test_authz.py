@@ -50,6 +50,7 @@ RULES: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/runs/{run_id}"): "viewer",
     ("GET", "/api/v1/runs/{run_id}/tlog"): "viewer",
     ("GET", "/api/v1/runs/{run_id}/timeseries"): "viewer",
+    ("GET", "/api/v1/runs/{run_id}/timeseries/packed"): "viewer",
     ("GET", "/api/v1/runs/{run_id}/report"): "viewer",
     ("GET", "/api/v1/runs/{run_id}/diagnosis"): "viewer",
     ("GET", "/api/v1/runs/{run_id}/export"): "viewer",

@@ -25,7 +25,10 @@ EXAMPLES_PER_OPERATION = 10
 EXCLUDED = r"/(ws|ingest)/"
 # A 3D view's id is random by design (a capability): chained into the next calls it makes hypothesis draw
 # differently when it replays a chain (FlakyStrategyDefinition). The stateless pass covers those routes.
-EXCLUDED_FROM_CHAINS = r"/(ws|ingest|viewer)/"
+# `/runs/{id}/timeseries/packed` takes the ids and parameters of `/runs/{id}/timeseries`, which the chains
+# cover; as a further rule it turned the derandomised chains into a FlakyStrategyDefinition (no response failed
+# its check: every step was valid), so it is left to the stateless pass and tests/backend/test_api.py.
+EXCLUDED_FROM_CHAINS = r"(/(ws|ingest|viewer)/|/timeseries/packed$)"
 # Rules beyond JSON Schema: a campaign spec is checked against the catalog and the mission (fault ids, onset
 # inside the flight, ...), an uploaded diagnoser must be a skops file, an uploaded flight a log the importer
 # reads (docs/flights.md). A schema-valid request may be refused with 422 naming the field; everywhere else
