@@ -1,8 +1,9 @@
-"""The run-analysis series request (issue 14: the default view in <= 20 ms and <= 500 kB): over the app, on a real
-flown run, the default view's channels (DEFAULT_PANELS of frontend/src/lib/signals.ts, read from there) as the
-JSON form and packed (`/timeseries/packed`, what the page reads), against every channel as JSON, the request
-the page made before, measured in the same run. Figures printed, not timed assertions; the packed values are
-asserted equal to the JSON form's."""
+"""The run-analysis series request (issue 14: the default view in <= 20 ms and <= 500 kB): on a real flown run,
+the default view's channels (DEFAULT_PANELS of frontend/src/lib/signals.ts, read from there) as the JSON form
+and packed (`/timeseries/packed`, what the page reads), against every channel as JSON (the request the page made
+before), measured in the same run: over the app (TestClient: sign-in, run lookup, streamed response) and the
+document alone (`stream.series_body`). Figures printed, not timed assertions; packed values asserted equal to the
+JSON form's."""
 
 import re
 import statistics
@@ -21,6 +22,7 @@ from backend.core.db import session_scope
 from backend.main import create_app
 from backend.runs.models import Run
 from backend.timeseries import service as ts
+from backend.timeseries import stream
 
 pytestmark = pytest.mark.bench
 REPEAT = 15
@@ -70,11 +72,22 @@ def test_series_request_default_view(pg_url: str, monkeypatch: pytest.MonkeyPatc
         }
         sizes: dict[str, int] = {}
         times: dict[str, list[float]] = {what: [] for what in cases}
+        body: dict[str, list[float]] = {what: [] for what in cases}  # the document alone, without the app
         for _ in range(REPEAT):  # interleaved: a load spike on the (shared) machine hits every case alike
             for what, (path, chans) in cases.items():
                 t0 = time.perf_counter()
                 sizes[what] = len(get(path, chans))
                 times[what].append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                names = chans or [n for n in cols if n != ts.TIME]
+                doc = b"".join(
+                    stream.series_body(
+                        owner="run_id", owner_id=rid, names=names, t0=None, t1=None, max_points=2000,
+                        method="lttb", packed=path.endswith("packed"),
+                    )
+                )  # fmt: skip
+                body[what].append(time.perf_counter() - t0)
+                assert len(doc) == sizes[what]
         q = {"max_points": 2000, "channels": ",".join(plotted)}
         plain = client.get(f"/api/v1/runs/{rid}/timeseries", params=q, headers=auth).json()
         packed = client.get(f"/api/v1/runs/{rid}/timeseries/packed", params=q, headers=auth).json()
@@ -86,9 +99,11 @@ def test_series_request_default_view(pg_url: str, monkeypatch: pytest.MonkeyPatc
     base = next(iter(cases))
     print()
     med = {what: statistics.median(t) for what, t in times.items()}
+    doc = {what: statistics.median(t) for what, t in body.items()}
     for what in cases:
         print(
             f"[bench] series request (max_points=2000), {what}: {sizes[what] / 1e3:.0f} kB, median "
-            f"{med[what] * 1e3:.1f} ms (best {min(times[what]) * 1e3:.1f}); {sizes[base] / sizes[what]:.1f}x fewer "
-            f"bytes, {med[base] / med[what]:.1f}x faster than {base}"
+            f"{med[what] * 1e3:.1f} ms over the app (best {min(times[what]) * 1e3:.1f}), the document alone "
+            f"{doc[what] * 1e3:.1f} ms; {sizes[base] / sizes[what]:.1f}x fewer bytes, {med[base] / med[what]:.1f}x "
+            f"faster ({doc[base] / doc[what]:.1f}x the document) than {base}"
         )
