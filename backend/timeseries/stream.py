@@ -90,7 +90,7 @@ def _time_steps(t: np.ndarray, tw: np.ndarray) -> tuple[np.ndarray | None, float
     period = float(t[1] - t[0]) if t.shape[0] > 1 else 0.0
     if not period > 0.0:
         return None, 1.0, 1.0
-    rate = plan.scale_of(period)
+    rate = plan.scale_of(period) if period >= 1e-9 else None  # 1 / period stays finite
     for mul, div in ((period, 1.0), (1.0, rate)):
         if div is not None:
             k = _steps(tw, mul=mul, div=div)
