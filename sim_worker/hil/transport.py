@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 from sim_worker.hil.protocol import MAVLinkMessage
 from sim_worker.hil.tlog import TlogWriter
+from sim_worker.hil.wire import Parser, frame
 
 
 class LinkClosed(ConnectionError):
@@ -296,13 +297,14 @@ class MavStream:
         self.tlog = tlog
         self.rx_bytes = 0
         self.tx_bytes = 0
+        self.parser = Parser(mav)  # pymavlink's parse_buffer costs more than a lockstep tick (wire.py)
 
     def send(self, *msgs: MAVLinkMessage) -> None:
         """Pack and send messages in one write."""
         mav = self.mav
         bufs = []
         for m in msgs:
-            bufs.append(m.pack(mav))
+            bufs.append(frame(mav, m))
             mav.seq = (mav.seq + 1) % 256  # pack() uses the sequence number; advancing it is ours to do
         if self.tlog is not None:
             now = time.time()
@@ -318,7 +320,7 @@ class MavStream:
         if not data:
             return []
         self.rx_bytes += len(data)
-        msgs = self.mav.parse_buffer(data) or []
+        msgs = self.parser.feed(data)
         if self.tlog is not None and msgs:
             now = time.time()
             for m in msgs:
