@@ -1,9 +1,13 @@
 """HIL bench figures: the reference campaign flown by the virtual flight computer over TCP against the
-in-process flight computer (same outcome class for every run), its wall time, and real-time pacing jitter.
+in-process flight computer (same outcome class for every run), its wall time, and real-time pacing jitter;
+the lockstep link's speed (one mission at 250 Hz and at 50 Hz, HIL vs in process, and the link's ticks/s
+against a raw TCP ping-pong of the same message sizes between two processes).
 
 Printed (and the outcome equivalence asserted) by `make bench` / `make test`.
 """
 
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -111,3 +115,94 @@ def test_realtime_pacing_jitter(how: str) -> None:
     )
     assert res.end_reason == "timeout"
     assert res.wall_time_s >= res.end_time_s - 0.1  # paced: never ahead of the wall clock
+
+
+# a raw baseline for the link: two processes, blocking TCP over loopback, `up` bytes one way, `down` back
+_ECHO = """
+import socket, sys
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])))
+s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+up, reply = int(sys.argv[2]), b"y" * int(sys.argv[3])
+while True:
+    got = 0
+    while got < up:
+        d = s.recv(65536)
+        if not d:
+            sys.exit(0)
+        got += len(d)
+    s.sendall(reply)
+"""
+
+
+def _ping_pong_per_s(*, up: int, down: int, n: int) -> float:
+    """Round trips per second of a raw TCP ping-pong (best of three runs of `n`)."""
+    import socket
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    proc = subprocess.Popen([sys.executable, "-c", _ECHO, str(srv.getsockname()[1]), str(up), str(down)])
+    try:
+        c, _ = srv.accept()
+        c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        msg, best = b"x" * up, 0.0
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                c.sendall(msg)
+                got = 0
+                while got < down:
+                    got += len(c.recv(65536))
+            best = max(best, n / (time.perf_counter() - t0))
+        c.close()
+    finally:
+        proc.wait(timeout=10)
+        srv.close()
+    return best
+
+
+def test_lockstep_link_speed() -> None:
+    """The short mission at 250 Hz (20 s) and 50 Hz (60 s), in process and over TCP lockstep (best of 3)."""
+    cases = {250.0: 20.0, 50.0: 60.0}
+    srv = Px4SimServer("tcp:127.0.0.1:0", connect_timeout_s=30.0)
+    t0 = time.perf_counter()
+    proc = spawn_virtual_fc(srv.port)
+    try:
+        assert srv.listener.wait_peer(30.0) is not None
+        startup = time.perf_counter() - t0
+        best: dict[tuple[float, str], float] = {}
+        up = down = ticks_done = 0
+        for _ in range(3):
+            for rate, dur in cases.items():
+                mission = BUILTIN_MISSIONS["short"].model_copy(update={"max_duration_s": dur})
+                ex = ExecutionSpec(fdm_rate_hz=max(150.0, rate), fc_rate_hz=rate, record_rate_hz=50.0)
+                spec = RunSpec(id=f"link-{rate:g}", mission=mission, execution=ex)
+                t0 = time.perf_counter()
+                ref = run_flight(spec)
+                best[rate, "in"] = min(best.get((rate, "in"), 1e9), time.perf_counter() - t0)
+                link = srv.link(spec)
+                t0 = time.perf_counter()
+                res = run_flight(spec, link=link)
+                best[rate, "hil"] = min(best.get((rate, "hil"), 1e9), time.perf_counter() - t0)
+                assert link.lockstep is True
+                assert (res.end_reason, res.end_time_s) == (ref.end_reason, ref.end_time_s)
+                assert link.stream is not None
+                up, down = up + link.stream.tx_bytes, down + link.stream.rx_bytes
+                ticks_done += round(res.end_time_s * rate)
+    finally:
+        proc.kill()
+        proc.wait()
+        srv.close()
+    up, down = round(up / ticks_done), round(down / ticks_done)  # mean bytes per tick each way
+    raw = _ping_pong_per_s(up=up, down=down, n=3000)
+    parts = []
+    for rate, dur in cases.items():
+        hil, inproc = best[rate, "hil"], best[rate, "in"]
+        parts.append(
+            f"{rate:g} Hz ({dur:g} s): HIL {hil:.2f} s vs in-process {inproc:.2f} s = {hil / inproc:.1f}x,"
+            f" link {dur * rate / hil:.0f} ticks/s = {dur * rate / hil / raw:.2f} of raw"
+        )
+    print(
+        f"\n[bench hil] lockstep link, short mission, virtual FC over TCP (startup {startup:.1f} s, not counted):"
+        f" {'; '.join(parts)}; raw TCP ping-pong {raw:.0f} round trips/s ({up} B up, {down} B down)"
+    )
