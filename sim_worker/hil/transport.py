@@ -101,20 +101,16 @@ class SocketTransport:
 
     def recv(self, timeout_s: float) -> bytes:
         """What arrives within the timeout."""
-        try:
-            data = self.sock.recv(65536)
-        except BlockingIOError:
-            if timeout_s <= 0.0:
-                return b""
+        if timeout_s > 0.0:
+            # wait first: in lockstep the answer is never there yet, and a failed recv costs a syscall and an
+            # exception per tick on both sides
             r, _, _ = select.select([self.sock], [], [], timeout_s)
             if not r:
                 return b""
-            try:
-                data = self.sock.recv(65536)
-            except BlockingIOError:
-                return b""
-            except OSError as exc:
-                raise LinkClosed(str(exc)) from exc
+        try:
+            data = self.sock.recv(65536)
+        except BlockingIOError:
+            return b""
         except OSError as exc:
             raise LinkClosed(str(exc)) from exc
         if not data:
@@ -291,13 +287,16 @@ def connect(endpoint: Endpoint | str, *, timeout_s: float = 10.0) -> Transport:
 class MavStream:
     """MAVLink messages over a transport, every message in and out optionally logged to a .tlog."""
 
-    def __init__(self, transport: Transport, mav: Any, *, tlog: TlogWriter | None = None) -> None:
+    def __init__(
+        self, transport: Transport, mav: Any, *, tlog: TlogWriter | None = None, only: frozenset[int] | None = None
+    ) -> None:
+        """`only`: the message ids to decode (others are dropped unread; None: all)."""
         self.transport = transport
         self.mav = mav
         self.tlog = tlog
         self.rx_bytes = 0
         self.tx_bytes = 0
-        self.parser = Parser(mav)  # pymavlink's parse_buffer costs more than a lockstep tick (wire.py)
+        self.parser = Parser(mav, only=only)  # pymavlink's parse_buffer costs more than a lockstep tick (wire.py)
 
     def send(self, *msgs: MAVLinkMessage) -> None:
         """Pack and send messages in one write."""

@@ -22,6 +22,16 @@ from sim_worker.hil.channels import ChannelMap
 from sim_worker.hil.transport import LinkClosed, MavStream, connect
 from sim_worker.specs.mission import MissionSpec
 
+# what `handle` reads: the ground truth (HIL_STATE_QUATERNION) and heartbeats go undecoded
+READS = frozenset(
+    (
+        p.MAV.MAVLINK_MSG_ID_HIL_SENSOR,
+        p.MAV.MAVLINK_MSG_ID_ATTITUDE,
+        p.MAV.MAVLINK_MSG_ID_HIL_GPS,
+        p.MAV.MAVLINK_MSG_ID_STATUSTEXT,
+    )
+)
+
 
 class VirtualFlightComputer:
     """One connection's worth of flight computing."""
@@ -132,7 +142,7 @@ def serve(
     while True:
         transport = connect(endpoint, timeout_s=connect_timeout_s)
         say(f"connected to {endpoint}")
-        stream = MavStream(transport, vfc.mav)
+        stream = MavStream(transport, vfc.mav, only=READS)
         next_hb = 0.0
         try:
             while max_runs is None or vfc.runs_done < max_runs:

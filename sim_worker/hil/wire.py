@@ -51,25 +51,32 @@ def frame(mav: Any, msg: Any) -> bytes:
 
 
 def _builder(cls: Any) -> Callable[[tuple[Any, ...]], list[Any]]:
-    """The unpacked struct tuple -> the constructor's arguments, as pymavlink's decode orders them."""
+    """The unpacked struct tuple -> the constructor's arguments, as pymavlink's decode orders them and strips
+    strings (which positions are strings or arrays is fixed per message: found once on a zero payload)."""
     lengths, orders = cls.lengths, cls.orders
-    if sum(lengths) == len(lengths):
-        order = tuple(orders)
+    sample = cls.unpacker.unpack(bytes(cls.unpacker.size))
+    spans = [(sum(lengths[:o]), lengths[o]) for o in orders]
+    scalar = [n == 1 or isinstance(sample[tip], bytes) for tip, n in spans]
+    strings = tuple(k for k, (tip, _) in enumerate(spans) if isinstance(sample[tip], bytes))
+    if all(scalar):
+        picks = tuple(tip for tip, _ in spans)
 
-        def plain(t: tuple[Any, ...]) -> list[Any]:
-            return [t[i] for i in order]
+        def build(t: tuple[Any, ...]) -> list[Any]:
+            out = [t[i] for i in picks]
+            for k in strings:
+                out[k] = out[k].rstrip(b"\x00")
+            return out
 
-        return plain
-    spans = tuple((sum(lengths[:o]), lengths[o]) for o in orders)
+        return build
+    plan = tuple((tip, tip + n, one) for (tip, n), one in zip(spans, scalar, strict=True))
 
-    def arrays(t: tuple[Any, ...]) -> list[Any]:
-        out: list[Any] = []
-        for tip, n in spans:
-            field = t[tip]
-            out.append(field if n == 1 or isinstance(field, bytes) else list(t[tip : tip + n]))
+    def build_arrays(t: tuple[Any, ...]) -> list[Any]:
+        out: list[Any] = [t[a] if one else list(t[a:b]) for a, b, one in plan]
+        for k in strings:
+            out[k] = out[k].rstrip(b"\x00")
         return out
 
-    return arrays
+    return build_arrays
 
 
 _LAYOUTS: dict[int, tuple[Any, int, Callable[[tuple[Any, ...]], list[Any]]]] = {}
@@ -86,10 +93,14 @@ def _layout(msg_id: int) -> tuple[Any, int, Callable[[tuple[Any, ...]], list[Any
 
 
 class Parser:
-    """A MAVLink byte stream -> messages (pymavlink's objects; BAD_DATA for garbage, as its robust parsing)."""
+    """A MAVLink byte stream -> messages (pymavlink's objects; BAD_DATA for garbage, as its robust parsing).
 
-    def __init__(self, mav: Any) -> None:
+    `only`: the MAVLink 2 message ids the reader uses; other frames are skipped undecoded (a flight computer
+    has no use for the ground truth the simulator sends with every tick)."""
+
+    def __init__(self, mav: Any, *, only: frozenset[int] | None = None) -> None:
         self.mav = mav
+        self.only = only
         self.buf = b""
 
     def feed(self, data: bytes) -> list[Any]:
@@ -112,6 +123,13 @@ class Parser:
                 size += _SIG_LEN
             if n - i < size:
                 break
+            if (
+                self.only is not None
+                and magic == _V2
+                and buf[i + 7] | buf[i + 8] << 8 | buf[i + 9] << 16 not in self.only
+            ):
+                i += size
+                continue
             out.append(self._decode(buf[i : i + size], flags))
             i += size
         self.buf = buf[i:]
@@ -144,11 +162,7 @@ class Parser:
         payload = msgbuf[10:-2]
         if len(payload) < size:
             payload += bytes(size - len(payload))  # MAVLink 2 truncated the trailing zeros
-        args = build(cls.unpacker.unpack(payload[:size]))
-        for k, v in enumerate(args):
-            if isinstance(v, bytes):
-                args[k] = v.rstrip(b"\x00")
-        m = cls(*args)
+        m = cls(*build(cls.unpacker.unpack(payload[:size])))
         m._msgbuf = buf = bytearray(msgbuf)
         m._payload = buf[6:-2]  # pymavlink's own slice (it keeps 4 header bytes in a v2 payload)
         m._crc = crc

@@ -106,3 +106,13 @@ def test_parser_keeps_a_partial_frame() -> None:
     assert parser.feed(data[:5]) == []
     assert parser.buf == data[:5]
     assert parser.feed(data[5:])[0].get_type() == "HIL_GPS"
+
+
+def test_parser_only_decodes_what_the_reader_uses() -> None:
+    data = _stream(p.new_mav(1, 1))
+    only = frozenset((mavlink.MAVLINK_MSG_ID_HIL_SENSOR, mavlink.MAVLINK_MSG_ID_STATUSTEXT))
+    got = Parser(p.new_mav(1, 51), only=only).feed(data)
+    want = [m for m in Parser(p.new_mav(1, 51)).feed(data) if m.get_msgId() in only]
+    assert [m.get_type() for m in got] == ["HIL_SENSOR"] * 2 + ["STATUSTEXT"] * 5
+    for a, b in zip(got, want, strict=True):
+        _same(a, b)
