@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 from sim_worker.hil.protocol import MAVLinkMessage
 from sim_worker.hil.tlog import TlogWriter
+from sim_worker.hil.wire import Parser, frame
 
 
 class LinkClosed(ConnectionError):
@@ -100,20 +101,16 @@ class SocketTransport:
 
     def recv(self, timeout_s: float) -> bytes:
         """What arrives within the timeout."""
-        try:
-            data = self.sock.recv(65536)
-        except BlockingIOError:
-            if timeout_s <= 0.0:
-                return b""
+        if timeout_s > 0.0:
+            # wait first: in lockstep the answer is never there yet, and a failed recv costs a syscall and an
+            # exception per tick on both sides
             r, _, _ = select.select([self.sock], [], [], timeout_s)
             if not r:
                 return b""
-            try:
-                data = self.sock.recv(65536)
-            except BlockingIOError:
-                return b""
-            except OSError as exc:
-                raise LinkClosed(str(exc)) from exc
+        try:
+            data = self.sock.recv(65536)
+        except BlockingIOError:
+            return b""
         except OSError as exc:
             raise LinkClosed(str(exc)) from exc
         if not data:
@@ -290,19 +287,23 @@ def connect(endpoint: Endpoint | str, *, timeout_s: float = 10.0) -> Transport:
 class MavStream:
     """MAVLink messages over a transport, every message in and out optionally logged to a .tlog."""
 
-    def __init__(self, transport: Transport, mav: Any, *, tlog: TlogWriter | None = None) -> None:
+    def __init__(
+        self, transport: Transport, mav: Any, *, tlog: TlogWriter | None = None, only: frozenset[int] | None = None
+    ) -> None:
+        """`only`: the message ids to decode (others are dropped unread; None: all)."""
         self.transport = transport
         self.mav = mav
         self.tlog = tlog
         self.rx_bytes = 0
         self.tx_bytes = 0
+        self.parser = Parser(mav, only=only)  # pymavlink's parse_buffer costs more than a lockstep tick (wire.py)
 
     def send(self, *msgs: MAVLinkMessage) -> None:
         """Pack and send messages in one write."""
         mav = self.mav
         bufs = []
         for m in msgs:
-            bufs.append(m.pack(mav))
+            bufs.append(frame(mav, m))
             mav.seq = (mav.seq + 1) % 256  # pack() uses the sequence number; advancing it is ours to do
         if self.tlog is not None:
             now = time.time()
@@ -318,7 +319,7 @@ class MavStream:
         if not data:
             return []
         self.rx_bytes += len(data)
-        msgs = self.mav.parse_buffer(data) or []
+        msgs = self.parser.feed(data)
         if self.tlog is not None and msgs:
             now = time.time()
             for m in msgs:
