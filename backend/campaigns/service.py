@@ -6,7 +6,7 @@ Starting, cancelling and advancing campaigns span the runs and the task queue: `
 import math
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import Row, case, func, null, select, type_coerce
 from sqlalchemy.orm import Session
 
 from backend.auth.models import User
@@ -23,7 +23,7 @@ from backend.campaigns.schemas import (
 from backend.core.config import get_settings
 from backend.core.db import utcnow
 from backend.core.errors import BadRequest, Conflict, NotFound
-from backend.runs import service as run_service
+from backend.core.types import JSONType
 from backend.runs.models import FINAL_RUN, METRIC_COLUMNS, Run, RunStatus
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.campaign.load import SpecError, campaign_from_data
@@ -201,12 +201,30 @@ def _outcome(value: str | None) -> Outcome | None:
     return Outcome(value) if value else None
 
 
+# the columns the report reads, as plain rows: not the runs' specs, analyses or extras, nor the fault runs' metrics
+# documents (their curves read the indexed copies); decoding that JSON and building ORM objects for every run
+# of a 10,000-run campaign was most of the report's time (docs/deploy.md "Scale")
+_CURVE_METRICS = ("miss_distance_m", "altitude_lost_m", "peak_roll_dev_rad")  # what sensitivity_curves reads
+_REPORT_COLUMNS = (
+    Run.id,
+    Run.key,
+    Run.is_baseline,
+    Run.fault_id,
+    Run.fault,
+    Run.phase,
+    Run.status,
+    Run.outcome,
+    type_coerce(case((Run.is_baseline, Run.metrics), else_=null()), JSONType).label("metrics"),
+    *(getattr(Run, m) for m in _REPORT_METRICS),
+)
+
+
 def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
     """The matrix fault x phase -> outcome (worst over repetitions/magnitudes) with the figures per cell."""
-    runs = run_service.runs_of(session=session, campaign_id=campaign.id)
+    runs = session.execute(select(*_REPORT_COLUMNS).where(Run.campaign_id == campaign.id).order_by(Run.id)).all()
     faulted = [r for r in runs if not r.is_baseline]
     matrix = fault_phase_matrix((r.fault_id or "?", r.phase or NO_PHASE, _outcome(r.outcome)) for r in faulted)
-    members: dict[tuple[str, str], list[Run]] = {}
+    members: dict[tuple[str, str], list[Row[Any]]] = {}
     for r in faulted:
         members.setdefault((r.fault_id or "?", r.phase or NO_PHASE), []).append(r)
     cells: dict[str, dict[str, MatrixCell]] = {}
@@ -257,10 +275,16 @@ def _finite_or_none(values: list[float]) -> list[float | None]:
     return [v if math.isfinite(v) else None for v in values]
 
 
-def _curves(faulted: list[Run]) -> list[SensitivityCurveOut]:
-    """The core's sensitivity curves over the judged fault runs (the rows hold what the curves read)."""
+def _curves(faulted: list[Row[Any]]) -> list[SensitivityCurveOut]:
+    """The core's sensitivity curves over the judged fault runs (the rows hold what the curves read: the
+    metrics' indexed copies, which `set_assessment` takes from the metrics as they are)."""
     rows = [
-        {"fault": r.fault or {}, "phase": r.phase, "outcome": r.outcome, "metrics": r.metrics or {}}
+        {
+            "fault": r.fault or {},
+            "phase": r.phase,
+            "outcome": r.outcome,
+            "metrics": {m: v for m in _CURVE_METRICS if (v := getattr(r, m)) is not None},
+        }
         for r in faulted
         if r.outcome is not None and r.fault
     ]

@@ -93,7 +93,11 @@ def list_runs(
     # NULLs last in both directions on SQLite and PostgreSQL alike (they disagree on the default)
     ordered = key.desc() if order is SortOrder.desc else key.asc()
     tie = Run.id.desc() if order is SortOrder.desc else Run.id.asc()
-    rows = session.scalars(stmt.order_by(key.is_(None), ordered, tie).offset(offset).limit(limit))
+    by = (key.is_(None), ordered, tie)
+    # the page's ids first, then their rows: sorting the campaign's narrow ids instead of its whole rows keeps a
+    # deep page of a 10,000-run campaign as quick as the first (docs/deploy.md "Scale")
+    page = stmt.with_only_columns(Run.id).order_by(*by).offset(offset).limit(limit).subquery()
+    rows = session.scalars(select(Run).join(page, Run.id == page.c.id).order_by(*by))
     return list(rows), int(total)
 
 
