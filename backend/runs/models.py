@@ -64,7 +64,9 @@ class Run(Base):
     __tablename__ = "runs"
     __table_args__ = (
         Index("ix_runs_campaign_fault_phase", "campaign_id", "fault_id", "phase"),
-        Index("ix_runs_campaign_status", "campaign_id", "status"),
+        # a campaign's progress counts from the index alone, its pages in id order (docs/deploy.md "Scale")
+        Index("ix_runs_campaign_status_outcome", "campaign_id", "status", "outcome"),
+        Index("ix_runs_campaign_id", "campaign_id", "id"),
         UniqueConstraint("campaign_id", "key", name="uq_runs_campaign_key"),
     )
     id: Mapped[int] = mapped_column(primary_key=True)

@@ -93,7 +93,8 @@ def list_runs(
     # NULLs last in both directions on SQLite and PostgreSQL alike (they disagree on the default)
     ordered = key.desc() if order is SortOrder.desc else key.asc()
     tie = Run.id.desc() if order is SortOrder.desc else Run.id.asc()
-    by = (key.is_(None), ordered, tie)
+    # by id alone there is no NULL to put last: the plain order lets the (campaign_id, id) index give the page
+    by = (tie,) if sort is RunSort.id else (key.is_(None), ordered, tie)
     # the page's ids first, then their rows: sorting the campaign's narrow ids instead of its whole rows keeps a
     # deep page of a 10,000-run campaign as quick as the first (docs/deploy.md "Scale")
     page = stmt.with_only_columns(Run.id).order_by(*by).offset(offset).limit(limit).subquery()

@@ -25,7 +25,7 @@ from support.flights import fly
 from support.services import ADMIN_PASSWORD, configure, login
 
 from backend.campaigns.models import Campaign
-from backend.core.db import session_scope, utcnow
+from backend.core.db import get_engine, session_scope, utcnow
 from backend.main import create_app
 from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries
 from backend.timeseries import service as ts
@@ -150,8 +150,9 @@ def build_campaign(t: Template, n: int) -> tuple[int, float]:
                 ),
                 {"c": cid, "first": first},
             )
-    with session_scope() as s:
-        s.execute(text("ANALYZE runs; ANALYZE run_series; ANALYZE run_events"))
+    # as autovacuum leaves a table that stopped growing: statistics and visibility map current
+    with get_engine().connect().execution_options(isolation_level="AUTOCOMMIT") as conn:
+        conn.execute(text("VACUUM ANALYZE runs, run_series, run_events"))
     return cid, time.perf_counter() - t0
 
 
@@ -187,6 +188,7 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
         "report (matrix)": lambda cid, n: f"/api/v1/campaigns/{cid}/report",
     }
     curve: dict[str, dict[int, float]] = {r: {} for r in routes}
+    report_kb: dict[int, float] = {}
     with TestClient(create_app()) as client:
         auth = login(client, "admin", ADMIN_PASSWORD)
         for n in SIZES:
@@ -198,6 +200,7 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
                 assert r.status_code == 200, (path, r.text[:300])
                 body = r.json()
                 if name == "report (matrix)":  # every fault run is in one cell, once
+                    report_kb[n] = len(r.content) / 1e3
                     assert (
                         sum(len(c["runs"]) for row in body["cells"].values() for c in row.values())
                         + len(body["baselines"])
@@ -218,4 +221,9 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
     for name, by_n in curve.items():
         base = by_n[SIZES[0]]
         print(f"[scale] {name:<18}" + "".join(f"{ms:>9.1f} ({ms / base:4.1f}x)" for ms in by_n.values()))
+    print("[scale] report body, kB: " + ", ".join(f"{n} runs {kb:,.0f}" for n, kb in report_kb.items()))
+    full = before["series_data"] / sum(SIZES) * t.full_samples / t.samples
+    print(
+        f"[scale] at whole-flight series ({full / 1e6:.2f} MB a run) 10,000 runs would store {full * 1e4 / 1e9:.1f} GB"
+    )
     print(f"[scale] whole bench {time.perf_counter() - t0:.0f} s")
