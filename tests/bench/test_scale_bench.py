@@ -28,6 +28,7 @@ from backend.campaigns.models import Campaign
 from backend.core.db import get_engine, session_scope, utcnow
 from backend.main import create_app
 from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries
+from backend.timeseries import codec
 from backend.timeseries import service as ts
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.campaign.load import load_campaign
@@ -37,7 +38,7 @@ from sim_worker.specs.common import Outcome
 pytestmark = pytest.mark.bench
 SIZES = (35, 350, 3_500, 10_000)
 SERIES_S = 2.0  # seconds of the real flight each synthetic run stores
-REPEAT = 5
+REPEAT = 7
 SPEC = Path(__file__).resolve().parents[2] / "examples" / "random.yaml"
 OUTCOMES = [o.value for o in Outcome]
 
@@ -61,6 +62,9 @@ class Template:
         n = int(np.searchsorted(flown.columns["t_s"], SERIES_S))
         self.columns = {k: np.asarray(v)[:n] for k, v in flown.columns.items()}
         self.full_samples = int(flown.columns["t_s"].size)
+        self.full_bytes = sum(
+            len(codec.plan_encode(k, np.asarray(v), lossless=False)[1]) for k, v in flown.columns.items()
+        )
         self.samples = n
 
 
@@ -222,8 +226,6 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
         base = by_n[SIZES[0]]
         print(f"[scale] {name:<18}" + "".join(f"{ms:>9.1f} ({ms / base:4.1f}x)" for ms in by_n.values()))
     print("[scale] report body, kB: " + ", ".join(f"{n} runs {kb:,.0f}" for n, kb in report_kb.items()))
-    full = before["series_data"] / sum(SIZES) * t.full_samples / t.samples
-    print(
-        f"[scale] at whole-flight series ({full / 1e6:.2f} MB a run) 10,000 runs would store {full * 1e4 / 1e9:.1f} GB"
-    )
+    full = t.full_bytes  # a fault run's whole flight by the storage plan
+    print(f"[scale] with whole-flight series ({full / 1e6:.2f} MB a run) 10,000 runs store {full * 1e4 / 1e9:.1f} GB")
     print(f"[scale] whole bench {time.perf_counter() - t0:.0f} s")
