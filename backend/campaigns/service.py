@@ -6,6 +6,7 @@ Starting, cancelling and advancing campaigns span the runs and the task queue: `
 import math
 from typing import Any
 
+from pydantic import TypeAdapter
 from sqlalchemy import Row, case, func, null, select, type_coerce
 from sqlalchemy.orm import Session
 
@@ -219,6 +220,9 @@ _REPORT_COLUMNS = (
 )
 
 
+_CELL_RUNS = TypeAdapter(list[CellRun])
+
+
 def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
     """The matrix fault x phase -> outcome (worst over repetitions/magnitudes) with the figures per cell."""
     runs = session.execute(select(*_REPORT_COLUMNS).where(Run.campaign_id == campaign.id).order_by(Run.id)).all()
@@ -237,18 +241,15 @@ def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
                 vs = [float(v) for r in cell_runs if (v := getattr(r, m)) is not None]
                 if vs:
                     figures[m] = FigureRange(min=min(vs), max=max(vs), mean=sum(vs) / len(vs))
+            # the cell's runs validated as one list, not a model built in Python per run (10,000 of them)
+            listed = [
+                {"run_id": r.id, "status": r.status, "outcome": r.outcome, "params": (r.fault or {}).get("params")}
+                for r in cell_runs
+            ]
             cells[fid][phase] = MatrixCell(
                 outcome=worst,
                 outcomes={o.value: n for o, n in matrix.counts[fid][phase].items()},
-                runs=[
-                    CellRun(
-                        run_id=r.id,
-                        status=RunStatus(r.status),
-                        outcome=_outcome(r.outcome),
-                        params=(r.fault or {}).get("params"),
-                    )
-                    for r in cell_runs
-                ],
+                runs=_CELL_RUNS.validate_python(listed),
                 figures=figures,
             )
     return CampaignReport(
