@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import delete, insert, select
+from sqlalchemy import delete, func, insert, select
 from sqlalchemy.orm import Session
 from tsdownsample import LTTBDownsampler, MinMaxDownsampler
 
@@ -133,6 +133,30 @@ def load_blobs(
         key == owner, table.channel.in_(list(names))
     )
     return {row[0]: Blob(row[1], row[2], bytes(row[3]), row[4]) for row in session.execute(stmt)}
+
+
+def blob_sizes(
+    *, session: Session, names: Sequence[str], run_id: int | None = None, flight_id: int | None = None
+) -> dict[str, int]:
+    """The stored (compressed) size in bytes of each of `names` a run (or flight) has, without reading them."""
+    table, key, owner = _owner(run_id, flight_id)
+    stmt = select(table.channel, func.length(table.data)).where(key == owner, table.channel.in_(list(names)))
+    return {name: int(size or 0) for name, size in session.execute(stmt)}
+
+
+def blob_batches(*, names: Sequence[str], sizes: dict[str, int], budget_bytes: int) -> list[list[str]]:
+    """`names` that have a size, in order, cut into runs of at most `budget_bytes` together (a bigger one alone)."""
+    batches: list[list[str]] = []
+    total = 0
+    for name in names:
+        if name not in sizes:
+            continue
+        if not batches or (batches[-1] and total + sizes[name] > budget_bytes):
+            batches.append([])
+            total = 0
+        batches[-1].append(name)
+        total += sizes[name]
+    return batches
 
 
 def parse_channels(raw: str | None, available: Iterable[str]) -> list[str] | None:

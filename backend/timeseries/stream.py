@@ -1,6 +1,6 @@
 """The streamed time-series document (`TimeseriesOut` of a run, `FlightTimeseriesOut` of a flight), one channel
-at a time: a request holds one decoded channel (plus the time base and the compressed blobs), never the whole
-decoded record or JSON text. `packed` (`TimeseriesPacked`): the same values as integer steps."""
+at a time: a request holds one decoded channel (plus the time base and at most `BLOB_BATCH_BYTES` of compressed
+blobs), never the whole decoded record or JSON text. `packed` (`TimeseriesPacked`): the same values as integer steps."""
 
 import json
 from collections.abc import Iterator
@@ -13,6 +13,9 @@ from backend.core.db import new_session
 from backend.core.errors import BadRequest
 from backend.timeseries import plan
 from backend.timeseries import service as ts
+
+# compressed bytes of series read in one query by a streamed document (a run's whole record is a few MB)
+BLOB_BATCH_BYTES = 16 * 1024 * 1024
 
 # the query parameters both timeseries routes take
 FiniteTime = Annotated[float | None, Query(allow_inf_nan=False, ge=-1e9, le=1e9)]
@@ -111,13 +114,29 @@ def series_body(
     packed: bool = False,
 ) -> Iterator[bytes]:
     """The document of the run (owner `run_id`) or flight (`flight_id`) `owner_id`: `TimeseriesOut` or, `packed`,
-    `TimeseriesPacked` (the same values as integer steps); the blobs read in one query in its own session, then
-    decoded and sent one channel at a time."""
+    `TimeseriesPacked` (the same values as integer steps); the blobs read a batch per query, each in a session of
+    its own, then decoded and sent one channel at a time (a name asked twice is sent once)."""
+    names = list(dict.fromkeys(names))
     run_id = owner_id if owner == "run_id" else None
     flight_id = owner_id if owner == "flight_id" else None
     with new_session() as s:
-        blobs = ts.load_blobs(session=s, names=[ts.TIME, *names], run_id=run_id, flight_id=flight_id)
-    tb = blobs.pop(ts.TIME, None)
+        sizes = ts.blob_sizes(session=s, names=[ts.TIME, *names], run_id=run_id, flight_id=flight_id)
+    # the blobs read a batch at a time, in one query each: a round trip per channel costs more than decoding it,
+    # and all of a long flight's channels at once would hold hundreds of MB
+    batches = iter(ts.blob_batches(names=[ts.TIME, *names], sizes=sizes, budget_bytes=BLOB_BATCH_BYTES))
+    blobs: dict[str, ts.Blob] = {}
+
+    def blob(name: str) -> ts.Blob | None:
+        """The next name's blob (None: not stored, or sent already), its batch read when first needed."""
+        while name in sizes and name not in blobs:  # the batches come in the names' order
+            batch = next(batches, None)
+            if batch is None:
+                return None
+            with new_session() as s:
+                blobs.update(ts.load_blobs(session=s, names=batch, run_id=run_id, flight_id=flight_id))
+        return blobs.pop(name, None)  # dropped once sent
+
+    tb = blob(ts.TIME)
     t = tb.decode() if tb is not None else None
     sl = ts.window(t, t0, t1) if t is not None else slice(0, 0)
     tw = t[sl] if t is not None else np.empty(0)
@@ -136,7 +155,7 @@ def series_body(
     tk, t_mul, t_div = _time_steps(t, tw) if packed else (None, 1.0, 1.0)
     first = True
     for name in names:
-        b = blobs.pop(name, None)  # dropped once sent
+        b = blob(name)
         if b is None:
             continue
         yw = b.decode()[sl]

@@ -15,6 +15,7 @@ from backend.main import create_app
 from backend.runs import service as run_service
 from backend.runs.models import Run
 from backend.timeseries import service as ts
+from backend.timeseries import stream
 from sim_worker.engine.result import RunResult
 from sim_worker.specs.common import Outcome
 from sim_worker.specs.results import EndReason, Event, EventKind, Metrics
@@ -500,3 +501,27 @@ def test_runs_timeseries_packed_equals_json(client: Any, operator: dict[str, str
         r = client.get(f"/api/v1/runs/{fault_run['id']}/timeseries/packed", params=params, headers=viewer)
         assert r.status_code == 422 and r.json()["field"] == field, (params, r.text)
     assert client.get("/api/v1/runs/999999/timeseries/packed", headers=viewer).status_code == 404
+
+
+def test_runs_timeseries_read_in_batches_is_the_same_document(
+    client: Any, operator: dict[str, str], viewer: dict[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The streamed document reads its blobs a byte budget at a time: a budget of one byte (a query per channel)
+    gives the same bytes as one query for all; a channel asked twice is sent once."""
+    c = _create(client, operator)
+    rid = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=viewer).json()["items"][0]["id"]
+    _store_fake(rid, "degraded")
+    asked = {"channels": "alt_m,roll_rad,alt_m,airspeed_mps", "max_points": 100}
+    paths = ("timeseries", "timeseries/packed")
+    whole = {path: client.get(f"/api/v1/runs/{rid}/{path}", params=asked, headers=viewer) for path in paths}
+    monkeypatch.setattr(stream, "BLOB_BATCH_BYTES", 1)
+    for path, first in whole.items():
+        again = client.get(f"/api/v1/runs/{rid}/{path}", params=asked, headers=viewer)
+        assert first.status_code == again.status_code == 200 and again.content == first.content, path
+        assert list(again.json()["channels"]) == ["alt_m", "roll_rad", "airspeed_mps"]
+    sizes = {"t_s": 5, "a": 4, "b": 0, "c": 9, "d": 2}
+    assert ts.blob_batches(names=["t_s", "a", "x", "b", "c", "d"], sizes=sizes, budget_bytes=9) == [
+        ["t_s", "a", "b"],
+        ["c"],
+        ["d"],
+    ]
