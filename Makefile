@@ -56,9 +56,12 @@ reference: venv
 ## diagnoser: rebuild the shipped diagnoser from its training campaign (bit for bit the committed file)
 DIAGNOSER_OUT ?= sim_worker/diagnosis/data/default.skops
 DIAGNOSER_RUNS ?= data/diagnosis-train
+# numpy and OpenBLAS pick their code paths by the CPU (AVX-512 or AVX2), which moves the last bits of the calibration:
+# the build takes the AVX2 paths on every x86-64 machine that has them, so any of them builds the same file
+DIAGNOSER_ENV := NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Haswell
 diagnoser: venv
-	$(BIN)/uavsim campaign run examples/diagnosis-train.yaml --out $(DIAGNOSER_RUNS) --quiet
-	$(BIN)/uavsim diagnose train $(DIAGNOSER_RUNS) --out $(DIAGNOSER_OUT)
+	$(DIAGNOSER_ENV) $(BIN)/uavsim campaign run examples/diagnosis-train.yaml --out $(DIAGNOSER_RUNS) --quiet
+	$(DIAGNOSER_ENV) $(BIN)/uavsim diagnose train $(DIAGNOSER_RUNS) --out $(DIAGNOSER_OUT)
 
 clean:
 	rm -rf $(VENV) data .pytest_cache .mypy_cache .ruff_cache
