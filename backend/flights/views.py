@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 from fastapi import APIRouter, File, Form, Query, UploadFile
-from fastapi.responses import Response, StreamingResponse
+from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
 from backend.api.deps import (
@@ -28,7 +28,7 @@ from backend.reports.schemas import HTML, PDF, ReportFormat
 from backend.reports.views import report_response
 from backend.timeseries import service as ts
 from backend.timeseries import stream
-from backend.timeseries.stream import ChannelsQuery, FiniteTime, MaxPointsQuery, Method
+from backend.timeseries.stream import SeriesQuery
 from sim_worker.diagnosis.observables import OBSERVABLE_NAMES
 from sim_worker.flights.compare import Comparison
 from sim_worker.flights.record import SourceFormat
@@ -95,25 +95,12 @@ def get_flight(session: SessionDep, _: CurrentUser, flight_id: IdPath) -> Flight
 
 
 @router.get("/{flight_id}/timeseries", response_model=FlightTimeseriesOut)
-def get_timeseries(
-    session: SessionDep,
-    _: CurrentUser,
-    flight_id: IdPath,
-    channels: ChannelsQuery = None,
-    t0: FiniteTime = None,
-    t1: FiniteTime = None,
-    max_points: MaxPointsQuery = None,
-    method: Method = "lttb",
-) -> Response:
+def get_timeseries(session: SessionDep, _: CurrentUser, flight_id: IdPath, query: SeriesQuery) -> Response:
     """Channels of a flight in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed
     (the parameters and shape of a run's time series)."""
     row = service.get_flight(session=session, flight_id=flight_id)
     stored = ts.channel_names(session=session, flight_id=row.id)
-    wanted = stream.wanted_channels(stored=stored, channels=channels, t0=t0, t1=t1)
-    body = stream.series_body(
-        owner="flight_id", owner_id=row.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method
-    )
-    return StreamingResponse(body, media_type="application/json")
+    return stream.series_response(owner="flight_id", owner_id=row.id, stored=stored, query=query, packed=False)
 
 
 RunIdQuery = Annotated[int | None, Query(ge=1, le=MAX_ID, description="compare with this run")]

@@ -104,8 +104,8 @@ class SeriesOut(BaseModel):
     values: list[float | None]
 
 
-class TimeseriesOut(BaseModel):
-    """Selected channels of a run, full resolution or decimated."""
+class _TimeseriesHead(BaseModel):
+    """What a run's time-series document says of itself, in either form."""
 
     run_id: int
     method: str
@@ -113,6 +113,11 @@ class TimeseriesOut(BaseModel):
     n_total: int
     t0: float | None
     t1: float | None
+
+
+class TimeseriesOut(_TimeseriesHead):
+    """Selected channels of a run, full resolution or decimated."""
+
     channels: dict[str, SeriesOut]
 
 
@@ -133,15 +138,9 @@ class PackedSeries(BaseModel):
     values: PackedArray
 
 
-class TimeseriesPacked(BaseModel):
+class TimeseriesPacked(_TimeseriesHead):
     """`TimeseriesOut` with each array packed as integer steps (`PackedArray`): the same values, fewer bytes."""
 
-    run_id: int
-    method: str
-    max_points: int | None
-    n_total: int
-    t0: float | None
-    t1: float | None
     channels: dict[str, PackedSeries]
 
 

@@ -28,7 +28,7 @@ from backend.runs.schemas import (
 )
 from backend.timeseries import service as ts
 from backend.timeseries import stream
-from backend.timeseries.stream import ChannelsQuery, FiniteTime, MaxPointsQuery, Method
+from backend.timeseries.stream import SeriesParams, SeriesQuery
 from sim_worker.specs.common import Outcome, Phase
 
 router = APIRouter(prefix="/runs", tags=["runs"])
@@ -119,56 +119,23 @@ def get_tlog(session: SessionDep, _: CurrentUser, run_id: IdPath) -> Response:
     )
 
 
-def _series(
-    session: SessionDep,
-    run_id: int,
-    channels: str | None,
-    t0: float | None,
-    t1: float | None,
-    max_points: int | None,
-    method: str,
-    *,
-    packed: bool,
-) -> StreamingResponse:
-    run = service.get_run(session=session, run_id=run_id)
-    stored = service.channel_names(session=session, run_id=run.id)
-    wanted = stream.wanted_channels(stored=stored, channels=channels, t0=t0, t1=t1)
-    body = stream.series_body(
-        owner="run_id", owner_id=run.id, names=wanted, t0=t0, t1=t1, max_points=max_points, method=method,
-        packed=packed,
-    )  # fmt: skip
-    return StreamingResponse(body, media_type="application/json")
-
-
 @router.get("/{run_id}/timeseries", response_model=TimeseriesOut)
-def get_timeseries(
-    session: SessionDep,
-    _: CurrentUser,
-    run_id: IdPath,
-    channels: ChannelsQuery = None,
-    t0: FiniteTime = None,
-    t1: FiniteTime = None,
-    max_points: MaxPointsQuery = None,
-    method: Method = "lttb",
-) -> Response:
+def get_timeseries(session: SessionDep, _: CurrentUser, run_id: IdPath, query: SeriesQuery) -> Response:
     """Channels of a run in [t0, t1], full resolution, or decimated to `max_points` per channel; streamed."""
-    return _series(session, run_id, channels, t0, t1, max_points, method, packed=False)
+    return _series(session, run_id, query, packed=False)
 
 
 @router.get("/{run_id}/timeseries/packed", response_model=TimeseriesPacked)
-def get_timeseries_packed(
-    session: SessionDep,
-    _: CurrentUser,
-    run_id: IdPath,
-    channels: ChannelsQuery = None,
-    t0: FiniteTime = None,
-    t1: FiniteTime = None,
-    max_points: MaxPointsQuery = None,
-    method: Method = "lttb",
-) -> Response:
+def get_timeseries_packed(session: SessionDep, _: CurrentUser, run_id: IdPath, query: SeriesQuery) -> Response:
     """The time series of `GET /runs/{id}/timeseries`, each array as integer steps (`PackedArray`): the same
     values bit for bit, a fraction of the bytes and encoding time (the run-analysis page reads this)."""
-    return _series(session, run_id, channels, t0, t1, max_points, method, packed=True)
+    return _series(session, run_id, query, packed=True)
+
+
+def _series(session: SessionDep, run_id: int, query: SeriesParams, *, packed: bool) -> Response:
+    run = service.get_run(session=session, run_id=run_id)
+    stored = service.channel_names(session=session, run_id=run.id)
+    return stream.series_response(owner="run_id", owner_id=run.id, stored=stored, query=query, packed=packed)
 
 
 @router.get("/{run_id}/report", response_model=RunReport, responses=REPORT_RESPONSES)

@@ -4,10 +4,12 @@ blobs), never the whole decoded record or JSON text. `packed` (`TimeseriesPacked
 
 import json
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from fastapi import Query
+from fastapi import Depends, Query
+from fastapi.responses import StreamingResponse
 
 from backend.core.db import new_session
 from backend.core.errors import BadRequest
@@ -17,7 +19,7 @@ from backend.timeseries import service as ts
 # compressed bytes of series read in one query by a streamed document (a run's whole record is a few MB)
 BLOB_BATCH_BYTES = 16 * 1024 * 1024
 
-# the query parameters both timeseries routes take
+# the query parameters of every time-series route (`SeriesParams`)
 FiniteTime = Annotated[float | None, Query(allow_inf_nan=False, ge=-1e9, le=1e9)]
 ChannelsQuery = Annotated[
     str | None, Query(max_length=10_000, description="comma-separated channel names; all when absent")
@@ -27,6 +29,20 @@ Method = Annotated[
     Literal["lttb", "minmax", "stride"],
     Query(description="lttb/minmax: shape-keeping, per channel; stride: every k-th sample, shared by all"),
 ]
+
+
+@dataclass
+class SeriesParams:
+    """The query of every time-series route (run, packed run, flight): channels, window, decimation."""
+
+    channels: ChannelsQuery = None
+    t0: FiniteTime = None
+    t1: FiniteTime = None
+    max_points: MaxPointsQuery = None
+    method: Method = "lttb"
+
+
+SeriesQuery = Annotated[SeriesParams, Depends()]
 
 
 def _floats(a: np.ndarray) -> list[Any]:
@@ -175,3 +191,16 @@ def series_body(
         # one piece per channel: the server sends each piece from a worker thread, a hop per piece
         yield b"".join(parts)
     yield b"}}"
+
+
+def series_response(
+    *, owner: Literal["run_id", "flight_id"], owner_id: int, stored: list[str], query: SeriesParams, packed: bool
+) -> StreamingResponse:
+    """The streamed document of `owner_id` for `query` (checked first: a 422 names the field)."""
+    q = query
+    wanted = wanted_channels(stored=stored, channels=q.channels, t0=q.t0, t1=q.t1)
+    body = series_body(
+        owner=owner, owner_id=owner_id, names=wanted, t0=q.t0, t1=q.t1, max_points=q.max_points, method=q.method,
+        packed=packed,
+    )  # fmt: skip
+    return StreamingResponse(body, media_type="application/json")
