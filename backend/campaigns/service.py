@@ -29,7 +29,7 @@ from backend.runs.models import FINAL_RUN, METRIC_COLUMNS, Run, RunStatus
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.campaign.load import SpecError, campaign_from_data
 from sim_worker.campaign.report import fault_phase_matrix
-from sim_worker.campaign.statistics import sensitivity_curves
+from sim_worker.campaign.statistics import CURVE_METRICS, sensitivity_curves
 from sim_worker.specs.campaign import CampaignSpec
 from sim_worker.specs.common import Outcome
 
@@ -205,7 +205,6 @@ def _outcome(value: str | None) -> Outcome | None:
 # the columns the report reads, as plain rows: not the runs' specs, analyses or extras, nor the fault runs' metrics
 # documents (their curves read the indexed copies); decoding that JSON and building ORM objects for every run
 # of a 10,000-run campaign was most of the report's time (docs/deploy.md "Scale")
-_CURVE_METRICS = ("miss_distance_m", "altitude_lost_m", "peak_roll_dev_rad")  # what sensitivity_curves reads
 _REPORT_COLUMNS = (
     Run.id,
     Run.key,
@@ -284,7 +283,7 @@ def _curves(faulted: list[Row[Any]]) -> list[SensitivityCurveOut]:
             "fault": r.fault or {},
             "phase": r.phase,
             "outcome": r.outcome,
-            "metrics": {m: v for m in _CURVE_METRICS if (v := getattr(r, m)) is not None},
+            "metrics": {m: v for m in CURVE_METRICS if (v := getattr(r, m)) is not None},
         }
         for r in faulted
         if r.outcome is not None and r.fault

@@ -20,6 +20,7 @@ from sim_worker.specs.diagnosis import Diagnosis
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 CELL_METRICS = ("miss_distance_m", "altitude_lost_m", "peak_roll_dev_rad", "peak_pitch_dev_rad", "flight_time_s")
+CURVE_METRICS = ("miss_distance_m", "altitude_lost_m", "peak_roll_dev_rad")  # what a sensitivity curve plots
 OUTCOMES = tuple(sorted(Outcome, key=lambda o: OUTCOME_SEVERITY[o]))  # nominal first ... error last
 
 
@@ -130,7 +131,7 @@ def sensitivity_curves(rows: list[dict[str, Any]]) -> list[SensitivityCurve]:
             curve.amplitude.append(amp)
             curve.n.append(len(sel))
             curve.worse_than_nominal.append(sum(1 for r in sel if r["outcome"] != "nominal") / len(sel))
-            for m in ("miss_distance_m", "altitude_lost_m", "peak_roll_dev_rad"):
+            for m in CURVE_METRICS:
                 d = _distribution([r["metrics"].get(m) for r in sel])
                 curve.median.setdefault(m, []).append(d.median if d else math.nan)
         out.append(curve)
