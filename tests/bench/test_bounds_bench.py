@@ -1,12 +1,12 @@
 """Bounded inputs, measured (figures printed, no timed assertions): a 10^9-run sweep is refused by the API in
 milliseconds, against a baseline measured in the same run (validating a small, valid campaign)."""
 
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from support.timing import wall_times_s
 
 pytestmark = pytest.mark.bench
 REPEAT = 15
@@ -19,12 +19,7 @@ GIANT: dict[str, Any] = {
 
 
 def _median_ms(fn: Any) -> float:
-    times = []
-    for _ in range(REPEAT):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)) * 1e3
+    return float(np.median(wall_times_s(fn, repeat=REPEAT))) * 1e3
 
 
 def test_billion_run_sweep_refused_in_milliseconds(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

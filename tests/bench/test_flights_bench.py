@@ -5,11 +5,11 @@ message, pyulog's `ULog` parsing the file, pyarrow reading the CSV; measured in 
 Printed, not asserted (docs/flights.md §8).
 """
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from support.timing import wall_times_s
 
 from sim_worker.engine.run import run_flight
 from sim_worker.flights import export
@@ -47,12 +47,7 @@ def _raw_csv(p: Path) -> None:
 
 
 def _best(fn: Callable[[], object], repeat: int = 3) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return min(wall_times_s(fn, repeat=repeat))
 
 
 @pytest.mark.bench

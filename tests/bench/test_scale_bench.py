@@ -23,6 +23,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import func, insert, select, text
 from support.flights import fly
 from support.services import ADMIN_PASSWORD, configure, login
+from support.timing import wall_times_s
 
 from backend.campaigns.models import Campaign
 from backend.core.db import get_engine, session_scope, utcnow
@@ -161,12 +162,7 @@ def build_campaign(t: Template, n: int) -> tuple[int, float]:
 
 
 def _median_ms(f: Callable[[], Any]) -> float:
-    times = []
-    for _ in range(REPEAT):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e3
+    return statistics.median(wall_times_s(f, repeat=REPEAT)) * 1e3
 
 
 def _sizes() -> dict[str, int]:

@@ -13,6 +13,7 @@ import zstandard
 from sqlalchemy import delete, func, insert, select
 from support.flights import fly
 from support.services import configure
+from support.timing import wall_times_s
 
 from backend.campaigns.models import Campaign
 from backend.core.db import session_scope
@@ -53,12 +54,7 @@ def _store_new(run_id: int, columns: dict[str, np.ndarray], lossless: bool) -> N
 
 
 def _best(f: Callable[[], Any]) -> float:
-    times = []
-    for _ in range(REPEAT):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    return min(wall_times_s(f, repeat=REPEAT))
 
 
 def _stored_bytes(run_id: int) -> int:
