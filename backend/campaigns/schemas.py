@@ -97,11 +97,16 @@ class CellRun(BaseModel):
 
 
 class MatrixCell(BaseModel):
-    """One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures."""
+    """One fault x phase cell: the worst outcome so far, the outcome counts, its first runs, the figures."""
 
     outcome: Outcome | None
     outcomes: dict[str, int]
-    runs: list[CellRun]
+    n_runs: int = Field(description="runs of the cell")
+    n_done: int = Field(description="runs of the cell with an outcome (judged, or failed)")
+    runs: list[CellRun] = Field(
+        description="the cell's first runs by id, `cell_runs` of them at most; "
+        "GET /runs?campaign_id=&fault_id=&phase= pages through all"
+    )
     figures: dict[str, FigureRange]
 
 

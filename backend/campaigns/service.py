@@ -220,10 +220,14 @@ _REPORT_COLUMNS = (
 
 
 _CELL_RUNS = TypeAdapter(list[CellRun])
+# runs a report cell lists by default: a 10,000-run campaign's cells hold hundreds each, which /runs pages through
+CELL_RUNS = 50
+MAX_CELL_RUNS = 1_000
 
 
-def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
-    """The matrix fault x phase -> outcome (worst over repetitions/magnitudes) with the figures per cell."""
+def campaign_report(*, session: Session, campaign: Campaign, cell_runs: int = CELL_RUNS) -> CampaignReport:
+    """The matrix fault x phase -> outcome (worst over repetitions/magnitudes) with the figures per cell, listing
+    each cell's first `cell_runs` runs."""
     runs = session.execute(select(*_REPORT_COLUMNS).where(Run.campaign_id == campaign.id).order_by(Run.id)).all()
     faulted = [r for r in runs if not r.is_baseline]
     matrix = fault_phase_matrix((r.fault_id or "?", r.phase or NO_PHASE, _outcome(r.outcome)) for r in faulted)
@@ -234,20 +238,22 @@ def campaign_report(*, session: Session, campaign: Campaign) -> CampaignReport:
     for fid, row in matrix.worst.items():
         cells[fid] = {}
         for phase, worst in row.items():
-            cell_runs = members[(fid, phase)]
+            in_cell = members[(fid, phase)]
             figures: dict[str, FigureRange] = {}
             for m in _REPORT_METRICS:
-                vs = [float(v) for r in cell_runs if (v := getattr(r, m)) is not None]
+                vs = [float(v) for r in in_cell if (v := getattr(r, m)) is not None]
                 if vs:
                     figures[m] = FigureRange(min=min(vs), max=max(vs), mean=sum(vs) / len(vs))
-            # the cell's runs validated as one list, not a model built in Python per run (10,000 of them)
+            # the cell's runs validated as one list, not a model built in Python per run
             listed = [
                 {"run_id": r.id, "status": r.status, "outcome": r.outcome, "params": (r.fault or {}).get("params")}
-                for r in cell_runs
+                for r in in_cell[:cell_runs]
             ]
             cells[fid][phase] = MatrixCell(
                 outcome=worst,
                 outcomes={o.value: n for o, n in matrix.counts[fid][phase].items()},
+                n_runs=len(in_cell),
+                n_done=sum(1 for r in in_cell if r.outcome is not None),
                 runs=_CELL_RUNS.validate_python(listed),
                 figures=figures,
             )

@@ -10,6 +10,7 @@ from starlette.background import BackgroundTask
 from backend import flows
 from backend.api.deps import AuditDep, CurrentUser, DownloadUser, IdPath, OffsetQuery, OperatorUser, SessionDep
 from backend.campaigns import service
+from backend.campaigns.cache import cached_json
 from backend.campaigns.models import Campaign, CampaignStatus
 from backend.campaigns.schemas import (
     CampaignDetail,
@@ -133,14 +134,27 @@ def delete_campaign(session: SessionDep, _: OperatorUser, campaign_id: IdPath, a
 
 @router.get("/{campaign_id}/report", response_model=CampaignReport, responses=REPORT_RESPONSES)
 def campaign_report(
-    session: SessionDep, _: DownloadUser, campaign_id: IdPath, format: ReportFormat = ReportFormat.json
+    session: SessionDep,
+    _: DownloadUser,
+    campaign_id: IdPath,
+    format: ReportFormat = ReportFormat.json,
+    cell_runs: Annotated[
+        int, Query(ge=0, le=service.MAX_CELL_RUNS, description="runs each JSON matrix cell lists, the first by id")
+    ] = service.CELL_RUNS,
 ) -> CampaignReport | Response:
     """As JSON the fault x phase -> outcome matrix with the figures behind every cell; as html or pdf the
     campaign report (cells with 95 % intervals, sensitivity curves, diagnosis, a summary per fault); csv: its
     tables as a zip."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
     if format is ReportFormat.json:
-        return service.campaign_report(session=session, campaign=c)
+        body = cached_json(
+            session=session,
+            campaign=c,
+            kind="report",
+            key=cell_runs,
+            build=lambda: service.campaign_report(session=session, campaign=c, cell_runs=cell_runs),
+        )
+        return Response(body, media_type="application/json")
     body = reports.campaign_report_file(session=session, campaign=c, fmt=format)
     return report_response(body, fmt=format, name=f"campaign_{c.id}_report")
 
@@ -172,10 +186,16 @@ def campaign_dataset(
 @router.get(
     "/{campaign_id}/diagnosis", response_model=CampaignDiagnosis, responses={404: {"description": "no such campaign"}}
 )
-def campaign_diagnosis(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> CampaignDiagnosis:
+def campaign_diagnosis(session: SessionDep, _: CurrentUser, campaign_id: IdPath) -> Response:
     """Diagnosis scores from the runs' stored judgements: accuracies, delays, false alarms, confusion matrices."""
     c = service.get_campaign(session=session, campaign_id=campaign_id)
-    return runs_service.campaign_diagnosis(session=session, campaign_id=c.id, campaign_name=c.name)
+    body = cached_json(
+        session=session,
+        campaign=c,
+        kind="diagnosis",
+        build=lambda: runs_service.campaign_diagnosis(session=session, campaign_id=c.id, campaign_name=c.name),
+    )
+    return Response(body, media_type="application/json")
 
 
 @router.get("/{campaign_id}/export", response_class=StreamingResponse, responses=EXPORT_RESPONSES)

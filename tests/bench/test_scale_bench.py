@@ -1,7 +1,9 @@
 """Scale on PostgreSQL (issue 14): campaigns of 35, 350, 3,500 and 10,000 stored runs, and how the API's campaign
 routes grow with them. Figures printed, not asserted: database size per campaign size, and the median latency of
 GET /campaigns, /runs?campaign_id= (first and last page), the campaign report as JSON (the fault x phase matrix
-with every cell's runs and figures), as a ratio to the 35-run campaign's.
+with every cell's figures and first runs) and the diagnosis scores, as a ratio to the 35-run campaign's. The report
+and the diagnosis are also timed as built (the document cache cleared), which is what the first request after a
+run of the campaign changed costs.
 
 The rows are synthetic but shaped as the worker stores them: one real flight (fault run, assessed and analysed by
 the pipeline) gives the metrics, analysis, events, run spec and series channels; the runs cycle through the
@@ -25,7 +27,9 @@ from support.flights import fly
 from support.services import ADMIN_PASSWORD, configure, login
 from support.timing import wall_times_s
 
+from backend.campaigns.cache import document_cache
 from backend.campaigns.models import Campaign
+from backend.campaigns.service import CELL_RUNS
 from backend.core.db import get_engine, session_scope, utcnow
 from backend.main import create_app
 from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries
@@ -186,7 +190,11 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
         "runs page 1": lambda cid, n: f"/api/v1/runs?campaign_id={cid}",
         "runs last page": lambda cid, n: f"/api/v1/runs?campaign_id={cid}&offset={max(n - 100, 0)}",
         "report (matrix)": lambda cid, n: f"/api/v1/campaigns/{cid}/report",
+        "diagnosis": lambda cid, n: f"/api/v1/campaigns/{cid}/diagnosis",
     }
+    # built per request, not served from the document cache (backend/campaigns/cache.py): the first request after
+    # any run of the campaign changed; the report measured REPEAT times with the cache cleared, the diagnosis once
+    cold: dict[str, dict[int, float]] = {"report (matrix)": {}, "diagnosis": {}}
     curve: dict[str, dict[int, float]] = {r: {} for r in routes}
     report_kb: dict[int, float] = {}
     with TestClient(create_app()) as client:
@@ -196,16 +204,26 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
             before = _sizes()
             for name, url in routes.items():
                 path = url(cid, n)
+                document_cache().clear()
+                t_first = time.perf_counter()
                 r = client.get(path, headers=auth)
+                t_first = time.perf_counter() - t_first
                 assert r.status_code == 200, (path, r.text[:300])
                 body = r.json()
-                if name == "report (matrix)":  # every fault run is in one cell, once
+                if name == "report (matrix)":  # every fault run is in one cell, once; each cell lists its first
                     report_kb[n] = len(r.content) / 1e3
-                    assert (
-                        sum(len(c["runs"]) for row in body["cells"].values() for c in row.values())
-                        + len(body["baselines"])
-                        == n
-                    )
+                    cells = [c for row in body["cells"].values() for c in row.values()]
+                    assert sum(c["n_runs"] for c in cells) + len(body["baselines"]) == n
+                    assert all(len(c["runs"]) == min(c["n_runs"], CELL_RUNS) for c in cells)
+
+                    def built(p: str = path) -> None:
+                        document_cache().clear()
+                        client.get(p, headers=auth)
+
+                    cold[name][n] = _median_ms(built)
+                elif name == "diagnosis":
+                    assert body["campaign_id"] == cid
+                    cold[name][n] = t_first * 1e3
                 elif name.startswith("runs"):
                     assert body["total"] == n and body["items"]
                 curve[name][n] = _median_ms(lambda p=path: client.get(p, headers=auth))  # type: ignore[misc]
@@ -217,10 +235,11 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
                 f"({SERIES_S:.0f} s of {t.full_samples / 50:.0f} s)"
             )
     print("[scale] median latency, ms (ratio to the 35-run campaign; issue goal <= 2x at 10,000)")
-    print(f"[scale] {'route':<18}" + "".join(f"{n:>18}" for n in SIZES))
-    for name, by_n in curve.items():
+    print(f"[scale] {'route':<25}" + "".join(f"{n:>19}" for n in SIZES))
+    rows = {**curve, **{f"{name}, built": by_n for name, by_n in cold.items()}}
+    for name, by_n in rows.items():
         base = by_n[SIZES[0]]
-        print(f"[scale] {name:<18}" + "".join(f"{ms:>9.1f} ({ms / base:4.1f}x)" for ms in by_n.values()))
+        print(f"[scale] {name:<25}" + "".join(f"{ms:>10.1f} ({ms / base:5.1f}x)" for ms in by_n.values()))
     print("[scale] report body, kB: " + ", ".join(f"{n} runs {kb:,.0f}" for n, kb in report_kb.items()))
     full = t.full_bytes  # a fault run's whole flight by the storage plan
     print(f"[scale] with whole-flight series ({full / 1e6:.2f} MB a run) 10,000 runs store {full * 1e4 / 1e9:.1f} GB")

@@ -2826,19 +2826,32 @@ export interface components {
         };
         /**
          * MatrixCell
-         * @description One fault x phase cell: the worst outcome so far, the outcome counts, its runs, the figures.
+         * @description One fault x phase cell: the worst outcome so far, the outcome counts, its first runs, the figures.
          */
         MatrixCell: {
             /** Figures */
             figures: {
                 [key: string]: components["schemas"]["FigureRange"];
             };
+            /**
+             * N Done
+             * @description runs of the cell with an outcome (judged, or failed)
+             */
+            n_done: number;
+            /**
+             * N Runs
+             * @description runs of the cell
+             */
+            n_runs: number;
             outcome: components["schemas"]["Outcome"] | null;
             /** Outcomes */
             outcomes: {
                 [key: string]: number;
             };
-            /** Runs */
+            /**
+             * Runs
+             * @description the cell's first runs by id, `cell_runs` of them at most; GET /runs?campaign_id=&fault_id=&phase= pages through all
+             */
             runs: components["schemas"]["CellRun"][];
         };
         /**
@@ -5360,6 +5373,8 @@ export interface operations {
         parameters: {
             query?: {
                 format?: components["schemas"]["ReportFormat"];
+                /** @description runs each JSON matrix cell lists, the first by id */
+                cell_runs?: number;
                 /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
                 dl?: string | null;
             };

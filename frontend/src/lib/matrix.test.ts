@@ -14,10 +14,11 @@ const rep: CampaignReport = {
   matrix: { "gps.spoofing": { level: "mission_failed", glide: "degraded" }, "servo.damage": { level: "nominal" } },
   cells: {
     "gps.spoofing": {
-      level: { outcome: "mission_failed", outcomes: { mission_failed: 1, nominal: 1 }, runs: [{ run_id: 2, status: "completed", outcome: "mission_failed", params: null }, { run_id: 3, status: "completed", outcome: "nominal", params: null }], figures: {} },
-      glide: { outcome: "degraded", outcomes: { degraded: 1 }, runs: [{ run_id: 4, status: "completed", outcome: "degraded", params: null }], figures: {} },
+      level: { outcome: "mission_failed", outcomes: { mission_failed: 1, nominal: 1 }, n_runs: 2, n_done: 2, runs: [{ run_id: 2, status: "completed", outcome: "mission_failed", params: null }, { run_id: 3, status: "completed", outcome: "nominal", params: null }], figures: {} },
+      glide: { outcome: "degraded", outcomes: { degraded: 1 }, n_runs: 1, n_done: 1, runs: [{ run_id: 4, status: "completed", outcome: "degraded", params: null }], figures: {} },
     },
-    "servo.damage": { level: { outcome: "nominal", outcomes: { nominal: 1 }, runs: [{ run_id: 5, status: "completed", outcome: "nominal", params: null }], figures: {} } },
+    // the report lists a cell's first runs only: this one has 3, of which 2 have an outcome
+    "servo.damage": { level: { outcome: "nominal", outcomes: { nominal: 2 }, n_runs: 3, n_done: 2, runs: [{ run_id: 5, status: "completed", outcome: "nominal", params: null }], figures: {} } },
   },
   baselines: [],
 };
@@ -30,7 +31,12 @@ describe("campaign matrix", () => {
     expect(rows[0].cells[0]?.runs.map((r) => r.run_id)).toEqual([2, 3]);
     expect(rows[1].cells[1]).toBeNull();
   });
+  it("counts a cell's runs from the report's totals, not from the runs it lists", () => {
+    const [a, b] = matrixRows(rep);
+    expect([a.cells[0]?.nRuns, a.cells[0]?.done]).toEqual([2, 2]);
+    expect([b.cells[0]?.runs.length, b.cells[0]?.nRuns, b.cells[0]?.done]).toEqual([1, 3, 2]);
+  });
   it("totals outcomes", () => {
-    expect(outcomeTotals(rep)).toEqual({ mission_failed: 1, nominal: 2, degraded: 1 });
+    expect(outcomeTotals(rep)).toEqual({ mission_failed: 1, nominal: 3, degraded: 1 });
   });
 });

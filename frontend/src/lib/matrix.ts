@@ -8,7 +8,8 @@ export interface MatrixEntry {
   fault: string;
   phase: string;
   outcome: string | null;
-  runs: CellRun[];
+  runs: CellRun[]; // the cell's first runs (the report lists a bounded number)
+  nRuns: number;
   done: number;
   cell: MatrixCell | null;
 }
@@ -23,7 +24,7 @@ export function matrixRows(rep: CampaignReport): { fault: string; cells: (Matrix
       if (!cell && m === undefined) return null;
       const runs = cell?.runs ?? [];
       const outcome = m ?? cell?.outcome ?? worstOutcome(runs.map((r) => r.outcome));
-      return { fault, phase, outcome, runs, done: runs.filter((r) => r.outcome).length, cell };
+      return { fault, phase, outcome, runs, nRuns: cell?.n_runs ?? 0, done: cell?.n_done ?? 0, cell };
     }),
   }));
 }

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { apiQuery, pageCount, parseRunsList, runsListQuery, toggleSort, updateRunsList } from "./runsList";
+import { apiQuery, cellRunsHref, pageCount, parseRunsList, runsListQuery, toggleSort, updateRunsList } from "./runsList";
 
 describe("runs list state", () => {
   it("round-trips through the URL, defaults left out", () => {
@@ -36,5 +36,17 @@ describe("runs list state", () => {
     expect(q).toMatchObject({ offset: 200, limit: 100, fault_q: "imu", sort: "id", order: "asc", status: undefined });
     expect(pageCount(0, 50)).toBe(1);
     expect(pageCount(101, 50)).toBe(3);
+  });
+});
+
+describe("runs of a report cell", () => {
+  it("links the campaign, fault and phase, and reads back as that filter", () => {
+    const href = cellRunsHref(7, "gps.spoofing", "level");
+    expect(href).toBe("/runs?campaign_id=7&fault_id=gps.spoofing&phase=level");
+    const s = parseRunsList(new URLSearchParams(href.split("?")[1]));
+    expect([s.campaign, s.faultId, s.phase, s.page]).toEqual([7, "gps.spoofing", "level", 1]);
+  });
+  it("leaves the phase out for the matrix's no-phase column", () => {
+    expect(cellRunsHref(7, "imu.bias", "-")).toBe("/runs?campaign_id=7&fault_id=imu.bias");
   });
 });

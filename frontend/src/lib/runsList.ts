@@ -63,6 +63,14 @@ export function runsListQuery(s: RunsListState): URLSearchParams {
   return q;
 }
 
+/** The runs list of one campaign report cell: its campaign, fault and phase (a cell without a phase, `-`,
+ * lists the fault's runs of every phase). */
+export function cellRunsHref(campaign: number, fault: string, phase: string): string {
+  const base = parseRunsList(new URLSearchParams());
+  const p = oneOf(phase, phaseValues);
+  return `/runs?${runsListQuery({ ...base, campaign, faultId: fault, phase: p })}`;
+}
+
 /** A change of filters or page size starts again at page 1; a page change keeps the rest. */
 export function updateRunsList(s: RunsListState, change: Partial<RunsListState>): RunsListState {
   const resets = Object.keys(change).some((k) => k !== "page");

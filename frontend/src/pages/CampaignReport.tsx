@@ -9,6 +9,7 @@ import { ExportLinks, ReportLinks } from "../components/Downloads";
 import { Empty, ErrorBox, Loading, OutcomeBadge, Section, StatusBadge } from "../components/ui";
 import { metricDisplay } from "../lib/format";
 import { type MatrixEntry, matrixRows, outcomeTotals } from "../lib/matrix";
+import { cellRunsHref } from "../lib/runsList";
 import { OUTCOMES, outcomeColors, outcomeLabel } from "../lib/outcome";
 
 const FORMATS = exportFormatValues;
@@ -88,12 +89,12 @@ export default function CampaignReport() {
                           className={`cell${selected ? " selected" : ""}`}
                           style={{ background: col.bg, color: col.fg }}
                           data-outcome={c.outcome ?? ""}
-                          aria-label={`${c.fault} in ${c.phase}: ${outcomeLabel(c.outcome)}, ${c.runs.length} runs`}
+                          aria-label={`${c.fault} in ${c.phase}: ${outcomeLabel(c.outcome)}, ${c.nRuns} runs`}
                           onClick={() => setSel(selected ? null : c)}
                         >
                           {outcomeLabel(c.outcome)}
                           <small>
-                            {c.done}/{c.runs.length} run{c.runs.length === 1 ? "" : "s"}
+                            {c.done}/{c.nRuns} run{c.nRuns === 1 ? "" : "s"}
                           </small>
                         </button>
                       </td>
@@ -132,6 +133,14 @@ export default function CampaignReport() {
                   ))}
                 </tbody>
               </table>
+              {sel.nRuns > sel.runs.length && (
+                <p className="muted" data-testid="cell-more">
+                  the first {sel.runs.length} of {sel.nRuns} runs ·{" "}
+                  <Link to={cellRunsHref(id, sel.fault, sel.phase)}>
+                    all {sel.nRuns} runs of this cell
+                  </Link>
+                </p>
+              )}
             </div>
             <div>
               <h3>Figures (min / mean / max)</h3>
