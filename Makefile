@@ -56,8 +56,8 @@ reference: venv
 ## diagnoser: rebuild the shipped diagnoser from its training campaign (bit for bit the committed file)
 DIAGNOSER_OUT ?= sim_worker/diagnosis/data/default.skops
 DIAGNOSER_RUNS ?= data/diagnosis-train
-# numpy and OpenBLAS pick their code paths by the CPU (AVX-512 or AVX2), which moves the last bits of the calibration:
-# the build takes the AVX2 paths on every x86-64 machine that has them, so any of them builds the same file
+# numpy and OpenBLAS pick their code paths by the CPU (AVX-512 or AVX2); the flights and the analysis no longer depend
+# on them (docs/architecture.md), and the build takes the AVX2 paths anyway, a guard for scikit-learn's own code
 DIAGNOSER_ENV := NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Haswell
 diagnoser: venv
 	$(DIAGNOSER_ENV) $(BIN)/uavsim campaign run examples/diagnosis-train.yaml --out $(DIAGNOSER_RUNS) --quiet

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 
+from sim_worker import portable
+
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / FT_TO_M
 KT_TO_MPS = 1852.0 / 3600.0
@@ -75,7 +77,7 @@ def isa_density_kgpm3(alt_m: float) -> float:
 def isa_density_kgpm3_array(alt_m: np.ndarray) -> np.ndarray:
     """`isa_density_kgpm3` of a series, its altitudes clipped to -500 m .. 11 km (the troposphere formula's range)."""
     h = np.clip(alt_m, -500.0, 11000.0)
-    return ISA_RHO0_KGPM3 * (1.0 - ISA_LAPSE_KPM * h / ISA_T0_K) ** (ISA_EXP - 1.0)
+    return ISA_RHO0_KGPM3 * portable.power(1.0 - ISA_LAPSE_KPM * h / ISA_T0_K, ISA_EXP - 1.0)
 
 
 def ias_mps_from_diff_pressure(diff_pressure_hpa: float) -> float:
@@ -105,17 +107,13 @@ def metres_per_degree(*, lat0_deg: float) -> tuple[float, float]:
     return m_per_deg_lat, m_per_deg_lat * math.cos(lat0_deg * DEG_TO_RAD)
 
 
-def ned_from_geodetic(
-    *, lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float
-) -> tuple[float, float]:
+def ned_from_geodetic(*, lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
     """North/east offset in metres of a point from a reference, flat-earth (missions span a few km)."""
     k_lat, k_lon = metres_per_degree(lat0_deg=lat0_deg)
     return (lat_deg - lat0_deg) * k_lat, (lon_deg - lon0_deg) * k_lon
 
 
-def geodetic_from_ned(
-    *, north_m: float, east_m: float, lat0_deg: float, lon0_deg: float
-) -> tuple[float, float]:
+def geodetic_from_ned(*, north_m: float, east_m: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
     """Inverse of `ned_from_geodetic`."""
     k_lat, k_lon = metres_per_degree(lat0_deg=lat0_deg)
     return lat0_deg + north_m / k_lat, lon0_deg + east_m / k_lon

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from sim_worker.diagnosis import fits
 from sim_worker.diagnosis.observables import POSITION_RESOLUTION_RAD, THROTTLE_RESOLUTION, Observables
 from sim_worker.diagnosis.signals import (
     ACTUATOR_LAGS_S,
@@ -199,7 +200,7 @@ def fit_actuators(flights: Iterable[Observables]) -> dict[str, ActuatorModel]:
         pp = np.concatenate(rows_p, axis=1)
         cc = np.concatenate(rows_c, axis=1)
         a = np.column_stack((pp[1], cc[0], cc[1]))
-        coef, *_ = np.linalg.lstsq(a, pp[2], rcond=None)
+        coef = fits.least_squares(a, pp[2])
         out[ch] = ActuatorModel(a=float(coef[0]), b1=float(coef[1]), b0=float(coef[2]))
     return out
 

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import welch
 
+from sim_worker import portable
+from sim_worker.diagnosis import fits
 from sim_worker.diagnosis.calibration import stat_channel, stat_family
 from sim_worker.diagnosis.detect import Analysed
 from sim_worker.diagnosis.observables import POSITION_RESOLUTION_RAD, THROTTLE_RESOLUTION, Observables
@@ -147,7 +149,7 @@ def _range(t: np.ndarray, start_s: float, stop_s: float) -> slice:
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
     if a.size < 3 or np.std(a) == 0.0 or np.std(b) == 0.0:
         return 0.0
-    return float(abs(np.corrcoef(a, b)[0, 1]))
+    return abs(fits.correlation(a, b))
 
 
 def _power(x: np.ndarray, fs: float, lo: float, hi: float) -> tuple[float, float]:
@@ -188,9 +190,9 @@ def segment_features(obs: Observables, an: Analysed) -> Segment | None:
         stack = np.vstack([an.scores[n] for n in names])
         worst = stack.max(axis=0)
         trig = max((an.triggers.get(n, 0.0) for n in names), default=0.0)
-        v[f"{fam}_trig"] = float(np.log1p(trig))
-        v[f"{fam}_early"] = float(np.log1p(worst[early].max())) if worst[early].size else 0.0
-        v[f"{fam}_seg"] = float(np.log1p(worst[seg].max())) if worst[seg].size else 0.0
+        v[f"{fam}_trig"] = portable.log1p(float(trig))
+        v[f"{fam}_early"] = portable.log1p(float(worst[early].max())) if worst[early].size else 0.0
+        v[f"{fam}_seg"] = portable.log1p(float(worst[seg].max())) if worst[seg].size else 0.0
         v[f"{fam}_persist"] = float(np.mean(worst[seg] > 1.0)) if worst[seg].size else 0.0
         v[f"{fam}_late"] = float(np.mean(worst[late] > 1.0)) if worst[late].size else 0.0
         peaks = {
@@ -257,7 +259,7 @@ def _imu_features(
     cum_err = cum[after] - cum[k1]
     v["imu_cum_corr"] = _corr(cum_err, cum_motion)
     span = float(np.ptp(cum_motion)) if cum_motion.size else 0.0
-    v["imu_scale"] = float(np.polyfit(cum_motion, cum_err, 1)[0]) if span > np.radians(0.5) else 0.0
+    v["imu_scale"] = fits.line_fit(cum_motion, cum_err).slope if span > np.radians(0.5) else 0.0
     at_angle = float(angle[an.detection_index]) if an.detection_index is not None else 0.0
     if axis == "z":
         at_angle = (at_angle + np.pi) % (2 * np.pi) - np.pi
@@ -308,8 +310,8 @@ def _servo_features(obs: Observables, an: Analysed, v: dict[str, float], td: flo
     scale = 10.0 if ch == "throttle" else float(np.degrees(1.0))
     if x.size > 10 and np.std(x) > 0:
         a_mat = np.column_stack((x, np.ones_like(x)))
-        coef, *_ = np.linalg.lstsq(a_mat, y, rcond=None)
-        pred = a_mat @ coef
+        coef = fits.least_squares(a_mat, y)
+        pred = fits.combine(a_mat, coef)
         ss = float(np.sum((y - np.mean(y)) ** 2))
         v["servo_gain"] = float(coef[0])
         # the intercept is (1 - a) d: one step of the actuator passes that share of an input offset
@@ -353,9 +355,9 @@ def _servo_features(obs: Observables, an: Analysed, v: dict[str, float], td: flo
 def _gps_features(obs: Observables, an: Analysed, v: dict[str, float], seg: slice) -> None:
     jn, je = an.residuals["gps_jump_n"][seg], an.residuals["gps_jump_e"][seg]
     jump = np.hypot(jn, je)
-    v["gps_jump_log_m"] = float(np.log10(1.0 + jump.max())) if jump.size else 0.0
+    v["gps_jump_log_m"] = portable.log10(float(1.0 + jump.max())) if jump.size else 0.0
     dn, de = an.stats["gps_drift_n"][seg], an.stats["gps_drift_e"][seg]
-    v["gps_drift_log_m"] = float(np.log10(1.0 + np.hypot(dn, de).max())) if dn.size else 0.0
+    v["gps_drift_log_m"] = portable.log10(float(1.0 + np.hypot(dn, de).max())) if dn.size else 0.0
     sats = obs["gps_satellites"][seg]
     usual = an.residuals["usual_satellites"]
     u = (
@@ -368,7 +370,7 @@ def _gps_features(obs: Observables, an: Analysed, v: dict[str, float], seg: slic
     fix = obs["gps_fix_type"][seg]
     v["gps_fix_min"] = float(fix.min()) if fix.size else 3.0
     eph = obs["gps_eph_m"][seg]
-    v["gps_eph_log"] = float(np.log10(max(eph.max(), 0.01))) if eph.size else 0.0
+    v["gps_eph_log"] = portable.log10(float(max(eph.max(), 0.01))) if eph.size else 0.0
     zero = obs["gps_lat_deg"][seg] == 0.0
     v["gps_zero_frac"] = float(np.mean(zero)) if zero.size else 0.0
     no3d = fix < 3
@@ -396,11 +398,11 @@ def _reaction_features(obs: Observables, an: Analysed, v: dict[str, float], td: 
     pre = _range(t, td - SEGMENT_S, td)
     p_seg, f_seg = _power(obs["imu_p_radps"][seg], fs, 0.5, 5.0)
     p_pre, _ = _power(obs["imu_p_radps"][pre], fs, 0.5, 5.0)
-    v["osc_roll_power"] = float(np.log10((p_seg + 1e-12) / (p_pre + 1e-12)))
+    v["osc_roll_power"] = portable.log10(float((p_seg + 1e-12) / (p_pre + 1e-12)))
     v["osc_freq_hz"] = f_seg
     b_seg, _ = _power(obs["imu_q_radps"][seg], fs, 5.0, fs / 2)
     b_pre, _ = _power(obs["imu_q_radps"][pre], fs, 5.0, fs / 2)
-    v["burr_power"] = float(np.log10((b_seg + 1e-12) / (b_pre + 1e-12)))
+    v["burr_power"] = portable.log10(float((b_seg + 1e-12) / (b_pre + 1e-12)))
     thr = obs["cmd_throttle_norm"]
     after = thr[_range(t, td, td + 10.0)]
     before = thr[_range(t, td - 5.0, td)]
@@ -408,7 +410,7 @@ def _reaction_features(obs: Observables, an: Analysed, v: dict[str, float], td: 
     vn, ve = obs["gps_vn_mps"], obs["gps_ve_mps"]
     vd = obs.get("gps_vd_mps")
     if vd is not None:
-        gamma = np.degrees(np.arctan2(-vd, np.maximum(np.hypot(vn, ve), 1.0)))
+        gamma = np.degrees(portable.atan2(-vd, np.maximum(np.hypot(vn, ve), 1.0)))
         g_after = gamma[_range(t, td + 5.0, td + 10.0)]
         g_before = gamma[_range(t, td - 5.0, td)]
         v["gamma_change_deg"] = float(np.mean(g_after) - np.mean(g_before)) if g_after.size and g_before.size else 0.0

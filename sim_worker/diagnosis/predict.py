@@ -19,6 +19,7 @@ import math
 import numpy as np
 from scipy import stats as sstats
 
+from sim_worker.diagnosis import fits
 from sim_worker.diagnosis.detect import Analysed
 from sim_worker.diagnosis.features import Segment
 from sim_worker.diagnosis.observables import Observables
@@ -63,7 +64,7 @@ def trend_of(
 
 
 def _fit(t: np.ndarray, y: np.ndarray, quantity: str, unit: str, limit: float) -> Trend:
-    fit = sstats.linregress(t, y)
+    fit = fits.line_fit(t, y)
     half = float(sstats.t.ppf(0.975, max(1, t.size - 2)) * fit.stderr)
     slope = float(fit.slope)
     value = float(fit.intercept + fit.slope * t[-1])

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim_worker import portable
+from sim_worker.diagnosis import fits
 from sim_worker.diagnosis.observables import Site
 from sim_worker.diagnosis.windows import (
     Delay,
@@ -96,7 +98,7 @@ class ActuatorModel:
     def fit(cls, *, pos: np.ndarray, cmd: np.ndarray) -> ActuatorModel:
         """Least-squares identification from fault-free data (pos[k+1] on pos[k], cmd[k-1], cmd[k])."""
         a = np.column_stack((pos[1:-1], cmd[:-2], cmd[1:-1]))
-        coef, *_ = np.linalg.lstsq(a, pos[2:], rcond=None)
+        coef = fits.least_squares(a, pos[2:])
         return cls(a=float(coef[0]), b1=float(coef[1]), b0=float(coef[2]))
 
     def as_json(self) -> dict[str, float]:
@@ -267,8 +269,8 @@ class SignalStream:
         gx = vdot - c["imu_ax_mps2"]
         gy = c["imu_r_radps"] * v - c["imu_ay_mps2"]
         gz = -c["imu_q_radps"] * v - c["imu_az_mps2"]
-        roll_g = np.arctan2(gy, gz)
-        pitch_g = np.arctan2(-gx, np.hypot(gy, gz))
+        roll_g = portable.atan2(gy, gz)
+        pitch_g = portable.atan2(-gx, np.hypot(gy, gz))
         for name, diff in (("roll", wrap_pi(c["imu_roll_rad"] - roll_g)), ("pitch", c["imu_pitch_rad"] - pitch_g)):
             lp = self._grav_lp[name](np.where(flying, diff, 0.0))
             res[f"grav_{name}"] = np.where(flying, lp, 0.0)

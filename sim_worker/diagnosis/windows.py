@@ -8,6 +8,8 @@ cumulative sum over the carried tail plus the chunk; first-order filters are `sc
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.signal import lfilter
 
@@ -18,7 +20,7 @@ class LowPass:
     __slots__ = ("_a", "_zi")
 
     def __init__(self, *, tau_s: float, dt_s: float, x0: float | None = None) -> None:
-        self._a = float(np.exp(-dt_s / tau_s))
+        self._a = math.exp(-dt_s / tau_s)
         self._zi: np.ndarray | None = None if x0 is None else np.array([self._a * x0])
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -39,7 +41,7 @@ class SettlingLowPass:
 
     def __init__(self, *, tau_s: float, dt_s: float) -> None:
         self._n = max(1, round(tau_s / dt_s))
-        self._a = float(np.exp(-dt_s / tau_s))
+        self._a = math.exp(-dt_s / tau_s)
         self._seen = 0
         self._sum = 0.0
         self._y = 0.0

@@ -198,9 +198,22 @@ def _solve(
         max_nfev=200,
         diff_step=1e-4,
     )
-    r = resid(sol.x)
+    x = on_trim_grid(sol.x)
+    r = resid(x)
     ok = bool(np.all(np.abs(r[:2]) < _TOL_LIN_MPS2) and np.all(np.abs(r[2:]) < _TOL_ROT_RADPS2))
-    return sol.x, r, ok, str(sol.message)
+    return x, r, ok, str(sol.message)
+
+
+# least_squares' linear algebra runs on the BLAS kernels OpenBLAS picks for the CPU (AVX-512 or AVX2 or SSE), and
+# its solution moves by a few ulp between them: rounded to this binary grid (exact arithmetic, 2^-30 ~ 9.3e-10 in
+# rad or throttle fraction, a residual change near 1e-7 m/s^2 against tolerances of 0.02), the trim, and so every
+# run flown from it, is the same on every x86-64 processor (docs/architecture.md "Determinism")
+TRIM_GRID = 2.0**-30
+
+
+def on_trim_grid(x: np.ndarray) -> np.ndarray:
+    """`x` rounded to the nearest multiple of TRIM_GRID."""
+    return np.array([round(float(v) / TRIM_GRID) * TRIM_GRID for v in x])
 
 
 def trim_exec(
