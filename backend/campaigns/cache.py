@@ -9,8 +9,6 @@ so a change committed meanwhile leaves a key older than the document: the next r
 stale one. Several API processes each keep their own.
 """
 
-import threading
-from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from typing import Any
 
@@ -19,6 +17,7 @@ from sqlalchemy.orm import Session
 
 from backend.campaigns.models import Campaign
 from backend.core.config import get_settings
+from backend.core.lru import Lru
 from backend.runs.models import Run
 
 StateKey = tuple[Hashable, ...]
@@ -43,47 +42,8 @@ def campaign_state(*, session: Session, campaign: Campaign) -> StateKey:
     return (campaign.name, campaign.status, campaign.created_at, campaign.finished_at, campaign.n_runs, runs)
 
 
-class DocumentCache:
-    """Serialised documents by slot (kind, campaign id, parameters), the least recently used dropped past
-    `max_bytes`."""
-
-    def __init__(self, *, max_bytes: int) -> None:
-        self.max_bytes = max_bytes
-        self._docs: OrderedDict[Hashable, tuple[StateKey, bytes]] = OrderedDict()
-        self._bytes = 0
-        self._lock = threading.Lock()  # sync routes run on a thread pool
-        self.hits = self.misses = 0
-
-    def get(self, *, slot: Hashable, state: StateKey) -> bytes | None:
-        """The document kept in `slot` for this state, else None."""
-        with self._lock:
-            kept = self._docs.get(slot)
-            if kept is None or kept[0] != state:
-                self.misses += 1
-                return None
-            self._docs.move_to_end(slot)
-            self.hits += 1
-            return kept[1]
-
-    def put(self, *, slot: Hashable, state: StateKey, body: bytes) -> None:
-        """Keep `body` in `slot` under `state`, replacing what it held (one bigger than the budget is not kept)."""
-        with self._lock:
-            old = self._docs.pop(slot, None)
-            if old is not None:
-                self._bytes -= len(old[1])
-            if len(body) > self.max_bytes:
-                return
-            self._docs[slot] = (state, body)
-            self._bytes += len(body)
-            while self._bytes > self.max_bytes:
-                _, (_, dropped) = self._docs.popitem(last=False)
-                self._bytes -= len(dropped)
-
-    def clear(self) -> None:
-        """Forget every document."""
-        with self._lock:
-            self._docs.clear()
-            self._bytes = 0
+# JSON bodies, weighed by their size in bytes
+DocumentCache = Lru[bytes]
 
 
 _cache: DocumentCache | None = None
@@ -93,7 +53,7 @@ def document_cache() -> DocumentCache:
     """This process's cache, sized by UAVSIM_DOCUMENT_CACHE_MB."""
     global _cache
     if _cache is None:
-        _cache = DocumentCache(max_bytes=get_settings().DOCUMENT_CACHE_MB << 20)
+        _cache = DocumentCache(budget=get_settings().DOCUMENT_CACHE_MB << 20, weigh=len)
     return _cache
 
 
@@ -111,8 +71,8 @@ def cached_json(
     # the database in the slot too: tests (and a re-pointed process) reuse campaign ids on another database
     cache, slot = document_cache(), (str(session.get_bind().engine.url), kind, campaign.id, key)
     state = campaign_state(session=session, campaign=campaign)
-    body = cache.get(slot=slot, state=state)
+    body = cache.get(key=slot, state=state)
     if body is None:
         body = build().model_dump_json().encode()
-        cache.put(slot=slot, state=state, body=body)
+        cache.put(key=slot, state=state, value=body)
     return body

@@ -143,7 +143,11 @@ class CampaignReport(BaseModel):
     phases: list[str] = Field(description="matrix columns, in flight order")
     matrix: dict[str, dict[str, Outcome | None]]
     cells: dict[str, dict[str, MatrixCell]]
-    baselines: list[BaselineRun]
+    n_baselines: int = Field(description="baseline runs of the campaign")
+    baselines: list[BaselineRun] = Field(
+        description="the first `baseline_runs` baselines by id; "
+        "GET /runs?campaign_id=&fault_id=baseline pages through all"
+    )
     curves: list[SensitivityCurveOut] = Field(
         default_factory=list, description="one per fault, swept parameter and phase with three amplitudes or more"
     )

@@ -220,16 +220,20 @@ _REPORT_COLUMNS = (
 
 
 _CELL_RUNS = TypeAdapter(list[CellRun])
-# runs a report cell lists by default: a 10,000-run campaign's cells hold hundreds each, which /runs pages through
+# runs a report cell (and the baselines' list) holds by default: a 10,000-run campaign's cells hold hundreds each,
+# and its baselines hundreds with their metrics; /runs pages through them
 CELL_RUNS = 50
 MAX_CELL_RUNS = 1_000
 
 
-def campaign_report(*, session: Session, campaign: Campaign, cell_runs: int = CELL_RUNS) -> CampaignReport:
+def campaign_report(
+    *, session: Session, campaign: Campaign, cell_runs: int = CELL_RUNS, baseline_runs: int = CELL_RUNS
+) -> CampaignReport:
     """The matrix fault x phase -> outcome (worst over repetitions/magnitudes) with the figures per cell, listing
-    each cell's first `cell_runs` runs."""
+    each cell's first `cell_runs` runs and the first `baseline_runs` baselines."""
     runs = session.execute(select(*_REPORT_COLUMNS).where(Run.campaign_id == campaign.id).order_by(Run.id)).all()
     faulted = [r for r in runs if not r.is_baseline]
+    baselines = [r for r in runs if r.is_baseline]
     matrix = fault_phase_matrix((r.fault_id or "?", r.phase or NO_PHASE, _outcome(r.outcome)) for r in faulted)
     members: dict[tuple[str, str], list[Row[Any]]] = {}
     for r in faulted:
@@ -266,12 +270,12 @@ def campaign_report(*, session: Session, campaign: Campaign, cell_runs: int = CE
         phases=matrix.phases,
         matrix=matrix.worst,
         cells=cells,
+        n_baselines=len(baselines),
         baselines=[
             BaselineRun.model_validate(
                 {"run_id": r.id, "key": r.key, "status": r.status, "outcome": r.outcome, "metrics": r.metrics}
             )
-            for r in runs
-            if r.is_baseline
+            for r in baselines[:baseline_runs]
         ],
         curves=_curves(faulted),
     )

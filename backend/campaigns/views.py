@@ -141,6 +141,9 @@ def campaign_report(
     cell_runs: Annotated[
         int, Query(ge=0, le=service.MAX_CELL_RUNS, description="runs each JSON matrix cell lists, the first by id")
     ] = service.CELL_RUNS,
+    baseline_runs: Annotated[
+        int, Query(ge=0, le=service.MAX_CELL_RUNS, description="baselines the JSON report lists, the first by id")
+    ] = service.CELL_RUNS,
 ) -> CampaignReport | Response:
     """As JSON the fault x phase -> outcome matrix with the figures behind every cell; as html or pdf the
     campaign report (cells with 95 % intervals, sensitivity curves, diagnosis, a summary per fault); csv: its
@@ -151,8 +154,10 @@ def campaign_report(
             session=session,
             campaign=c,
             kind="report",
-            key=cell_runs,
-            build=lambda: service.campaign_report(session=session, campaign=c, cell_runs=cell_runs),
+            key=(cell_runs, baseline_runs),
+            build=lambda: service.campaign_report(
+                session=session, campaign=c, cell_runs=cell_runs, baseline_runs=baseline_runs
+            ),
         )
         return Response(body, media_type="application/json")
     body = reports.campaign_report_file(session=session, campaign=c, fmt=format)

@@ -64,8 +64,18 @@ class Run(Base):
     __tablename__ = "runs"
     __table_args__ = (
         Index("ix_runs_campaign_fault_phase", "campaign_id", "fault_id", "phase"),
-        # a campaign's progress counts from the index alone, its pages in id order (docs/deploy.md "Scale")
-        Index("ix_runs_campaign_status_outcome", "campaign_id", "status", "outcome"),
+        # a campaign's progress counts and its document-cache state (campaigns/cache.py) from the index alone,
+        # its pages in id order (docs/deploy.md "Scale")
+        Index(
+            "ix_runs_campaign_state",
+            "campaign_id",
+            "status",
+            "outcome",
+            "queued_at",
+            "started_at",
+            "finished_at",
+            "attempt",
+        ),
         Index("ix_runs_campaign_id", "campaign_id", "id"),
         UniqueConstraint("campaign_id", "key", name="uq_runs_campaign_key"),
     )

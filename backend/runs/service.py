@@ -1,6 +1,7 @@
 """Runs: queries, state changes, storing flown results, reports. Database work only (no commit)."""
 
 import uuid
+from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
@@ -11,6 +12,7 @@ from sqlalchemy.orm import Session
 
 from backend.core.db import utcnow
 from backend.core.errors import Conflict, NotFound
+from backend.core.lru import Lru
 from backend.runs.models import METRIC_COLUMNS, Run, RunEvent, RunSeries, RunStatus, RunTlog
 from backend.runs.schemas import (
     CampaignDiagnosis,
@@ -466,9 +468,28 @@ def _impact(*, session: Session, run: Run, onset_s: float) -> tuple[float, float
     )
 
 
-def campaign_diagnosis(*, session: Session, campaign_id: int, campaign_name: str) -> CampaignDiagnosis:
-    """A campaign's diagnosis scores from its runs' STORED judgements, by the code of `uavsim diagnose evaluate`."""
-    runs = list(session.scalars(select(Run).where(Run.campaign_id == campaign_id).order_by(Run.id)))
+@dataclass(frozen=True)
+class _Scored:
+    """A run as the campaign's diagnosis scores count it: its scoring case and diagnoser, or not analysed."""
+
+    case: dict[str, Any] | None
+    diagnoser: str | None
+
+
+# A run's scoring case is fixed once it finished (its stored judgement, onset, series): kept per API process under
+# the run's status, finish time and attempt, so that a 10,000-run campaign's scores are rebuilt from the runs that
+# changed, not from every run's JSON and series (docs/deploy.md "Scale").
+_SCORED: Lru[_Scored] = Lru(budget=200_000, weigh=lambda _: 1)
+_SCORE_BATCH = 500
+
+
+def forget_scoring_cases() -> None:
+    """Drop the kept scoring cases (tests)."""
+    _SCORED.clear()
+
+
+def _score(*, session: Session, runs: list[Run]) -> dict[int, _Scored]:
+    """The scoring cases of `runs` (stored judgement, onset, flight span or impact point)."""
     onsets = _onsets(session=session, run_ids=[r.id for r in runs])
     spans = {
         int(r): float(hi - lo)
@@ -479,32 +500,57 @@ def campaign_diagnosis(*, session: Session, campaign_id: int, campaign_name: str
         ).all()
         if lo is not None and hi is not None
     }
-    cases: list[dict[str, Any]] = []
-    names: set[str] = set()
-    not_analysed = 0
+    out: dict[int, _Scored] = {}
     for run in runs:
         analysis = _stored_analysis(run)
         judged = analysis.diagnosis if analysis is not None else None
         if run.status != RunStatus.completed.value or judged is None:
-            not_analysed += 1
+            out[run.id] = _Scored(case=None, diagnoser=None)
             continue
-        names.add(judged.diagnoser)
         if run.fault is None:
-            cases.append(evaluate.baseline_case(run_id=str(run.id), judged=judged, flight_s=spans.get(run.id, 0.0)))
+            scoring = evaluate.baseline_case(run_id=str(run.id), judged=judged, flight_s=spans.get(run.id, 0.0))
+            out[run.id] = _Scored(case=scoring, diagnoser=judged.diagnoser)
             continue
         onset = onsets.get(run.id)
         gps = rules.component_of(str(run.fault["id"])) == "gps"
         impact = _impact(session=session, run=run, onset_s=onset) if gps and judged.prediction and onset else None
-        cases.append(
-            evaluate.fault_case(
-                run_id=str(run.id),
-                fault=run.fault,
-                onset_s=onset,
-                judged=judged,
-                signature_channels=analysis.signature if analysis is not None else None,
-                impact=impact,
-            )
+        scoring = evaluate.fault_case(
+            run_id=str(run.id),
+            fault=run.fault,
+            onset_s=onset,
+            judged=judged,
+            signature_channels=analysis.signature if analysis is not None else None,
+            impact=impact,
         )
+        out[run.id] = _Scored(case=scoring, diagnoser=judged.diagnoser)
+    return out
+
+
+def campaign_diagnosis(*, session: Session, campaign_id: int, campaign_name: str) -> CampaignDiagnosis:
+    """A campaign's diagnosis scores from its runs' STORED judgements, by the code of `uavsim diagnose evaluate`."""
+    db = str(session.get_bind().engine.url)  # tests (and a re-pointed process) reuse run ids on another database
+    stamps = session.execute(
+        select(Run.id, Run.status, Run.finished_at, Run.attempt).where(Run.campaign_id == campaign_id).order_by(Run.id)
+    ).all()
+    scored: dict[int, _Scored] = {}
+    missing: list[int] = []
+    for rid, *state in stamps:
+        kept = _SCORED.get(key=(db, rid), state=tuple(state))
+        if kept is None:
+            missing.append(rid)
+        else:
+            scored[rid] = kept
+    state_of = {rid: tuple(state) for rid, *state in stamps}
+    for k in range(0, len(missing), _SCORE_BATCH):
+        ids = missing[k : k + _SCORE_BATCH]
+        runs = list(session.scalars(select(Run).where(Run.id.in_(ids))))
+        for rid, s in _score(session=session, runs=runs).items():
+            scored[rid] = s
+            _SCORED.put(key=(db, rid), state=state_of[rid], value=s)
+    ordered = [scored[rid] for rid, *_ in stamps if rid in scored]
+    cases = [s.case for s in ordered if s.case is not None]
+    names = {s.diagnoser for s in ordered if s.diagnoser is not None}
+    not_analysed = sum(1 for s in ordered if s.case is None)
     scores = evaluate.aggregate(cases, campaign=campaign_name, diagnoser=",".join(sorted(names)))
     return CampaignDiagnosis.model_validate({**scores, "campaign_id": campaign_id, "not_analysed": not_analysed})
 

@@ -71,7 +71,6 @@ def client(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, dispatc
     reset_caches()
 
 
-
 @pytest.fixture
 def stack(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
     """The platform running on `db_url`: start workers with `stack.start_worker(name)`."""
@@ -91,9 +90,7 @@ def admin(client: Any) -> dict[str, str]:
 
 def _user(client: Any, admin: dict[str, str], role: str) -> dict[str, str]:
     name = f"{role}-{uuid.uuid4().hex[:6]}"
-    r = client.post(
-        "/api/v1/users", json={"username": name, "password": "password-123", "role": role}, headers=admin
-    )
+    r = client.post("/api/v1/users", json={"username": name, "password": "password-123", "role": role}, headers=admin)
     assert r.status_code == 201, r.text
     return login(client, name, "password-123")
 

@@ -64,15 +64,11 @@ def test_user_admin(client: Any, admin: dict[str, str]) -> None:
     client.post("/api/v1/users", json={"username": "dup-user", "password": "password-1"}, headers=admin)
     r = client.post("/api/v1/users", json={"username": "dup-user", "password": "password-1"}, headers=admin)
     assert r.status_code == 409 and r.json()["field"] == "username"
-    uid = next(
-        u["id"] for u in client.get("/api/v1/users", headers=admin).json() if u["username"] == "dup-user"
-    )
+    uid = next(u["id"] for u in client.get("/api/v1/users", headers=admin).json() if u["username"] == "dup-user")
     r = client.patch(f"/api/v1/users/{uid}", json={"role": "operator"}, headers=admin)
     assert r.json()["role"] == "operator"
     me = client.get("/api/v1/auth/me", headers=admin).json()
-    assert (
-        client.patch(f"/api/v1/users/{me['id']}", json={"role": "viewer"}, headers=admin).status_code == 409
-    )
+    assert client.patch(f"/api/v1/users/{me['id']}", json={"role": "viewer"}, headers=admin).status_code == 409
 
 
 def test_worker_token_only_for_ingest(client: Any, admin: dict[str, str]) -> None:

@@ -13,6 +13,10 @@ from support.services import LIVE_SPEC
 from support.stack import Stack
 from websockets.sync.client import connect
 
+from backend.core.db import session_scope, utcnow
+from backend.runs import service as run_service
+from backend.runs.models import Run
+
 
 def _running_fault_run(stack: Stack, cid: int, timeout: float = 120) -> dict[str, Any]:
     deadline = time.monotonic() + timeout
@@ -90,6 +94,19 @@ def test_a_fault_run_is_judged_stored_scored_and_seen_live(stack: Stack) -> None
     delay = judged["detection_time_s"] - body["onset_s"]
     assert abs(scores["detection_delay_s"]["p50"] - delay) < 1e-9
     assert 0 < scores["fault_free_hours"] < LIVE_SPEC["mission"]["max_duration_s"] / 3600 + 1e-6
+
+    # each run's scoring case is kept (docs/deploy.md "Scale"): a run that changes is scored again, and the
+    # scores equal those computed from nothing
+    with session_scope() as session:
+        stored = session.get(Run, fault["id"])
+        assert stored is not None
+        stored.analysis, stored.finished_at = None, utcnow()
+    again = stack.http.get(f"/api/v1/campaigns/{c['id']}/diagnosis").json()
+    assert (again["runs"], again["fault_runs"], again["not_analysed"]) == (1, 0, 1), again
+    run_service.forget_scoring_cases()
+    with session_scope() as session:
+        fresh = run_service.campaign_diagnosis(session=session, campaign_id=c["id"], campaign_name=c["name"])
+    assert again == fresh.model_dump(mode="json")
 
 
 def test_diagnosis_routes_refuse_unknown_and_unanalysed(stack: Stack) -> None:

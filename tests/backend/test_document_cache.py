@@ -7,9 +7,10 @@ from typing import Any
 from support.services import SMALL_SPEC
 
 from backend.campaigns import service as campaign_service
-from backend.campaigns.cache import DocumentCache, campaign_state, document_cache
+from backend.campaigns.cache import campaign_state, document_cache
 from backend.campaigns.models import Campaign
 from backend.core.db import session_scope, utcnow
+from backend.core.lru import Lru
 from backend.runs import service as run_service
 from backend.runs.models import Run
 from sim_worker.specs.common import Outcome
@@ -42,7 +43,9 @@ def _built(cid: int, cell_runs: int = campaign_service.CELL_RUNS) -> Any:
         return campaign_service.campaign_report(session=s, campaign=c, cell_runs=cell_runs).model_dump(mode="json")
 
 
-def test_report_cells_list_their_first_runs_and_count_them_all(client: Any, operator: dict[str, str]) -> None:
+def test_report_lists_the_first_runs_of_cells_and_baselines_and_counts_them_all(
+    client: Any, operator: dict[str, str]
+) -> None:
     cid, faulted = _create(client, operator)
     ids = sorted(r["id"] for r in faulted)
     _judge(ids[0], "degraded", 3.0)
@@ -53,9 +56,14 @@ def test_report_cells_list_their_first_runs_and_count_them_all(client: Any, oper
         assert [r["run_id"] for r in cell["runs"]] == listed
         assert (cell["n_runs"], cell["n_done"], cell["outcomes"]) == (3, 1, {"degraded": 1})
         assert cell["figures"]["miss_distance_m"] == {"min": 3.0, "max": 3.0, "mean": 3.0}  # over all its runs
-    for bad in (-1, campaign_service.MAX_CELL_RUNS + 1, "x"):
-        r = client.get(url, params={"cell_runs": bad}, headers=operator)
-        assert r.status_code == 422 and r.json()["field"] == "cell_runs", r.text
+    for baseline_runs, listed in ((None, 1), (1, 1), (0, 0)):
+        params = {} if baseline_runs is None else {"baseline_runs": baseline_runs}
+        doc = client.get(url, params=params, headers=operator).json()
+        assert (doc["n_baselines"], len(doc["baselines"])) == (1, listed)
+    for field in ("cell_runs", "baseline_runs"):
+        for bad in (-1, campaign_service.MAX_CELL_RUNS + 1, "x"):
+            r = client.get(url, params={field: bad}, headers=operator)
+            assert r.status_code == 422 and r.json()["field"] == field, r.text
 
 
 def test_report_is_kept_until_a_run_changes_then_rebuilt(client: Any, operator: dict[str, str]) -> None:
@@ -139,17 +147,18 @@ def test_diagnosis_scores_are_kept_and_rebuilt(client: Any, operator: dict[str, 
     assert client.get(url, headers=operator).json() == expected.model_dump(mode="json")
 
 
-def test_document_cache_drops_the_least_recently_used_past_its_budget() -> None:
-    cache = DocumentCache(max_bytes=10)
-    cache.put(slot="a", state=(1,), body=b"aaaa")
-    cache.put(slot="b", state=(1,), body=b"bbbb")
-    assert cache.get(slot="a", state=(1,)) == b"aaaa"  # a is now the most recently used
-    cache.put(slot="c", state=(1,), body=b"cccc")  # 12 bytes: b goes
-    assert cache.get(slot="b", state=(1,)) is None
-    assert cache.get(slot="a", state=(1,)) == b"aaaa" and cache.get(slot="c", state=(1,)) == b"cccc"
-    assert cache.get(slot="a", state=(2,)) is None  # another state is another document
-    cache.put(slot="a", state=(2,), body=b"aa")  # replaces a's, counted once
-    cache.put(slot="d", state=(1,), body=b"dddd")
-    assert [cache.get(slot=k, state=s) for k, s in (("a", (2,)), ("c", (1,)), ("d", (1,)))] == [b"aa", b"cccc", b"dddd"]
-    cache.put(slot="big", state=(1,), body=b"x" * 11)  # bigger than the budget: not kept, the rest stays
-    assert cache.get(slot="big", state=(1,)) is None and cache.get(slot="d", state=(1,)) == b"dddd"
+def test_lru_drops_the_least_recently_used_past_its_budget() -> None:
+    cache = Lru[bytes](budget=10, weigh=len)
+    cache.put(key="a", state=(1,), value=b"aaaa")
+    cache.put(key="b", state=(1,), value=b"bbbb")
+    assert cache.get(key="a", state=(1,)) == b"aaaa"  # a is now the most recently used
+    cache.put(key="c", state=(1,), value=b"cccc")  # 12 bytes: b goes
+    assert cache.get(key="b", state=(1,)) is None
+    assert cache.get(key="a", state=(1,)) == b"aaaa" and cache.get(key="c", state=(1,)) == b"cccc"
+    assert cache.get(key="a", state=(2,)) is None  # another state is another value
+    cache.put(key="a", state=(2,), value=b"aa")  # replaces a's, counted once
+    cache.put(key="d", state=(1,), value=b"dddd")
+    got = [cache.get(key=k, state=s) for k, s in (("a", (2,)), ("c", (1,)), ("d", (1,)))]
+    assert got == [b"aa", b"cccc", b"dddd"]
+    cache.put(key="big", state=(1,), value=b"x" * 11)  # heavier than the budget: not kept, the rest stays
+    assert cache.get(key="big", state=(1,)) is None and cache.get(key="d", state=(1,)) == b"dddd"

@@ -3,7 +3,7 @@ routes grow with them. Figures printed, not asserted: database size per campaign
 GET /campaigns, /runs?campaign_id= (first and last page), the campaign report as JSON (the fault x phase matrix
 with every cell's figures and first runs) and the diagnosis scores, as a ratio to the 35-run campaign's. The report
 and the diagnosis are also timed as built (the document cache cleared), which is what the first request after a
-run of the campaign changed costs.
+run of the campaign changed costs, and the diagnosis's very first request, which scores every run.
 
 The rows are synthetic but shaped as the worker stores them: one real flight (fault run, assessed and analysed by
 the pipeline) gives the metrics, analysis, events, run spec and series channels; the runs cycle through the
@@ -192,9 +192,10 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
         "report (matrix)": lambda cid, n: f"/api/v1/campaigns/{cid}/report",
         "diagnosis": lambda cid, n: f"/api/v1/campaigns/{cid}/diagnosis",
     }
-    # built per request, not served from the document cache (backend/campaigns/cache.py): the first request after
-    # any run of the campaign changed; the report measured REPEAT times with the cache cleared, the diagnosis once
-    cold: dict[str, dict[int, float]] = {"report (matrix)": {}, "diagnosis": {}}
+    # built per request, not served from the document cache (backend/campaigns/cache.py): what the first request
+    # after a run of the campaign changed costs, measured REPEAT times with the cache cleared; the diagnosis then
+    # scores from the runs' kept cases (runs/service.py), and its very first request, every run scored, once
+    cold: dict[str, dict[int, float]] = {"report (matrix)": {}, "diagnosis": {}, "diagnosis, first": {}}
     curve: dict[str, dict[int, float]] = {r: {} for r in routes}
     report_kb: dict[int, float] = {}
     with TestClient(create_app()) as client:
@@ -213,17 +214,19 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
                 if name == "report (matrix)":  # every fault run is in one cell, once; each cell lists its first
                     report_kb[n] = len(r.content) / 1e3
                     cells = [c for row in body["cells"].values() for c in row.values()]
-                    assert sum(c["n_runs"] for c in cells) + len(body["baselines"]) == n
+                    assert sum(c["n_runs"] for c in cells) + body["n_baselines"] == n
                     assert all(len(c["runs"]) == min(c["n_runs"], CELL_RUNS) for c in cells)
+                    assert len(body["baselines"]) == min(body["n_baselines"], CELL_RUNS)
+                if name == "diagnosis":
+                    assert body["campaign_id"] == cid
+                    cold["diagnosis, first"][n] = t_first * 1e3
+                if name in cold:
 
                     def built(p: str = path) -> None:
                         document_cache().clear()
                         client.get(p, headers=auth)
 
                     cold[name][n] = _median_ms(built)
-                elif name == "diagnosis":
-                    assert body["campaign_id"] == cid
-                    cold[name][n] = t_first * 1e3
                 elif name.startswith("runs"):
                     assert body["total"] == n and body["items"]
                 curve[name][n] = _median_ms(lambda p=path: client.get(p, headers=auth))  # type: ignore[misc]
@@ -236,7 +239,7 @@ def test_campaign_routes_from_35_to_10000_runs(pg_url: str, monkeypatch: pytest.
             )
     print("[scale] median latency, ms (ratio to the 35-run campaign; issue goal <= 2x at 10,000)")
     print(f"[scale] {'route':<25}" + "".join(f"{n:>19}" for n in SIZES))
-    rows = {**curve, **{f"{name}, built": by_n for name, by_n in cold.items()}}
+    rows = {**curve, **{f"{name}, built" if "," not in name else name: by_n for name, by_n in cold.items()}}
     for name, by_n in rows.items():
         base = by_n[SIZES[0]]
         print(f"[scale] {name:<25}" + "".join(f"{ms:>10.1f} ({ms / base:5.1f}x)" for ms in by_n.values()))

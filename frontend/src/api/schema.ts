@@ -1627,7 +1627,10 @@ export interface components {
          * @description The fault x phase -> outcome matrix of a campaign, with the figures behind every cell.
          */
         CampaignReport: {
-            /** Baselines */
+            /**
+             * Baselines
+             * @description the first `baseline_runs` baselines by id; GET /runs?campaign_id=&fault_id=baseline pages through all
+             */
             baselines: components["schemas"]["BaselineRun"][];
             /** Campaign Id */
             campaign_id: number;
@@ -1653,6 +1656,11 @@ export interface components {
                     [key: string]: components["schemas"]["Outcome"] | null;
                 };
             };
+            /**
+             * N Baselines
+             * @description baseline runs of the campaign
+             */
+            n_baselines: number;
             /** Name */
             name: string;
             /**
@@ -5375,6 +5383,8 @@ export interface operations {
                 format?: components["schemas"]["ReportFormat"];
                 /** @description runs each JSON matrix cell lists, the first by id */
                 cell_runs?: number;
+                /** @description baselines the JSON report lists, the first by id */
+                baseline_runs?: number;
                 /** @description a download token for this path (POST /auth/download-token), for a plain link; the Authorization header works as everywhere */
                 dl?: string | null;
             };

@@ -20,6 +20,7 @@ const rep: CampaignReport = {
     // the report lists a cell's first runs only: this one has 3, of which 2 have an outcome
     "servo.damage": { level: { outcome: "nominal", outcomes: { nominal: 2 }, n_runs: 3, n_done: 2, runs: [{ run_id: 5, status: "completed", outcome: "nominal", params: null }], figures: {} } },
   },
+  n_baselines: 0,
   baselines: [],
 };
 

@@ -236,6 +236,12 @@ export default function CampaignReport() {
             </tbody>
           </table>
         )}
+        {r.n_baselines > r.baselines.length && (
+          <p className="muted" data-testid="baselines-more">
+            the first {r.baselines.length} of {r.n_baselines} baselines ·{" "}
+            <Link to={cellRunsHref(id, "baseline", "-")}>all {r.n_baselines} baselines</Link>
+          </p>
+        )}
       </Section>
     </div>
   );
