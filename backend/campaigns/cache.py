@@ -57,12 +57,6 @@ def document_cache() -> DocumentCache:
     return _cache
 
 
-def reset_document_cache() -> None:
-    """Drop the cache (settings changed, tests)."""
-    global _cache
-    _cache = None
-
-
 def cached_json(
     *, session: Session, campaign: Campaign, kind: str, key: Hashable = None, build: Callable[[], Any]
 ) -> bytes:
