@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: run test venv lint typecheck unit bench services system-deps reference diagnoser clean
+.PHONY: run test venv compiled lint typecheck unit bench services system-deps reference diagnoser clean
 
 include frontend.mk
 
@@ -18,7 +18,13 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps 'MAVProxy>=1.8.70' && $(BIN)/python -m pip install -q defusedxml pynmeagps pyserial
 	@touch $(STAMP)
 
+## venv: the environment in .venv/, with the compiled run engine built (a no-op when it is current)
 venv: $(STAMP)
+	@$(MAKE) --no-print-directory compiled
+
+## compiled: build the per-tick modules with mypyc (sim_worker/compiled.py; UAVSIM_PURE_PYTHON=1 runs the source)
+compiled: $(STAMP)
+	@UAVSIM_PURE_PYTHON=1 $(BIN)/python scripts/build_compiled.py
 
 HOST ?= 127.0.0.1
 PORT ?= 8000
@@ -64,4 +70,5 @@ diagnoser: venv
 	$(DIAGNOSER_ENV) $(BIN)/uavsim diagnose train $(DIAGNOSER_RUNS) --out $(DIAGNOSER_OUT)
 
 clean:
-	rm -rf $(VENV) data .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) data .pytest_cache .mypy_cache .ruff_cache build sim_worker/_compiled.json
+	find sim_worker -name '*.so' -delete

@@ -15,6 +15,7 @@ from typing import Annotated, Any
 import typer
 
 from backend.campaigns.models import FinalCampaignStatus
+from sim_worker import compiled
 from sim_worker.cli.main import (
     EXIT_BAD_INPUT,
     EXIT_FAIL_ON,
@@ -121,7 +122,7 @@ def serve(
     mode = "embedded (SQLite broker, no Redis)" if settings.embedded else f"Redis {settings.REDIS_URL}"
     print(
         f"uavsim: serving on http://{shown}:{port}  (database {settings.DATABASE_URL}; {mode}; {n} workers; "
-        f"{api_workers} API processes)"
+        f"{api_workers} API processes; run engine {compiled.describe()})"
     )
     if not settings.ADMIN_PASSWORD:
         print("uavsim: no UAVSIM_ADMIN_PASSWORD set; create a user with `uavsim users create`")
@@ -203,6 +204,7 @@ def worker(
     argv = _celery_argv(
         queue=queue, concurrency=concurrency, name=name or f"{queue}-{os.getpid()}@%h", loglevel=loglevel, pool=pool
     )
+    print(f"uavsim: worker on {queue}, {concurrency} processes; run engine {compiled.describe()}", flush=True)
     celery_app.worker_main(argv)
 
 

@@ -5,3 +5,7 @@ computer, the run engine, campaigns and damage analysis. The backend and the CLI
 """
 
 __version__ = "0.1.0"
+
+from sim_worker import compiled as _compiled
+
+_compiled.install()  # before any tick module is imported: compiled or source (sim_worker/compiled.py)
