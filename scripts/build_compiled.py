@@ -1,8 +1,9 @@
 """Build the compiled run engine (sim_worker/compiled.py) with mypyc, in place; `make compiled` runs this.
 
-Does nothing when the manifest already names the current sources. Floating-point contraction is turned off so
-that the C compiler never fuses a multiply and an add into one FMA, which rounds once where Python rounds twice:
-the compiled modules must give the Python source's bits (docs/architecture.md "Compiled engine").
+Does nothing when the manifest already names the current sources and every built module is there. Floating-point
+contraction is turned off so that the C compiler never fuses a multiply and an add into one FMA, which rounds once
+where Python rounds twice: the compiled modules must give the Python source's bits (docs/architecture.md
+"Compiled engine").
 """
 
 import json
@@ -28,7 +29,7 @@ def main() -> int:
     digests = compiled.source_digests()
     want = compiled.manifest_for(digests=digests)
     try:
-        if json.loads(compiled.MANIFEST.read_text()) == want:
+        if json.loads(compiled.MANIFEST.read_text()) == want and not compiled.missing_builds():
             print("compiled run engine: up to date")
             return 0
     except (OSError, ValueError):

@@ -8,8 +8,8 @@ tests/test_compiled.py). The source is used instead when:
 
 - `UAVSIM_PURE_PYTHON=1` is set (the reference, and a way to profile or debug the tick line by line);
 - nothing was built (no manifest), or it was built for another interpreter;
-- any listed source differs from what was built (an edit since `make compiled`): the whole set falls back, as
-  one compiled module calls the others' compiled classes directly, and a warning says why.
+- any listed source differs from what was built (an edit since `make compiled`), or a built module is missing: the
+  whole set falls back, as one compiled module calls the others' compiled classes directly, and a warning says why.
 """
 
 import hashlib
@@ -62,12 +62,22 @@ def source_digests() -> dict[str, str]:
     return {m: hashlib.sha256(source_path(m).read_bytes()).hexdigest() for m in MODULES}
 
 
+def missing_builds() -> list[str]:
+    """The modules (and mypyc's shared library `GROUP`) with no extension module for this interpreter."""
+    tag = sys.implementation.cache_tag
+    missing = [m for m in MODULES if not any(source_path(m).parent.glob(f"{source_path(m).stem}.{tag}-*.so"))]
+    group = GROUP.split(".")[-1] + "__mypyc"
+    return missing + ([GROUP] if not any(PACKAGE_DIR.glob(f"{group}.{tag}-*.so")) else [])
+
+
 def manifest_for(*, digests: dict[str, str]) -> dict[str, object]:
     """The manifest the build writes: the interpreter it built for and the sources it built."""
     return {"cache_tag": sys.implementation.cache_tag, "sources": digests}
 
 
-def why_pure(*, env: str | None, manifest: dict[str, object] | None, digests: dict[str, str]) -> str | None:
+def why_pure(
+    *, env: str | None, manifest: dict[str, object] | None, digests: dict[str, str], missing: Sequence[str] = ()
+) -> str | None:
     """Why the Python source must run instead of the built modules; None when the built ones are current."""
     if env not in (None, "", "0"):
         return f"{PURE_ENV}={env}"
@@ -79,6 +89,8 @@ def why_pure(*, env: str | None, manifest: dict[str, object] | None, digests: di
     stale = sorted(m for m in digests if not isinstance(built, dict) or built.get(m) != digests[m])
     if stale:
         return f"source changed since the build: {', '.join(stale)} (make compiled)"
+    if missing:  # a half set would give two classes of one name, compiled and not
+        return f"built modules missing: {', '.join(missing)} (make compiled)"
     return None
 
 
@@ -103,7 +115,9 @@ def install() -> None:
         manifest = json.loads(MANIFEST.read_text())
     except (OSError, ValueError):
         manifest = None
-    REASON = why_pure(env=os.environ.get(PURE_ENV), manifest=manifest, digests=source_digests())
+    REASON = why_pure(
+        env=os.environ.get(PURE_ENV), manifest=manifest, digests=source_digests(), missing=missing_builds()
+    )
     if REASON is None:
         return
     sys.meta_path.insert(0, _SourceFirst())

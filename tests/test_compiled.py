@@ -111,13 +111,18 @@ def test_the_source_runs_when_the_build_is_missing_stale_or_refused(
     assert reason is not None and expected in reason
 
 
+def test_a_missing_built_module_makes_the_whole_set_run_from_the_source() -> None:
+    manifest = compiled.manifest_for(digests=DIGESTS)
+    reason = compiled.why_pure(env=None, manifest=manifest, digests=DIGESTS, missing=["sim_worker.fcc.monitor"])
+    assert reason is not None and "missing: sim_worker.fcc.monitor" in reason
+    assert compiled.missing_builds() == []  # here everything is built
+
+
 @pytest.mark.parametrize("env", [None, "", "0"])
 def test_a_current_build_runs(env: str | None) -> None:
     assert compiled.why_pure(env=env, manifest=compiled.manifest_for(digests=DIGESTS), digests=DIGESTS) is None
 
 
-def test_every_listed_module_has_its_source_and_its_build() -> None:
+def test_every_listed_module_has_its_source() -> None:
     for module in compiled.MODULES:
-        source = compiled.source_path(module)
-        assert source.is_file(), module
-        assert list(source.parent.glob(f"{source.stem}.{sys.implementation.cache_tag}-*.so")), module
+        assert compiled.source_path(module).is_file(), module
