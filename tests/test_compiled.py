@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from sim_worker import compiled
+from sim_worker.faults.catalog import CATALOG
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = """
@@ -79,16 +80,10 @@ def test_compiled_and_source_fly_the_same_runs_bit_for_bit() -> None:
     built, source = _fly(), _fly(**{compiled.PURE_ENV: "1"})
     assert built.pop("active") is True
     assert source.pop("active") is False
-    assert len(built) == len(source) == 1 + len(_catalog()) + 1
+    assert len(built) == len(source) == 1 + len(CATALOG) + 1
     assert {v[1] for v in built.values()} >= {"impact"}  # type: ignore[index]
     assert sum(v[2] for v in built.values()) > 3 * len(built)  # type: ignore[index]  # events: faults, modes, ...
     assert built == source
-
-
-def _catalog() -> list[str]:
-    from sim_worker.faults.catalog import CATALOG
-
-    return sorted(CATALOG)
 
 
 DIGESTS = {m: f"{i:064x}" for i, m in enumerate(compiled.MODULES)}

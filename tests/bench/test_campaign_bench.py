@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from support.timing import bare_jsbsim_s
 
 from sim_worker.campaign.expand import expand_campaign
 from sim_worker.campaign.load import load_campaign
@@ -20,21 +21,6 @@ from sim_worker.specs.common import Outcome
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _jsbsim_steps(n: int) -> float:
-    """Wall time of `n` bare JSBSim steps of the default aircraft, constant commands."""
-    from sim_worker.engine.plant import Plant
-    from sim_worker.specs.run import RunSpec
-
-    spec = RunSpec(id="ceiling")
-    plant = Plant(aircraft=spec.aircraft, mission=spec.mission, fdm_rate_hz=spec.execution.fdm_rate_hz)
-    plant.write_commands([0.0, 0.0, 0.04, 0.04, 0.7])
-    run = plant.fdm.run
-    t0 = time.perf_counter()
-    for _ in range(n):
-        run()
-    return time.perf_counter() - t0
-
-
 def _python_loop(n: int) -> float:
     """Wall time of a plain float loop of `n` iterations."""
     t0 = time.perf_counter()
@@ -42,6 +28,10 @@ def _python_loop(n: int) -> float:
     for i in range(n):
         x += (i * 0.5) ** 0.5
     return time.perf_counter() - t0
+
+
+def _jsbsim_steps(n: int) -> float:
+    return bare_jsbsim_s(n_steps=n)  # a module-level function: the pool pickles it by name
 
 
 def _ceiling() -> dict[str, float]:

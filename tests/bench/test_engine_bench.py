@@ -11,31 +11,17 @@ import os
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from support.timing import bare_jsbsim_s
 
 from sim_worker import compiled
-from sim_worker.engine.plant import Plant
 from sim_worker.engine.run import run_flight
 from sim_worker.specs.run import RunSpec
 
 pytestmark = pytest.mark.bench
 REPEATS = 3
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _bare_jsbsim_s(spec: RunSpec, sim_s: float) -> float:
-    """Wall time of stepping the same aircraft for `sim_s` with constant commands, nothing else."""
-    plant = Plant(aircraft=spec.aircraft, mission=spec.mission, fdm_rate_hz=spec.execution.fdm_rate_hz)
-    plant.write_commands([0.0, 0.0, 0.04, 0.04, 0.7])
-    run = plant.fdm.run
-    n = round(sim_s * spec.execution.fdm_rate_hz)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        run()
-    return time.perf_counter() - t0
 
 
 def measure() -> dict[str, float]:
@@ -48,14 +34,16 @@ def measure() -> dict[str, float]:
         assert r.end_reason == "impact"
         e2e.append(r.wall_time_s)
         sim.append(r.end_time_s)
-        bare.append(_bare_jsbsim_s(spec, r.end_time_s))
+        bare.append(bare_jsbsim_s(n_steps=round(r.end_time_s * spec.execution.fdm_rate_hz)))
     assert len(set(sim)) == 1  # same mission, same length: deterministic
     return {"e2e_s": statistics.median(e2e), "bare_s": statistics.median(bare), "sim_s": sim[0]}
 
 
 def _measure_source() -> dict[str, float]:
     """`measure()` in a fresh process flying the engine's Python source."""
-    env = {**os.environ, compiled.PURE_ENV: "1"}
+    tests = str(Path(__file__).parents[1])  # `support`, as pytest's pythonpath gives it
+    path = os.pathsep.join([tests, os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, compiled.PURE_ENV: "1", "PYTHONPATH": path}
     code = "import json, test_engine_bench as b; print(json.dumps(b.measure()))"
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=Path(__file__).parent, env=env, capture_output=True, text=True, check=True
