@@ -12,13 +12,15 @@ import random
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from support.stack import Stack
 
-from backend.core.db import new_session
+from backend.core.db import new_session, reset_caches
 from backend.timeseries import service as ts
 from backend.timeseries.plan import to_stored
 from sim_worker.engine.run import run_flight
@@ -38,6 +40,22 @@ SPEC: dict[str, Any] = {
     "execution": {"record_rate_hz": 25},
 }
 FINAL = {"completed", "failed", "cancelled"}
+# Each kill takes out up to two flying runs of a 24-run campaign: 20 kills are about 40 lost flights. With the
+# default 2 attempts a run lost twice fails, and on a slow machine (the campaign still flying through all 20
+# rounds) nearly every run is lost twice, so no retried run completes. 4 attempts keep both paths in play: a
+# retried run completing, and a run lost 4 times failing with its reason.
+ATTEMPTS = 4
+
+
+@pytest.fixture
+def stack(db_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Stack]:
+    """The platform with ATTEMPTS attempts a run."""
+    s = Stack(db_url, tmp_path, monkeypatch, settings={"MAX_RUN_ATTEMPTS": str(ATTEMPTS)})
+    try:
+        yield s
+    finally:
+        s.close()
+        reset_caches()
 
 
 def _children(pid: int) -> list[int]:
@@ -111,12 +129,14 @@ def test_twenty_random_sigkills_leave_no_run_stranded_duplicated_or_different(st
     assert len(killed) == KILLS
 
     retried = failed = 0
+    reasons: list[str] = []
     for cid in campaigns:
         for r in _runs(stack, cid):
             assert r["status"] in FINAL, r
             if r["status"] != "completed":
                 assert r["error"], r  # failed with its reason, never silently
                 failed += 1
+                reasons.append(f"run {r['id']} (attempt {r['attempt']}): {r['error'].splitlines()[0]}")
                 continue
             detail = stack.http.get(f"/api/v1/runs/{r['id']}").json()
             flight = [(e["t_s"], e["kind"], e["name"]) for e in detail["events"] if e["kind"] in ("phase", "mode")]
@@ -130,9 +150,10 @@ def test_twenty_random_sigkills_leave_no_run_stranded_duplicated_or_different(st
                 local = to_stored(run_flight(RunSpec.model_validate(detail["spec"])).columns, lossless=r["is_baseline"])
                 for name, col in local.items():
                     assert np.array_equal(col, cols[name]), f"run {r['id']} (attempt {r['attempt']}): {name} differs"
-    assert retried >= 1, f"no run was retried after {killed}"
+    assert retried >= 1, f"no run was retried after {killed}; failed: {reasons}"
     n = sum(len(_runs(stack, c)) for c in campaigns)
     print(
         f"\n{KILLS} kills ({', '.join(k.split()[0] for k in killed)}): "
         f"{len(campaigns)} campaigns, {n} runs, {retried} retried and completed, {failed} failed with a reason"
+        + "".join(f"\n  {why}" for why in reasons)
     )
