@@ -1,25 +1,44 @@
 """Dependencies shared by the routers: DB session, current user, role checks, worker auth."""
 
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
+import anyio
 from fastapi import Depends, HTTPException, Path, Query, Request, status
 from fastapi.security import OAuth2PasswordBearer
 from sqlalchemy.orm import Session
+from starlette.requests import HTTPConnection
 
 from backend.audit import service as audit_service
 from backend.auth import service as auth_service
 from backend.auth.models import Role, User
 from backend.core import security
-from backend.core.db import session_scope
+from backend.core.db import ends_locally, new_session
 
 oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/v1/auth/token", auto_error=False)
 
 
-def get_session() -> Iterator[Session]:
-    """A session per request, committed when the handler returns without error."""
-    with session_scope() as session:
+async def get_session(connection: HTTPConnection) -> AsyncIterator[Session]:
+    """A session per request, committed when the handler returns without error; a GET's is read-only
+    (core/db.py READ_ONLY). Async, so that making it and ending a read-only one need no thread (each hop to
+    the thread pool costs the event loop more than either); what talks to the database runs on a thread."""
+    session = new_session(read_only=connection.scope.get("method") in ("GET", "HEAD"))
+    try:
         yield session
+        await _end(session, session.commit)
+    except BaseException:
+        await _end(session, session.rollback)
+        raise
+    finally:
+        await _end(session, session.close)
+
+
+async def _end(session: Session, step: Callable[[], None]) -> None:
+    if ends_locally(session):
+        step()
+        return
+    with anyio.CancelScope(shield=True):  # a request cancelled meanwhile (client gone) still ends its session
+        await anyio.to_thread.run_sync(step)
 
 
 # scope="function": commit before the response is sent. With the default ("request") FastAPI commits after the
@@ -83,7 +102,7 @@ _RANK = {Role.viewer.value: 0, Role.operator.value: 1, Role.admin.value: 2}
 def require_role(role: Role) -> object:
     """A dependency refusing users below `role` with 403."""
 
-    def _check(user: CurrentUser) -> User:
+    async def _check(user: CurrentUser) -> User:  # no I/O: on the event loop, no thread
         if _RANK.get(user.role, -1) < _RANK[role.value]:
             raise HTTPException(status.HTTP_403_FORBIDDEN, f"role {role.value} required (you are {user.role})")
         return user
@@ -95,7 +114,7 @@ OperatorUser = Annotated[User, Depends(require_role(Role.operator))]
 AdminUser = Annotated[User, Depends(require_role(Role.admin))]
 
 
-def require_worker(token: TokenDep) -> None:
+async def require_worker(token: TokenDep) -> None:
     """Accept only the worker token."""
     if not token or not security.is_worker_token(token):
         raise _UNAUTHORIZED
@@ -129,7 +148,7 @@ class Audit:
         )
 
 
-def get_audit(request: Request, session: SessionDep, user: CurrentUser) -> Audit:
+async def get_audit(request: Request, session: SessionDep, user: CurrentUser) -> Audit:
     """The audit recorder of this request."""
     return Audit(session=session, user=user, client=client_address(request))
 

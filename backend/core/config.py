@@ -73,8 +73,8 @@ class Settings(BaseSettings):
     # Reports and data sets (docs/reports.md, docs/datasets.md): the most runs one campaign report or one
     # data-set download covers (both are rendered or written per request), and how long a download link lives.
     MAX_REPORT_RUNS: int = 2_000
-    # Campaign report and diagnosis JSON kept per API process while the campaign's runs are unchanged, MB
-    # (backend/campaigns/cache.py; 0 keeps none).
+    # Campaign report and diagnosis JSON kept per API process while the campaign's runs are unchanged, and
+    # finished runs' small decimated series, MB (backend/campaigns/cache.py; 0 keeps none).
     DOCUMENT_CACHE_MB: Annotated[int, Field(ge=0, le=4096)] = 64
     MAX_DATASET_RUNS: int = 500
     DOWNLOAD_TOKEN_MINUTES: int = 10

@@ -5,6 +5,7 @@ it with `session_scope`. Services and flows never commit; what must happen only 
 visible to others (sending a run to the queue, revoking tasks) is registered with `after_commit`.
 """
 
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
@@ -14,6 +15,7 @@ from typing import Any
 
 from sqlalchemy import MetaData, create_engine, event
 from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.exc import DisconnectionError
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 
 from backend.core.config import get_settings
@@ -73,6 +75,38 @@ def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
     cur.close()
 
 
+# A pooled connection idle longer than this is pinged before use (docs/deploy.md "Outages"). A ping on every
+# checkout (SQLAlchemy's pool_pre_ping) was a round trip in each request's five or six; one reused within the
+# second is not pinged, and should the database have gone away meanwhile its first statement fails as a
+# disconnect, which invalidates the whole pool (that request answers 503, the next connects afresh).
+PING_IDLE_S = 1.0
+_LAST_USED = "uavsim.last_used"
+
+
+def _ping_when_idle(engine: Engine) -> None:
+    """Ping a connection at checkout only when it sat in the pool longer than PING_IDLE_S."""
+
+    @event.listens_for(engine, "connect")
+    def _fresh(_dbapi_conn: Any, record: Any) -> None:
+        record.info[_LAST_USED] = time.monotonic()
+
+    @event.listens_for(engine, "checkin")
+    def _back(_dbapi_conn: Any, record: Any) -> None:
+        if record is not None:
+            record.info[_LAST_USED] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _check(dbapi_conn: Any, record: Any, _proxy: Any) -> None:
+        if time.monotonic() - record.info.get(_LAST_USED, float("-inf")) <= PING_IDLE_S:
+            return
+        try:
+            engine.dialect.do_ping(dbapi_conn)
+        except engine.dialect.loaded_dbapi.Error as exc:
+            if engine.dialect.is_disconnect(exc, dbapi_conn, None):
+                raise DisconnectionError(str(exc)) from exc  # the pool replaces the connection and tries again
+            raise
+
+
 def make_engine(url: str) -> Engine:
     """An engine for `url`; SQLite files get their folder created and WAL mode."""
     u = make_url(url)
@@ -86,7 +120,9 @@ def make_engine(url: str) -> Engine:
         url = u.set(drivername="postgresql+psycopg").render_as_string(hide_password=False)
     # a database that is down answers within seconds, so a request or a sweep fails fast instead of hanging
     connect_args = {"connect_timeout": 5} if u.get_backend_name() == "postgresql" else {}
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20, connect_args=connect_args)
+    engine = create_engine(url, pool_size=10, max_overflow=20, connect_args=connect_args)
+    _ping_when_idle(engine)
+    return engine
 
 
 @lru_cache
@@ -95,20 +131,53 @@ def get_engine(url: str | None = None) -> Engine:
     return make_engine(url or get_settings().DATABASE_URL)
 
 
+# A read-only session (a GET request's, the series reader's) runs each statement on its own on PostgreSQL: no
+# BEGIN and no COMMIT, two of a request's four to six round trips. Its statements see what they saw inside a
+# transaction, as PostgreSQL's default isolation (READ COMMITTED) takes a fresh snapshot per statement anyway.
+# It may change nothing but an API token's last use (one UPDATE, atomic on its own): anything else is refused
+# at flush, so a route that writes must not be a GET.
+READ_ONLY = "uavsim.read_only"
+_NO_TRANSACTION = "uavsim.no_transaction"
+_WRITABLE_IN_READ_ONLY = frozenset({"api_tokens"})
+
+
+@event.listens_for(Session, "before_flush")
+def _refuse_writes_when_read_only(session: Session, _context: Any, _instances: Any) -> None:
+    if not session.info.get(READ_ONLY):
+        return
+    changed = [*session.new, *session.deleted, *session.dirty]
+    tables = {getattr(obj, "__tablename__", type(obj).__name__) for obj in changed}
+    if session.new or session.deleted or not tables <= _WRITABLE_IN_READ_ONLY:
+        raise RuntimeError(f"a read-only session (a GET request) may not change {sorted(tables)}")
+
+
 @lru_cache
-def _sessionmaker(url: str) -> sessionmaker[Session]:
-    return sessionmaker(bind=get_engine(url), expire_on_commit=False)
+def _sessionmaker(url: str, read_only: bool = False) -> sessionmaker[Session]:
+    engine = get_engine(url)
+    if not read_only:
+        return sessionmaker(bind=engine, expire_on_commit=False)
+    if engine.dialect.name == "postgresql":
+        engine = engine.execution_options(isolation_level="AUTOCOMMIT")  # the same pool
+        return sessionmaker(bind=engine, expire_on_commit=False, info={READ_ONLY: True, _NO_TRANSACTION: True})
+    return sessionmaker(bind=engine, expire_on_commit=False, info={READ_ONLY: True})
 
 
-def new_session() -> Session:
-    """A new session on the configured database."""
-    return _sessionmaker(get_settings().DATABASE_URL)()
+def ends_locally(session: Session) -> bool:
+    """Whether committing, rolling back or closing `session` sends nothing to the database: a read-only session
+    outside a transaction (PostgreSQL) with nothing to write. A request's session is then ended on the event
+    loop, without the hop to a thread that costs more than the ending itself."""
+    return bool(session.info.get(_NO_TRANSACTION)) and not (session.new or session.dirty or session.deleted)
+
+
+def new_session(*, read_only: bool = False) -> Session:
+    """A new session on the configured database (`read_only`: see READ_ONLY)."""
+    return _sessionmaker(get_settings().DATABASE_URL, read_only)()
 
 
 @contextmanager
-def session_scope() -> Iterator[Session]:
+def session_scope(*, read_only: bool = False) -> Iterator[Session]:
     """A session committed on success, rolled back on error."""
-    session = new_session()
+    session = new_session(read_only=read_only)
     try:
         yield session
         session.commit()

@@ -6,6 +6,7 @@ from fastapi import APIRouter, Query
 from fastapi.responses import Response, StreamingResponse
 
 from backend.api.deps import MAX_ID, CurrentUser, DownloadUser, IdPath, OffsetQuery, SessionDep
+from backend.campaigns.cache import document_cache
 from backend.core.bigint import seed_as_string
 from backend.core.errors import APIError, BadRequest
 from backend.reports import service as reports
@@ -135,7 +136,13 @@ def get_timeseries_packed(session: SessionDep, _: CurrentUser, run_id: IdPath, q
 def _series(session: SessionDep, run_id: int, query: SeriesParams, *, packed: bool) -> Response:
     run = service.get_run(session=session, run_id=run_id)
     stored = service.channel_names(session=session, run_id=run.id)
-    return stream.series_response(owner="run_id", owner_id=run.id, stored=stored, query=query, packed=packed)
+    keep = None
+    if run.status in (RunStatus.completed.value, RunStatus.failed.value):
+        # its series were stored with its final status in one transaction: they change only with that state
+        # (the database in the slot: tests, and a re-pointed process, reuse ids on another database)
+        slot = (str(session.get_bind().engine.url), "run series", run.id)
+        keep = stream.Keep(document_cache(), slot, (run.status, run.finished_at, run.attempt, run.n_samples))
+    return stream.series_response(owner="run_id", owner_id=run.id, stored=stored, query=query, packed=packed, keep=keep)
 
 
 @router.get("/{run_id}/report", response_model=RunReport, responses=REPORT_RESPONSES)

@@ -3,16 +3,17 @@ at a time: a request holds one decoded channel (plus the time base and at most `
 blobs), never the whole decoded record or JSON text. `packed` (`TimeseriesPacked`): the same values as integer steps."""
 
 import json
-from collections.abc import Iterator
+from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
 from fastapi import Depends, Query
-from fastapi.responses import StreamingResponse
+from fastapi.responses import Response, StreamingResponse
 
 from backend.core.db import new_session
 from backend.core.errors import BadRequest
+from backend.core.lru import Lru
 from backend.timeseries import plan
 from backend.timeseries import service as ts
 
@@ -135,7 +136,7 @@ def series_body(
     names = list(dict.fromkeys(names))
     run_id = owner_id if owner == "run_id" else None
     flight_id = owner_id if owner == "flight_id" else None
-    with new_session() as s:
+    with new_session(read_only=True) as s:
         sizes = ts.blob_sizes(session=s, names=[ts.TIME, *names], run_id=run_id, flight_id=flight_id)
     # the blobs read a batch at a time, in one query each: a round trip per channel costs more than decoding it,
     # and all of a long flight's channels at once would hold hundreds of MB
@@ -148,7 +149,7 @@ def series_body(
             batch = next(batches, None)
             if batch is None:
                 return None
-            with new_session() as s:
+            with new_session(read_only=True) as s:
                 blobs.update(ts.load_blobs(session=s, names=batch, run_id=run_id, flight_id=flight_id))
         return blobs.pop(name, None)  # dropped once sent
 
@@ -193,14 +194,43 @@ def series_body(
     yield b"}}"
 
 
+# A decimated document of at most this many values (time stamps included) is kept whole when its owner's series
+# can no longer change: the plots of a finished run are asked for again and again (every viewer, every reload),
+# and each answer otherwise reads, decodes and decimates the blobs anew. Larger ones are streamed as built.
+KEPT_VALUES = 200_000
+
+
+@dataclass(frozen=True)
+class Keep:
+    """Where a finished owner's small documents are kept: the cache, the owner's slot, the state they hold for."""
+
+    cache: Lru[bytes]
+    slot: Hashable
+    state: Hashable
+
+
 def series_response(
-    *, owner: Literal["run_id", "flight_id"], owner_id: int, stored: list[str], query: SeriesParams, packed: bool
-) -> StreamingResponse:
-    """The streamed document of `owner_id` for `query` (checked first: a 422 names the field)."""
+    *,
+    owner: Literal["run_id", "flight_id"],
+    owner_id: int,
+    stored: list[str],
+    query: SeriesParams,
+    packed: bool,
+    keep: Keep | None = None,
+) -> Response:
+    """The document of `owner_id` for `query` (checked first: a 422 names the field): streamed, or whole from
+    `keep` (see KEPT_VALUES)."""
     q = query
     wanted = wanted_channels(stored=stored, channels=q.channels, t0=q.t0, t1=q.t1)
     body = series_body(
         owner=owner, owner_id=owner_id, names=wanted, t0=q.t0, t1=q.t1, max_points=q.max_points, method=q.method,
         packed=packed,
     )  # fmt: skip
-    return StreamingResponse(body, media_type="application/json")
+    if keep is None or q.max_points is None or q.max_points * (len(wanted) + 1) > KEPT_VALUES:
+        return StreamingResponse(body, media_type="application/json")
+    slot = (keep.slot, tuple(wanted), q.t0, q.t1, q.max_points, q.method, packed)
+    doc = keep.cache.get(key=slot, state=keep.state)
+    if doc is None:
+        doc = b"".join(body)
+        keep.cache.put(key=slot, state=keep.state, value=doc)
+    return Response(doc, media_type="application/json")

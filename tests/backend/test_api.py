@@ -1,6 +1,7 @@
 """Every endpoint, including bad input (a 4xx whose message names the field), on SQLite and PostgreSQL."""
 
 import io
+import json
 from typing import Any
 
 import h5py
@@ -525,3 +526,54 @@ def test_runs_timeseries_read_in_batches_is_the_same_document(
         ["c"],
         ["d"],
     ]
+
+
+def test_a_finished_runs_small_series_is_kept_whole_until_the_run_changes(
+    client: Any, operator: dict[str, str], viewer: dict[str, str]
+) -> None:
+    """stream.KEPT_VALUES: a decimated document of a completed run comes from the document cache, byte for byte
+    the streamed one; a new attempt's series replace it; a run still flying is never kept."""
+    from backend.campaigns.cache import document_cache
+    from backend.core.db import utcnow
+
+    c = _create(client, operator)
+    rid = client.get("/api/v1/runs", params={"campaign_id": c["id"]}, headers=viewer).json()["items"][0]["id"]
+
+    def store(*, lift_m: float, status: str) -> None:
+        with session_scope() as s:
+            run = s.get(Run, rid)
+            assert run is not None
+            cols = fake_columns()
+            cols["alt_m"] = cols["alt_m"] + lift_m
+            result = RunResult(spec=RunSpec.model_validate(run.spec), columns=cols, end_reason=EndReason.impact)
+            run_service.store_result(session=s, run=run, result=result)
+            run.status, run.attempt, run.finished_at = status, run.attempt + 1, utcnow()
+
+    params = {"channels": "alt_m,roll_rad", "max_points": 200}
+    cache = document_cache()
+
+    def get() -> tuple[bytes, int]:
+        hits = cache.hits
+        r = client.get(f"/api/v1/runs/{rid}/timeseries", params=params, headers=viewer)
+        assert r.status_code == 200, r.text
+        return r.content, cache.hits - hits
+
+    store(lift_m=0.0, status="completed")
+    first, hit = get()
+    again, hit_again = get()
+    assert (hit, hit_again) == (0, 1) and again == first
+    streamed = b"".join(
+        stream.series_body(
+            owner="run_id", owner_id=rid, names=["alt_m", "roll_rad"], t0=None, t1=None, max_points=200, method="lttb"
+        )
+    )
+    assert first == streamed
+
+    store(lift_m=100.0, status="completed")  # a new attempt's series
+    lifted, hit = get()
+    assert hit == 0 and lifted != first
+    lifted_alt, first_alt = (np.array(json.loads(doc)["channels"]["alt_m"]["values"]) for doc in (lifted, first))
+    np.testing.assert_allclose(lifted_alt - first_alt, 100.0, atol=1e-3)
+
+    store(lift_m=0.0, status="running")
+    assert [get()[1] for _ in range(2)] == [0, 0]

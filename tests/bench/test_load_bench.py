@@ -28,8 +28,8 @@ SPEC: dict[str, Any] = {
 DURATION_S = 15.0
 
 
-async def _client(base: str, headers: dict[str, str], paths: list[str], until: float, out: list[Any]) -> None:
-    async with httpx.AsyncClient(base_url=base, headers=headers, timeout=30) as http:
+async def _client(http: httpx.AsyncClient, paths: list[str], until: float, out: list[Any]) -> None:
+    async with http:
         i = 0
         while time.monotonic() < until:
             path = paths[i % len(paths)]
@@ -49,12 +49,15 @@ def _load(
     out: list[Any] = []
 
     async def main() -> None:
+        # every client made before the clock starts: making one loads a TLS context (tens of ms of the load
+        # generator's CPU), and 50 made while the first requests were in flight put seconds on those requests
+        https = [httpx.AsyncClient(base_url=base, headers=headers, timeout=30) for _ in range(clients)]
         until = time.monotonic() + DURATION_S
         # each client starts at another place in the mix, so the mix is spread across clients at every moment
         await asyncio.gather(
             *(
-                _client(base, headers, paths[k % len(paths) :] + paths[: k % len(paths)], until, out)
-                for k in range(clients)
+                _client(http, paths[k % len(paths) :] + paths[: k % len(paths)], until, out)
+                for k, http in enumerate(https)
             )
         )
 

@@ -18,7 +18,7 @@ from support.flights import fly
 from support.services import ADMIN_PASSWORD, configure, login
 
 from backend.campaigns.models import Campaign
-from backend.core.db import session_scope
+from backend.core.db import session_scope, utcnow
 from backend.main import create_app
 from backend.runs.models import Run
 from backend.timeseries import service as ts
@@ -88,6 +88,18 @@ def test_series_request_default_view(pg_url: str, monkeypatch: pytest.MonkeyPatc
                 )  # fmt: skip
                 body[what].append(time.perf_counter() - t0)
                 assert len(doc) == sizes[what]
+        # the same request once the run has finished: its document is kept whole (stream.KEPT_VALUES)
+        with session_scope() as s:
+            done = s.get(Run, rid)
+            assert done is not None
+            done.status, done.finished_at, done.n_samples = "completed", utcnow(), len(cols[ts.TIME])
+        page = f"default view ({len(plotted)} channels), packed (the page now)"
+        built = get("timeseries/packed", plotted)
+        kept: list[float] = []
+        for _ in range(REPEAT):
+            t0 = time.perf_counter()
+            assert get("timeseries/packed", plotted) == built
+            kept.append(time.perf_counter() - t0)
         q = {"max_points": 2000, "channels": ",".join(plotted)}
         plain = client.get(f"/api/v1/runs/{rid}/timeseries", params=q, headers=auth).json()
         packed = client.get(f"/api/v1/runs/{rid}/timeseries/packed", params=q, headers=auth).json()
@@ -107,3 +119,8 @@ def test_series_request_default_view(pg_url: str, monkeypatch: pytest.MonkeyPatc
             f"{doc[what] * 1e3:.1f} ms; {sizes[base] / sizes[what]:.1f}x fewer bytes, {med[base] / med[what]:.1f}x "
             f"faster ({doc[base] / doc[what]:.1f}x the document) than {base}"
         )
+    print(
+        f"[bench] series request, {page}, the run finished (kept whole, asked again): median "
+        f"{statistics.median(kept) * 1e3:.1f} ms over the app, {med[page] / statistics.median(kept):.1f}x faster "
+        f"than built ({med[page] * 1e3:.1f} ms)"
+    )
