@@ -76,7 +76,7 @@ def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
 
 
 # A pooled connection idle longer than this is pinged before use (docs/deploy.md "Outages"). A ping on every
-# checkout (SQLAlchemy's pool_pre_ping) was a round trip in each request's five or six; one reused within the
+# checkout (SQLAlchemy's pool_pre_ping) was one of each request's six to eight round trips; one reused within the
 # second is not pinged, and should the database have gone away meanwhile its first statement fails as a
 # disconnect, which invalidates the whole pool (that request answers 503, the next connects afresh).
 PING_IDLE_S = 1.0
@@ -132,7 +132,7 @@ def get_engine(url: str | None = None) -> Engine:
 
 
 # A read-only session (a GET request's, the series reader's) runs each statement on its own on PostgreSQL: no
-# BEGIN and no COMMIT, two of a request's four to six round trips. Its statements see what they saw inside a
+# BEGIN and no COMMIT around the three to five statements of a usual GET. Its statements see what they saw inside a
 # transaction, as PostgreSQL's default isolation (READ COMMITTED) takes a fresh snapshot per statement anyway.
 # It may change nothing but an API token's last use (one UPDATE, atomic on its own): anything else is refused
 # at flush, so a route that writes must not be a GET.
