@@ -137,7 +137,6 @@ def get_engine(url: str | None = None) -> Engine:
 # It may change nothing but an API token's last use (one UPDATE, atomic on its own): anything else is refused
 # at flush, so a route that writes must not be a GET.
 READ_ONLY = "uavsim.read_only"
-_NO_TRANSACTION = "uavsim.no_transaction"
 _WRITABLE_IN_READ_ONLY = frozenset({"api_tokens"})
 
 
@@ -158,7 +157,6 @@ def _sessionmaker(url: str, read_only: bool = False) -> sessionmaker[Session]:
         return sessionmaker(bind=engine, expire_on_commit=False)
     if engine.dialect.name == "postgresql":
         engine = engine.execution_options(isolation_level="AUTOCOMMIT")  # the same pool
-        return sessionmaker(bind=engine, expire_on_commit=False, info={READ_ONLY: True, _NO_TRANSACTION: True})
     return sessionmaker(bind=engine, expire_on_commit=False, info={READ_ONLY: True})
 
 
@@ -166,7 +164,8 @@ def ends_locally(session: Session) -> bool:
     """Whether committing, rolling back or closing `session` sends nothing to the database: a read-only session
     outside a transaction (PostgreSQL) with nothing to write. A request's session is then ended on the event
     loop, without the hop to a thread that costs more than the ending itself."""
-    return bool(session.info.get(_NO_TRANSACTION)) and not (session.new or session.dirty or session.deleted)
+    outside = bool(session.info.get(READ_ONLY)) and session.get_bind().dialect.name == "postgresql"
+    return outside and not (session.new or session.dirty or session.deleted)
 
 
 def new_session(*, read_only: bool = False) -> Session:
@@ -175,9 +174,9 @@ def new_session(*, read_only: bool = False) -> Session:
 
 
 @contextmanager
-def session_scope(*, read_only: bool = False) -> Iterator[Session]:
+def session_scope() -> Iterator[Session]:
     """A session committed on success, rolled back on error."""
-    session = new_session(read_only=read_only)
+    session = new_session()
     try:
         yield session
         session.commit()
