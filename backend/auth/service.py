@@ -12,6 +12,9 @@ from backend.core.db import utcnow
 from backend.core.errors import Conflict, NotFound
 
 MAX_TOKEN_VERSION = 2**31 - 1  # a 32-bit column on every database
+# An API token's last use is kept to the minute: a script polling with one token would otherwise write (and, on
+# PostgreSQL, wait for a commit to reach the disk, queued behind the same row's lock) on every request it makes.
+LAST_USE_RESOLUTION = timedelta(minutes=1)
 
 
 def get_by_username(*, session: Session, username: str) -> User | None:
@@ -123,7 +126,9 @@ def user_for_api_token(*, session: Session, token: str) -> User | None:
     tok = session.scalar(select(ApiToken).where(ApiToken.token_hash == security.hash_api_token(token)))
     if tok is None or tok.revoked or (tok.expires_at is not None and tok.expires_at < utcnow()):
         return None
-    tok.last_used_at = utcnow()
+    now = utcnow()
+    if tok.last_used_at is None or now - tok.last_used_at >= LAST_USE_RESOLUTION:
+        tok.last_used_at = now
     user = session.get(User, tok.user_id)
     return user if user is not None and user.is_active else None
 

@@ -30,6 +30,11 @@ Platform-private traffic uses standard messages: events (phase/mode/detection, f
 start/end (from the simulator) are JSON text `uavsim:{...}` in chunked STATUSTEXT (MAVLink 2 `id` /
 `chunk_seq`); the flight computer's estimates and targets (the engine's `fc_*`/`nav_*` columns) travel in
 DEBUG_FLOAT_ARRAY named `uavsim_fc`. A third-party flight computer ignores both.
+
+The messages of every lockstep tick are packed straight from the packets (`pack_*` -> `wire.Packed`) and read
+from their fields in wire order (`decode_*` take `wire.Values` or pymavlink's objects alike): the order is the
+class's `ordered_fieldnames` (MAVLink sorts the base fields by size, extensions last), written out at each
+function; `encode_*` give the same message as pymavlink's object.
 """
 
 import json
@@ -39,6 +44,7 @@ from typing import Any, TypeAlias
 from pymavlink.dialects.v20 import common as mavlink
 
 from sim_worker.fcc.packets import GpsPacket, SensorPacket
+from sim_worker.hil.wire import Packed, wire_fields
 from sim_worker.sensors.truth import Truth
 from sim_worker.units import (
     CDEG_TO_RAD,
@@ -93,9 +99,17 @@ def t_us(t_s: float) -> int:
 # --------------------------------------------------------------------------------------- sensors
 
 
-def encode_hil_sensor(mav: mavlink.MAVLink, s: SensorPacket) -> MAVLinkMessage:
+_HIL_SENSOR = mavlink.MAVLink_hil_sensor_message
+_ATTITUDE = mavlink.MAVLink_attitude_message
+_HIL_GPS = mavlink.MAVLink_hil_gps_message
+_HIL_STATE = mavlink.MAVLink_hil_state_quaternion_message
+_ACTUATORS = mavlink.MAVLink_hil_actuator_controls_message
+_FLOAT_ARRAY = mavlink.MAVLink_debug_float_array_message
+
+
+def pack_hil_sensor(s: SensorPacket) -> Packed:
     """SensorPacket -> HIL_SENSOR (all SI-compatible floats; pressure in hPa)."""
-    return mav.hil_sensor_encode(
+    payload = _HIL_SENSOR.unpacker.pack(  # wire order: time_usec, 13 floats, fields_updated, id (extension)
         t_us(s.time_s),
         s.xacc_mps2,
         s.yacc_mps2,
@@ -111,25 +125,33 @@ def encode_hil_sensor(mav: mavlink.MAVLink, s: SensorPacket) -> MAVLinkMessage:
         s.pressure_alt_m,
         s.temperature_c,
         s.fields_updated & 0xFFFFFFFF,
+        0,
     )
+    return Packed(_HIL_SENSOR, payload)
+
+
+def encode_hil_sensor(mav: mavlink.MAVLink, s: SensorPacket) -> MAVLinkMessage:
+    """SensorPacket -> HIL_SENSOR as pymavlink's object."""
+    return pack_hil_sensor(s).message()
 
 
 def decode_hil_sensor(m: Any, s: SensorPacket) -> None:
     """HIL_SENSOR -> SensorPacket (attitude untouched: it comes in ATTITUDE)."""
-    s.time_s = m.time_usec * US_TO_S
-    s.xacc_mps2, s.yacc_mps2, s.zacc_mps2 = m.xacc, m.yacc, m.zacc
-    s.xgyro_radps, s.ygyro_radps, s.zgyro_radps = m.xgyro, m.ygyro, m.zgyro
-    s.xmag_gauss, s.ymag_gauss, s.zmag_gauss = m.xmag, m.ymag, m.zmag
-    s.abs_pressure_hpa = m.abs_pressure
-    s.diff_pressure_hpa = m.diff_pressure
-    s.pressure_alt_m = m.pressure_alt
-    s.temperature_c = m.temperature
-    s.fields_updated = m.fields_updated
+    t, xa, ya, za, xg, yg, zg, xm, ym, zm, p_abs, p_diff, p_alt, temp, updated = wire_fields(m)[:15]
+    s.time_s = t * US_TO_S
+    s.xacc_mps2, s.yacc_mps2, s.zacc_mps2 = xa, ya, za
+    s.xgyro_radps, s.ygyro_radps, s.zgyro_radps = xg, yg, zg
+    s.xmag_gauss, s.ymag_gauss, s.zmag_gauss = xm, ym, zm
+    s.abs_pressure_hpa = p_abs
+    s.diff_pressure_hpa = p_diff
+    s.pressure_alt_m = p_alt
+    s.temperature_c = temp
+    s.fields_updated = updated
 
 
-def encode_ahrs(mav: mavlink.MAVLink, s: SensorPacket) -> MAVLinkMessage:
+def pack_ahrs(s: SensorPacket) -> Packed:
     """The AHRS attitude of SensorPacket -> ATTITUDE (rates: the same gyro as HIL_SENSOR)."""
-    return mav.attitude_encode(
+    payload = _ATTITUDE.unpacker.pack(  # wire order as declared: time_boot_ms, roll, pitch, yaw, 3 rates
         t_us(s.time_s) // 1000 & 0xFFFFFFFF,
         s.roll_rad,
         s.pitch_rad,
@@ -138,22 +160,27 @@ def encode_ahrs(mav: mavlink.MAVLink, s: SensorPacket) -> MAVLinkMessage:
         s.ygyro_radps,
         s.zgyro_radps,
     )
+    return Packed(_ATTITUDE, payload)
+
+
+def encode_ahrs(mav: mavlink.MAVLink, s: SensorPacket) -> MAVLinkMessage:
+    """The AHRS attitude as ATTITUDE, pymavlink's object."""
+    return pack_ahrs(s).message()
 
 
 def decode_ahrs(m: Any, s: SensorPacket) -> None:
     """ATTITUDE -> the AHRS attitude of SensorPacket."""
-    s.roll_rad, s.pitch_rad, s.yaw_rad = m.roll, m.pitch, m.yaw
+    s.roll_rad, s.pitch_rad, s.yaw_rad = wire_fields(m)[1:4]
 
 
 # --------------------------------------------------------------------------------------- GPS
 
 
-def encode_hil_gps(mav: mavlink.MAVLink, g: GpsPacket) -> MAVLinkMessage:
+def pack_hil_gps(g: GpsPacket) -> Packed:
     """GpsPacket -> HIL_GPS (degE7, mm, cm, cm/s, cdeg)."""
     cog = _i(wrap_2pi(g.cog_rad) * RAD_TO_CDEG, 0, 36000) % 36000
-    return mav.hil_gps_encode(
-        t_us(g.time_s),
-        max(0, min(255, int(g.fix_type))),
+    payload = _HIL_GPS.unpacker.pack(  # wire order: time_usec, lat, lon, alt, eph .. cog, fix_type, satellites,
+        t_us(g.time_s),  # then the extensions id and yaw (0: not given)
         _i(g.lat_deg * DEGE7, -INT32_MAX, INT32_MAX),
         _i(g.lon_deg * DEGE7, -INT32_MAX, INT32_MAX),
         _i(g.alt_m * M_TO_MM, -INT32_MAX, INT32_MAX),
@@ -164,25 +191,35 @@ def encode_hil_gps(mav: mavlink.MAVLink, g: GpsPacket) -> MAVLinkMessage:
         _i(g.ve_mps * M_TO_CM, -INT16_MAX, INT16_MAX),
         _i(g.vd_mps * M_TO_CM, -INT16_MAX, INT16_MAX),
         cog,
+        max(0, min(255, int(g.fix_type))),
         max(0, min(255, int(g.satellites_visible))),
+        0,
+        0,
     )
+    return Packed(_HIL_GPS, payload)
+
+
+def encode_hil_gps(mav: mavlink.MAVLink, g: GpsPacket) -> MAVLinkMessage:
+    """GpsPacket -> HIL_GPS as pymavlink's object."""
+    return pack_hil_gps(g).message()
 
 
 def decode_hil_gps(m: Any, g: GpsPacket) -> None:
     """HIL_GPS -> GpsPacket in SI; marks it updated."""
-    g.time_s = m.time_usec * US_TO_S
-    g.fix_type = m.fix_type
-    g.lat_deg = m.lat / DEGE7
-    g.lon_deg = m.lon / DEGE7
-    g.alt_m = m.alt * MM_TO_M
-    g.eph_m = m.eph * CM_TO_M
-    g.epv_m = m.epv * CM_TO_M
-    g.vel_mps = m.vel * CM_TO_M
-    g.vn_mps = m.vn * CM_TO_M
-    g.ve_mps = m.ve * CM_TO_M
-    g.vd_mps = m.vd * CM_TO_M
-    g.cog_rad = m.cog * CDEG_TO_RAD if m.cog != UINT16_MAX else 0.0
-    g.satellites_visible = m.satellites_visible
+    t, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix_type, satellites = wire_fields(m)[:13]
+    g.time_s = t * US_TO_S
+    g.fix_type = fix_type
+    g.lat_deg = lat / DEGE7
+    g.lon_deg = lon / DEGE7
+    g.alt_m = alt * MM_TO_M
+    g.eph_m = eph * CM_TO_M
+    g.epv_m = epv * CM_TO_M
+    g.vel_mps = vel * CM_TO_M
+    g.vn_mps = vn * CM_TO_M
+    g.ve_mps = ve * CM_TO_M
+    g.vd_mps = vd * CM_TO_M
+    g.cog_rad = cog * CDEG_TO_RAD if cog != UINT16_MAX else 0.0
+    g.satellites_visible = satellites
     g.updated = True
 
 
@@ -211,11 +248,11 @@ def euler_from_quaternion(q: "tuple[float, ...] | list[float]") -> tuple[float, 
     return roll, pitch, wrap_2pi(yaw)
 
 
-def encode_hil_state(mav: mavlink.MAVLink, tr: Truth) -> MAVLinkMessage:
+def pack_hil_state(tr: Truth) -> Packed:
     """Ground truth -> HIL_STATE_QUATERNION."""
-    return mav.hil_state_quaternion_encode(
+    payload = _HIL_STATE.unpacker.pack(  # wire order as declared, the quaternion's 4 floats after time_usec
         t_us(tr.t_s),
-        quaternion_from_euler(tr.roll_rad, tr.pitch_rad, tr.yaw_rad),
+        *quaternion_from_euler(tr.roll_rad, tr.pitch_rad, tr.yaw_rad),
         tr.p_radps,
         tr.q_radps,
         tr.r_radps,
@@ -231,51 +268,70 @@ def encode_hil_state(mav: mavlink.MAVLink, tr: Truth) -> MAVLinkMessage:
         _i(tr.ay_mps2 * MPS2_TO_MG, -INT16_MAX, INT16_MAX),
         _i(tr.az_mps2 * MPS2_TO_MG, -INT16_MAX, INT16_MAX),
     )
+    return Packed(_HIL_STATE, payload)
+
+
+def encode_hil_state(mav: mavlink.MAVLink, tr: Truth) -> MAVLinkMessage:
+    """Ground truth -> HIL_STATE_QUATERNION as pymavlink's object."""
+    return pack_hil_state(tr).message()
 
 
 def decode_hil_state(m: Any) -> dict[str, float]:
     """HIL_STATE_QUATERNION -> SI (for checks and peers)."""
-    roll, pitch, yaw = euler_from_quaternion(m.attitude_quaternion)
+    t, qw, qx, qy, qz, p, q, r, lat, lon, alt, vx, vy, vz, _ias, tas, xacc, yacc, zacc = wire_fields(m)
+    roll, pitch, yaw = euler_from_quaternion((qw, qx, qy, qz))
     return {
-        "t_s": m.time_usec * US_TO_S,
+        "t_s": t * US_TO_S,
         "roll_rad": roll,
         "pitch_rad": pitch,
         "yaw_rad": yaw,
-        "p_radps": m.rollspeed,
-        "q_radps": m.pitchspeed,
-        "r_radps": m.yawspeed,
-        "lat_deg": m.lat / DEGE7,
-        "lon_deg": m.lon / DEGE7,
-        "alt_msl_m": m.alt * MM_TO_M,
-        "vn_mps": m.vx * CM_TO_M,
-        "ve_mps": m.vy * CM_TO_M,
-        "vd_mps": m.vz * CM_TO_M,
-        "airspeed_mps": m.true_airspeed * CM_TO_M,
-        "ax_mps2": m.xacc * MG_TO_MPS2,
-        "ay_mps2": m.yacc * MG_TO_MPS2,
-        "az_mps2": m.zacc * MG_TO_MPS2,
+        "p_radps": p,
+        "q_radps": q,
+        "r_radps": r,
+        "lat_deg": lat / DEGE7,
+        "lon_deg": lon / DEGE7,
+        "alt_msl_m": alt * MM_TO_M,
+        "vn_mps": vx * CM_TO_M,
+        "ve_mps": vy * CM_TO_M,
+        "vd_mps": vz * CM_TO_M,
+        "airspeed_mps": tas * CM_TO_M,
+        "ax_mps2": xacc * MG_TO_MPS2,
+        "ay_mps2": yacc * MG_TO_MPS2,
+        "az_mps2": zacc * MG_TO_MPS2,
     }
 
 
 # --------------------------------------------------------------------------------------- actuators
 
 
+def pack_actuators(*, t_s: float, controls: list[float], armed: bool, lockstep: bool) -> Packed:
+    """Normalised outputs (16) -> HIL_ACTUATOR_CONTROLS (mode carries the armed flag, flags the lockstep bit)."""
+    mode = HIL_FLAG | (ARMED_FLAG if armed else 0)
+    flags = LOCKSTEP_FLAG if lockstep else 0
+    return Packed(_ACTUATORS, _ACTUATORS.unpacker.pack(t_us(t_s), flags, *controls, mode))  # wire order
+
+
 def encode_actuators(
     mav: mavlink.MAVLink, *, t_s: float, controls: list[float], armed: bool, lockstep: bool
 ) -> MAVLinkMessage:
-    """Normalised outputs -> HIL_ACTUATOR_CONTROLS (mode carries the armed flag, flags the lockstep bit)."""
-    mode = HIL_FLAG | (ARMED_FLAG if armed else 0)
-    return mav.hil_actuator_controls_encode(t_us(t_s), controls, mode, LOCKSTEP_FLAG if lockstep else 0)
+    """HIL_ACTUATOR_CONTROLS as pymavlink's object."""
+    return pack_actuators(t_s=t_s, controls=controls, armed=armed, lockstep=lockstep).message()
+
+
+def decode_actuators(m: Any) -> tuple[list[float], bool, bool]:
+    """HIL_ACTUATOR_CONTROLS -> its 16 outputs, the armed flag, the lockstep flag."""
+    f = wire_fields(m)  # time_usec, flags, controls[16], mode
+    return list(f[2:18]), bool(f[18] & ARMED_FLAG), bool(f[1] & LOCKSTEP_FLAG)
 
 
 def actuators_armed(m: Any) -> bool:
     """The armed flag of a HIL_ACTUATOR_CONTROLS."""
-    return bool(m.mode & ARMED_FLAG)
+    return decode_actuators(m)[1]
 
 
 def actuators_lockstep(m: Any) -> bool:
     """The lockstep flag of a HIL_ACTUATOR_CONTROLS."""
-    return bool(m.flags & LOCKSTEP_FLAG)
+    return decode_actuators(m)[2]
 
 
 # --------------------------------------------------------------------------------------- heartbeats
@@ -345,7 +401,26 @@ def parse_private(text: str) -> dict[str, Any] | None:
     return obj if isinstance(obj, dict) else None
 
 
-def encode_fc_array(mav: mavlink.MAVLink, *, t_s: float, values: "tuple[float, ...] | list[float]") -> MAVLinkMessage:
+_FC_ARRAY_NAME = FC_ARRAY_NAME.encode()
+_FLOAT_ARRAY_LEN = 58
+
+
+def pack_fc_array(*, t_s: float, values: "tuple[float, ...] | list[float]") -> Packed:
     """The FC's recorded estimates/targets -> DEBUG_FLOAT_ARRAY `uavsim_fc` (float32)."""
-    data = [float(v) for v in values] + [0.0] * (58 - len(values))
-    return mav.debug_float_array_encode(t_us(t_s), FC_ARRAY_NAME.encode(), 0, data)
+    pad = (0.0,) * (_FLOAT_ARRAY_LEN - len(values))
+    payload = _FLOAT_ARRAY.unpacker.pack(t_us(t_s), 0, _FC_ARRAY_NAME, *values, *pad)  # time, array_id, name, data
+    return Packed(_FLOAT_ARRAY, payload)
+
+
+def encode_fc_array(mav: mavlink.MAVLink, *, t_s: float, values: "tuple[float, ...] | list[float]") -> MAVLinkMessage:
+    """DEBUG_FLOAT_ARRAY `uavsim_fc` as pymavlink's object."""
+    return pack_fc_array(t_s=t_s, values=values).message()
+
+
+def decode_fc_array(m: Any, n: int) -> tuple[float, ...] | None:
+    """The first `n` values of a DEBUG_FLOAT_ARRAY named `uavsim_fc` (None for any other array)."""
+    f = wire_fields(m)  # time_usec, array_id, name, data[58]
+    name = f[2]
+    if isinstance(name, bytes):
+        name = name.rstrip(b"\0").decode("utf-8", "replace")
+    return tuple(f[3 : 3 + n]) if name == FC_ARRAY_NAME else None

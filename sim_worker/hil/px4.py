@@ -25,7 +25,8 @@ from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.hil import protocol as p
 from sim_worker.hil.channels import ChannelMap
 from sim_worker.hil.tlog import TlogWriter
-from sim_worker.hil.transport import Endpoint, LinkClosed, Listener, MavStream
+from sim_worker.hil.transport import LOCKSTEP_SPIN_S, Endpoint, LinkClosed, Listener, MavStream
+from sim_worker.hil.wire import Packed
 from sim_worker.sensors.truth import Truth
 from sim_worker.specs.common import FlightMode, Phase
 from sim_worker.specs.mission import MissionSpec
@@ -35,6 +36,9 @@ from sim_worker.units import DEG_TO_RAD
 
 N_RECORDED = 10  # len(FC_COLUMNS)
 _NAN_RECORD = (math.nan,) * N_RECORDED
+_ACTUATORS_ID = p.MAV.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
+_FLOAT_ARRAY_ID = p.MAV.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY
+RAW = frozenset((_ACTUATORS_ID, _FLOAT_ARRAY_ID))  # what `_handle` reads every tick, as fields (wire.Values)
 
 
 def infer_phase(m: MissionSpec, ph: Phase, tr: Truth) -> Phase:
@@ -113,6 +117,7 @@ class Px4SimLink:
         self._next_hb = 0.0
         self._wall0 = 0.0
         self._text_id = 0
+        self._spin_s = LOCKSTEP_SPIN_S if spec.execution.pacing == "fast" else 0.0
 
     # ------------------------------------------------------------------ FlightComputerLink
     @property
@@ -136,7 +141,7 @@ class Px4SimLink:
                 f"no flight computer connected to {self.server.listener.endpoint} "
                 f"within {self.server.connect_timeout_s:g} s"
             )
-        self.stream = MavStream(transport, self.mav, tlog=self.tlog)
+        self.stream = MavStream(transport, self.mav, tlog=self.tlog, raw=RAW)
         from sim_worker.engine.flight_computer_link import airframe_trim
 
         m = self.spec.mission
@@ -150,6 +155,7 @@ class Px4SimLink:
             "run_id": self.spec.id,
             "aircraft": self.spec.aircraft,
             "fc_rate_hz": self.spec.execution.fc_rate_hz,
+            "pacing": self.spec.execution.pacing,
             "mission": m.model_dump(mode="json"),
             "trim": {
                 "pitch_rad": trim.pitch_rad,
@@ -178,18 +184,17 @@ class Px4SimLink:
         if st is None or self.lost_at_s is not None:
             return False
         t = sensor.time_s
-        mav = self.mav
-        msgs = []
+        msgs: list[p.MAVLinkMessage | Packed] = []
         if gps.updated:
-            msgs.append(p.encode_hil_gps(mav, gps))
-        msgs.append(p.encode_ahrs(mav, sensor))
+            msgs.append(p.pack_hil_gps(gps))
+        msgs.append(p.pack_ahrs(sensor))
         if self._truth is not None:
-            msgs.append(p.encode_hil_state(mav, self._truth))
+            msgs.append(p.pack_hil_state(self._truth))
         now = time.perf_counter()
         if now >= self._next_hb:
-            msgs.append(p.encode_heartbeat(mav))
+            msgs.append(p.encode_heartbeat(self.mav))
             self._next_hb = now + 1.0
-        msgs.append(p.encode_hil_sensor(mav, sensor))
+        msgs.append(p.pack_hil_sensor(sensor))
         timeout = self.server.link_timeout_s
         try:
             st.send(*msgs)
@@ -202,7 +207,7 @@ class Px4SimLink:
                     left = deadline - time.perf_counter()
                     if left <= 0.0:
                         return self._lose(t, f"no HIL_ACTUATOR_CONTROLS for {limit:g} s")
-                    self._handle(st.poll(min(left, 0.05)))
+                    self._handle(st.poll(min(left, 0.05), spin_s=self._spin_s))
             else:
                 self._handle(st.poll(0.0))
                 if time.perf_counter() - self._last_rx > timeout:
@@ -257,17 +262,20 @@ class Px4SimLink:
             return
         self._last_rx = time.perf_counter()
         for m in msgs:
-            kind = m.get_type()
-            if kind == "HIL_ACTUATOR_CONTROLS":
-                self._controls = list(m.controls)
-                self._armed = p.actuators_armed(m)
+            msg_id = m.get_msgId()
+            if msg_id == _ACTUATORS_ID:
+                self._controls, self._armed, lockstep = p.decode_actuators(m)
                 if self.lockstep is None:
-                    self.lockstep = p.actuators_lockstep(m)
+                    self.lockstep = lockstep
                 self._fresh = True
-            elif kind == "DEBUG_FLOAT_ARRAY":
-                if m.name == p.FC_ARRAY_NAME:
-                    self._record = tuple(m.data[:N_RECORDED])
-            elif kind == "STATUSTEXT":
+                continue
+            if msg_id == _FLOAT_ARRAY_ID:
+                record = p.decode_fc_array(m, N_RECORDED)
+                if record is not None:
+                    self._record = record
+                continue
+            kind = m.get_type()
+            if kind == "STATUSTEXT":
                 text = self._texts.feed(m)
                 if text is not None:
                     self._on_text(text)

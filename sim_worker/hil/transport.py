@@ -17,7 +17,14 @@ from typing import Any, Protocol
 
 from sim_worker.hil.protocol import MAVLinkMessage
 from sim_worker.hil.tlog import TlogWriter
-from sim_worker.hil.wire import Parser, frame
+from sim_worker.hil.wire import Packed, Parser, frame
+
+# How long an unpaced lockstep wait polls before it sleeps (`MavStream.poll`'s `spin_s`). In lockstep each side waits
+# for the other every tick; a process asleep in select() takes tens to hundreds of µs to wake on a virtual machine's
+# idle core, more than the tick's own work (docs/hil.md "Lockstep speed"). A millisecond covers a tick's answer; a
+# longer gap (a run starting) falls back to sleeping. A paced run does not spin: there each side idles most of the
+# period anyway, and spinning was measured to lengthen the round trip's tail.
+LOCKSTEP_SPIN_S = 0.001
 
 
 class LinkClosed(ConnectionError):
@@ -288,17 +295,25 @@ class MavStream:
     """MAVLink messages over a transport, every message in and out optionally logged to a .tlog."""
 
     def __init__(
-        self, transport: Transport, mav: Any, *, tlog: TlogWriter | None = None, only: frozenset[int] | None = None
+        self,
+        transport: Transport,
+        mav: Any,
+        *,
+        tlog: TlogWriter | None = None,
+        only: frozenset[int] | None = None,
+        raw: frozenset[int] = frozenset(),
     ) -> None:
-        """`only`: the message ids to decode (others are dropped unread; None: all)."""
+        """`only`: the message ids to decode (others are dropped unread; None: all); `raw`: the ids to read as
+        `wire.Values` (the tick's own messages)."""
         self.transport = transport
         self.mav = mav
         self.tlog = tlog
         self.rx_bytes = 0
         self.tx_bytes = 0
-        self.parser = Parser(mav, only=only)  # pymavlink's parse_buffer costs more than a lockstep tick (wire.py)
+        # pymavlink's parse_buffer costs more than a lockstep tick (wire.py)
+        self.parser = Parser(mav, only=only, raw=raw)
 
-    def send(self, *msgs: MAVLinkMessage) -> None:
+    def send(self, *msgs: MAVLinkMessage | Packed) -> None:
         """Pack and send messages in one write."""
         mav = self.mav
         bufs = []
@@ -313,9 +328,19 @@ class MavStream:
         self.tx_bytes += len(data)
         self.transport.send(data)
 
-    def poll(self, timeout_s: float) -> list[Any]:
-        """Messages that arrive within the timeout (raises LinkClosed)."""
-        data = self.transport.recv(timeout_s)
+    def poll(self, timeout_s: float, *, spin_s: float = 0.0) -> list[Any]:
+        """Messages that arrive within the timeout (raises LinkClosed); the first `spin_s` of it polled without
+        sleeping, yielding the core to any other runnable process each time (`LOCKSTEP_SPIN_S`)."""
+        data = b""
+        if spin_s > 0.0 and timeout_s > 0.0:
+            end = time.perf_counter() + min(spin_s, timeout_s)
+            data = self.transport.recv(0.0)
+            while not data and time.perf_counter() < end:
+                os.sched_yield()
+                data = self.transport.recv(0.0)
+            timeout_s = 0.0 if data else max(0.0, timeout_s - spin_s)
+        if not data:
+            data = self.transport.recv(timeout_s)
         if not data:
             return []
         self.rx_bytes += len(data)

@@ -1,8 +1,9 @@
 """The virtual flight computer: the built-in `FlightComputer` as a separate process on the PX4 simulator API.
 
 `uavsim fcc --connect tcp:HOST:4560` connects to a worker (the simulator), and for every run:
-- takes the run's mission, rate, airframe trim and launch state from the simulator's `run_start` text
+- takes the run's mission, rate, pacing, airframe trim and launch state from the simulator's `run_start` text
   (chunked STATUSTEXT `uavsim:{...}`); without one (a third-party simulator) it flies `--mission`;
+- waits for the next tick spinning (`LOCKSTEP_SPIN_S`) while the run is unpaced, sleeping otherwise;
 - on each HIL_SENSOR (preceded by ATTITUDE and, when fresh, HIL_GPS) runs one tick of the computer;
 - answers with its new events (phase, mode, detections as `uavsim:` STATUSTEXT), its estimates
   (DEBUG_FLOAT_ARRAY `uavsim_fc`) and HIL_ACTUATOR_CONTROLS (lockstep flag set, armed), through the
@@ -19,18 +20,16 @@ from sim_worker.fcc.computer import AirframeTrim, FlightComputer
 from sim_worker.fcc.packets import ActuatorCommand, GpsPacket, SensorPacket
 from sim_worker.hil import protocol as p
 from sim_worker.hil.channels import ChannelMap
-from sim_worker.hil.transport import LinkClosed, MavStream, connect
+from sim_worker.hil.transport import LOCKSTEP_SPIN_S, LinkClosed, MavStream, connect
+from sim_worker.hil.wire import Packed
 from sim_worker.specs.mission import MissionSpec
 
+_SENSOR_ID = p.MAV.MAVLINK_MSG_ID_HIL_SENSOR
+_ATTITUDE_ID = p.MAV.MAVLINK_MSG_ID_ATTITUDE
+_GPS_ID = p.MAV.MAVLINK_MSG_ID_HIL_GPS
+RAW = frozenset((_SENSOR_ID, _ATTITUDE_ID, _GPS_ID))  # the tick's messages, read as fields (wire.Values)
 # what `handle` reads: the ground truth (HIL_STATE_QUATERNION) and heartbeats go undecoded
-READS = frozenset(
-    (
-        p.MAV.MAVLINK_MSG_ID_HIL_SENSOR,
-        p.MAV.MAVLINK_MSG_ID_ATTITUDE,
-        p.MAV.MAVLINK_MSG_ID_HIL_GPS,
-        p.MAV.MAVLINK_MSG_ID_STATUSTEXT,
-    )
-)
+READS = RAW | {p.MAV.MAVLINK_MSG_ID_STATUSTEXT}
 
 
 class VirtualFlightComputer:
@@ -57,6 +56,7 @@ class VirtualFlightComputer:
         self._sent_events = 0
         self._texts = p.TextAssembler()
         self._text_id = 0
+        self.spin_s = 0.0  # until a run says it is unpaced
 
     def start_run(self, start: dict[str, Any]) -> None:
         """A new run: a fresh flight computer with the simulator's mission, rate, trim, launch state."""
@@ -73,6 +73,7 @@ class VirtualFlightComputer:
             t_s=float(init.get("t_s", 0.0)),
         )
         self.link = BuiltinLink(computer=fc)
+        self.spin_s = LOCKSTEP_SPIN_S if start.get("pacing") == "fast" else 0.0
         self.sensor, self.gps, self.cmd = SensorPacket(), GpsPacket(), ActuatorCommand()
         self._sent_events = 0
         self.log(f"run {start.get('run_id', '?')}: mission {mission.name} at {rate:g} Hz")
@@ -80,15 +81,15 @@ class VirtualFlightComputer:
     def handle(self, stream: MavStream, msgs: list[Any]) -> None:
         """Process what the simulator sent; answer each HIL_SENSOR."""
         for m in msgs:
-            kind = m.get_type()
-            if kind == "HIL_SENSOR":
+            msg_id = m.get_msgId()
+            if msg_id == _SENSOR_ID:
                 p.decode_hil_sensor(m, self.sensor)
                 self._tick(stream)
-            elif kind == "ATTITUDE":
+            elif msg_id == _ATTITUDE_ID:
                 p.decode_ahrs(m, self.sensor)
-            elif kind == "HIL_GPS":
+            elif msg_id == _GPS_ID:
                 p.decode_hil_gps(m, self.gps)
-            elif kind == "STATUSTEXT":
+            elif m.get_type() == "STATUSTEXT":
                 text = self._texts.feed(m)
                 obj = p.parse_private(text) if text is not None else None
                 if obj is None:
@@ -97,6 +98,7 @@ class VirtualFlightComputer:
                     self.start_run(obj)
                 elif obj.get("type") == "run_end":
                     self.link = None
+                    self.spin_s = 0.0
                     self.runs_done += 1
                     self.log(f"run {obj.get('run_id', '?')}: ended")
 
@@ -108,7 +110,7 @@ class VirtualFlightComputer:
         s, g, cmd = self.sensor, self.gps, self.cmd
         link.step(s, g, cmd)
         g.updated = False
-        out = []
+        out: list[p.MAVLinkMessage | Packed] = []
         events = link.events
         while self._sent_events < len(events):
             e = events[self._sent_events]
@@ -116,12 +118,9 @@ class VirtualFlightComputer:
             text = p.private_text({"type": "event", "t_s": e.t_s, "kind": e.kind, "name": e.name, "reason": e.reason})
             self._text_id = self._text_id % 65535 + 1
             out.extend(p.encode_text(self.mav, text, text_id=self._text_id))
-        out.append(p.encode_fc_array(self.mav, t_s=s.time_s, values=link.recorded()))
-        out.append(
-            p.encode_actuators(
-                self.mav, t_s=s.time_s, controls=self.map.controls_from(cmd), armed=True, lockstep=self.lockstep
-            )
-        )
+        out.append(p.pack_fc_array(t_s=s.time_s, values=link.recorded()))
+        controls = self.map.controls_from(cmd)
+        out.append(p.pack_actuators(t_s=s.time_s, controls=controls, armed=True, lockstep=self.lockstep))
         stream.send(*out)
 
 
@@ -142,7 +141,7 @@ def serve(
     while True:
         transport = connect(endpoint, timeout_s=connect_timeout_s)
         say(f"connected to {endpoint}")
-        stream = MavStream(transport, vfc.mav, only=READS)
+        stream = MavStream(transport, vfc.mav, only=READS, raw=RAW)
         next_hb = 0.0
         try:
             while max_runs is None or vfc.runs_done < max_runs:
@@ -150,7 +149,7 @@ def serve(
                 if now >= next_hb:
                     stream.send(p.encode_heartbeat(vfc.mav, autopilot=True))
                     next_hb = now + 1.0
-                vfc.handle(stream, stream.poll(0.2))
+                vfc.handle(stream, stream.poll(0.2, spin_s=vfc.spin_s))
         except LinkClosed as exc:
             say(f"simulator link closed: {exc}")
         finally:

@@ -9,12 +9,16 @@ than a lockstep tick's physics. Here:
 - `Parser` splits a byte stream into frames itself and decodes the unsigned MAVLink 2 frames of known
   messages with precomputed field layouts; everything else (MAVLink 1, signed, unknown ids, bad CRC,
   garbage) goes to pymavlink's own `decode`, so the results are pymavlink's.
-The tests compare both against pymavlink byte for byte and field for field.
+- `Packed` and `Values` are the lockstep's own path for the messages of every tick: a payload packed straight
+  from the packets in wire order (no message object), and a frame decoded to its fields in wire order (the
+  class's `ordered_fieldnames`, arrays flattened). Building and reading pymavlink's objects cost more than the
+  tick's flight computer on each side (docs/hil.md "Lockstep speed").
+The tests compare all of these against pymavlink byte for byte and field for field.
 """
 
 import struct
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 from fastcrc.crc16 import mcrf4xx
 from pymavlink.dialects.v20 import common as mavlink
@@ -31,8 +35,61 @@ def _payload_only(mav: Any, crc_extra: int, payload: bytes, force_mavlink1: bool
     return payload
 
 
+class Packed(NamedTuple):
+    """A message's payload packed by us: its pymavlink class and the bytes of its fields in wire order."""
+
+    cls: Any
+    payload: bytes
+
+    def message(self) -> Any:
+        """The same message as pymavlink's object."""
+        layout = _layout(self.cls.id)
+        assert layout is not None  # a dialect class always has one
+        return self.cls(*layout[2](self.cls.unpacker.unpack(self.payload)))
+
+
+class Values(NamedTuple):
+    """A frame of a message the reader asked for raw: its id, its fields in wire order (char arrays as their raw
+    bytes), the frame's bytes."""
+
+    msg_id: int
+    fields: tuple[Any, ...]
+    msgbuf: bytes
+
+    def get_msgId(self) -> int:  # pymavlink's name, so that both kinds of message read alike
+        """The message id."""
+        return self.msg_id
+
+    def get_type(self) -> str:
+        """The message name."""
+        return str(mavlink.mavlink_map[self.msg_id].msgname)
+
+    def get_msgbuf(self) -> bytes:
+        """The frame as received."""
+        return self.msgbuf
+
+
+def wire_fields(msg: Any) -> tuple[Any, ...]:
+    """A message's fields in wire order, arrays flattened: a `Values`' own, or read off pymavlink's object."""
+    if isinstance(msg, Values):
+        return msg.fields
+    out: list[Any] = []
+    for name, n in zip(msg.ordered_fieldnames, msg.array_lengths, strict=True):
+        v = getattr(msg, name)
+        if n and not isinstance(v, (bytes, str)):
+            out.extend(v)
+        else:
+            out.append(v)
+    return tuple(out)
+
+
 def frame(mav: Any, msg: Any) -> bytes:
-    """One message as MAVLink 2 bytes with `mav`'s ids and sequence (pymavlink's framing when signing)."""
+    """One message (pymavlink's or `Packed`) as MAVLink 2 bytes with `mav`'s ids and sequence (pymavlink's
+    framing when signing)."""
+    if isinstance(msg, Packed):
+        if mav.signing.sign_outgoing:
+            return bytes(msg.message().pack(mav))
+        return _frame(mav, msg.cls, msg.payload)
     if mav.signing.sign_outgoing:
         return bytes(msg.pack(mav))
     msg._pack = _payload_only  # the instance attribute shadows the method: the class's pack gives its payload
@@ -40,13 +97,18 @@ def frame(mav: Any, msg: Any) -> bytes:
         payload = msg.pack(mav)
     finally:
         del msg._pack
+    return _frame(mav, type(msg), payload)
+
+
+def _frame(mav: Any, cls: Any, payload: bytes) -> bytes:
+    """MAVLink 2 framing, unsigned: header, payload without its trailing zeros, CRC with the class's extra."""
     payload = payload.rstrip(b"\0") or payload[:1]  # MAVLink 2 truncates trailing zeros (one byte stays)
-    msg_id = msg.get_msgId()  # not msg.id: HIL_SENSOR and STATUSTEXT have a field of that name
+    msg_id = cls.id  # the class's: an instance's `id` is a field of HIL_SENSOR and STATUSTEXT
     head = _HEADER_V2.pack(
         _V2, len(payload), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16
     )
     body = head + payload
-    crc = mcrf4xx(body[1:] + bytes((msg.crc_extra,)), 0xFFFF)
+    crc = mcrf4xx(body[1:] + bytes((cls.crc_extra,)), 0xFFFF)
     return body + _CRC.pack(crc)
 
 
@@ -96,11 +158,13 @@ class Parser:
     """A MAVLink byte stream -> messages (pymavlink's objects; BAD_DATA for garbage, as its robust parsing).
 
     `only`: the MAVLink 2 message ids the reader uses; other frames are skipped undecoded (a flight computer
-    has no use for the ground truth the simulator sends with every tick)."""
+    has no use for the ground truth the simulator sends with every tick). `raw`: the ids it reads as `Values`
+    (the tick's own messages) when they come unsigned in MAVLink 2; everything else as pymavlink's objects."""
 
-    def __init__(self, mav: Any, *, only: frozenset[int] | None = None) -> None:
+    def __init__(self, mav: Any, *, only: frozenset[int] | None = None, raw: frozenset[int] = frozenset()) -> None:
         self.mav = mav
         self.only = only
+        self.raw = raw
         self.buf = b""
 
     def feed(self, data: bytes) -> list[Any]:
@@ -137,7 +201,8 @@ class Parser:
 
     def _decode(self, msgbuf: bytes, flags: int) -> Any:
         if msgbuf[0] == _V2 and flags == 0:
-            fast = self._decode_v2(msgbuf)
+            msg_id = msgbuf[7] | msgbuf[8] << 8 | msgbuf[9] << 16
+            fast = self._values(msgbuf, msg_id) if msg_id in self.raw else self._decode_v2(msgbuf)
             if fast is not None:
                 return fast
         try:
@@ -146,6 +211,21 @@ class Parser:
             return self.mav.decode(bytearray(msgbuf))
         except mavlink.MAVError as reason:
             return mavlink.MAVLink_bad_data(bytearray(msgbuf), reason.message)
+
+    @staticmethod
+    def _values(msgbuf: bytes, msg_id: int) -> Values | None:
+        """An unsigned MAVLink 2 frame of a known message with a good CRC as its fields (None: let pymavlink say
+        why not)."""
+        layout = _layout(msg_id)
+        if layout is None:
+            return None
+        cls, size, _ = layout
+        if _CRC.unpack_from(msgbuf, len(msgbuf) - 2)[0] != mcrf4xx(msgbuf[1:-2] + bytes((cls.crc_extra,)), 0xFFFF):
+            return None
+        payload = msgbuf[10:-2]
+        if len(payload) < size:
+            payload += bytes(size - len(payload))  # MAVLink 2 truncated the trailing zeros
+        return Values(msg_id, cls.unpacker.unpack_from(payload), msgbuf)
 
     @staticmethod
     def _decode_v2(msgbuf: bytes) -> Any:

@@ -1,7 +1,7 @@
 """Sessions and the pool (backend/core/db.py).
 
 A GET request's session is read-only: on PostgreSQL it sends no BEGIN and no COMMIT, and on every database it
-refuses to change anything but an API token's last use.
+refuses to change anything but an API token's last use (kept to the minute: uses within it write nothing).
 
 The pool pings a PostgreSQL connection only after it sat idle (docs/deploy.md "Outages"): a connection reused
 within PING_IDLE_S costs no ping; one idle longer whose server process has gone is replaced at checkout,
@@ -18,6 +18,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import OperationalError
 from support.services import create_pg_database, drop_pg_database, pg_available
 
+from backend.auth import service as auth_service
 from backend.auth.models import ApiToken, User
 from backend.core import db
 from backend.core.config import get_settings
@@ -113,11 +114,32 @@ def test_a_get_request_reads_outside_a_transaction_and_may_change_only_a_tokens_
     # on PostgreSQL each of the GET's statements runs on its own; a POST's run in one transaction
     assert all(reads) == db_url.startswith("postgresql") and not any(writes)
 
-    # an API token's use is recorded by a GET
+    # an API token's use is recorded by a GET, to the minute: uses within it write nothing
     tok = r.json()
-    assert client.get("/api/v1/auth/me", headers={"Authorization": f"Bearer {tok['token']}"}).status_code == 200
+    bearer = {"Authorization": f"Bearer {tok['token']}"}
+    assert client.get("/api/v1/auth/me", headers=bearer).status_code == 200
     listed = {t["id"]: t for t in client.get("/api/v1/auth/tokens", headers=operator).json()}
-    assert listed[tok["id"]]["last_used_at"] is not None
+    first = listed[tok["id"]]["last_used_at"]
+    assert first is not None
+    sent: list[str] = []
+
+    def statement(_conn: Any, _cursor: Any, sql: str, *_: Any) -> None:
+        sent.append(sql)
+
+    event.listen(engine, "before_cursor_execute", statement)
+    try:
+        assert client.get("/api/v1/auth/me", headers=bearer).status_code == 200
+    finally:
+        event.remove(engine, "before_cursor_execute", statement)
+    assert sent and not [q for q in sent if q.lstrip().upper().startswith("UPDATE")]
+    with db.new_session() as s:
+        row = s.get(ApiToken, tok["id"])
+        assert row is not None
+        row.last_used_at = row.last_used_at - auth_service.LAST_USE_RESOLUTION  # a minute ago
+        s.commit()
+    assert client.get("/api/v1/auth/me", headers=bearer).status_code == 200
+    listed = {t["id"]: t for t in client.get("/api/v1/auth/tokens", headers=operator).json()}
+    assert listed[tok["id"]]["last_used_at"] > first
 
     # anything else is refused before it reaches the database
     with db.new_session(read_only=True) as s:
