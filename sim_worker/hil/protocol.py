@@ -324,16 +324,6 @@ def decode_actuators(m: Any) -> tuple[list[float], bool, bool]:
     return list(f[2:18]), bool(f[18] & ARMED_FLAG), bool(f[1] & LOCKSTEP_FLAG)
 
 
-def actuators_armed(m: Any) -> bool:
-    """The armed flag of a HIL_ACTUATOR_CONTROLS."""
-    return decode_actuators(m)[1]
-
-
-def actuators_lockstep(m: Any) -> bool:
-    """The lockstep flag of a HIL_ACTUATOR_CONTROLS."""
-    return decode_actuators(m)[2]
-
-
 # --------------------------------------------------------------------------------------- heartbeats
 
 
@@ -402,7 +392,7 @@ def parse_private(text: str) -> dict[str, Any] | None:
 
 
 _FC_ARRAY_NAME = FC_ARRAY_NAME.encode()
-_FLOAT_ARRAY_LEN = 58
+_FLOAT_ARRAY_LEN = _FLOAT_ARRAY.array_lengths[_FLOAT_ARRAY.ordered_fieldnames.index("data")]  # 58
 
 
 def pack_fc_array(*, t_s: float, values: "tuple[float, ...] | list[float]") -> Packed:

@@ -202,7 +202,7 @@ class Parser:
     def _decode(self, msgbuf: bytes, flags: int) -> Any:
         if msgbuf[0] == _V2 and flags == 0:
             msg_id = msgbuf[7] | msgbuf[8] << 8 | msgbuf[9] << 16
-            fast = self._values(msgbuf, msg_id) if msg_id in self.raw else self._decode_v2(msgbuf)
+            fast = self._values(msgbuf, msg_id) if msg_id in self.raw else self._decode_v2(msgbuf, msg_id)
             if fast is not None:
                 return fast
         try:
@@ -228,23 +228,17 @@ class Parser:
         return Values(msg_id, cls.unpacker.unpack_from(payload), msgbuf)
 
     @staticmethod
-    def _decode_v2(msgbuf: bytes) -> Any:
-        """An unsigned MAVLink 2 frame of a known message with a good CRC (None: let pymavlink say why not)."""
-        _, mlen, _, _, seq, sysid, compid, id_lo, id_hi = _HEADER_V2.unpack_from(msgbuf)
-        msg_id = id_lo | id_hi << 16
-        layout = _layout(msg_id)
-        if layout is None:
+    def _decode_v2(msgbuf: bytes, msg_id: int) -> Any:
+        """An unsigned MAVLink 2 frame of a known message with a good CRC as pymavlink's object (None: let
+        pymavlink say why not)."""
+        values = Parser._values(msgbuf, msg_id)
+        if values is None:
             return None
-        cls, size, build = layout
-        crc = _CRC.unpack_from(msgbuf, len(msgbuf) - 2)[0]
-        if crc != mcrf4xx(msgbuf[1:-2] + bytes((cls.crc_extra,)), 0xFFFF):
-            return None
-        payload = msgbuf[10:-2]
-        if len(payload) < size:
-            payload += bytes(size - len(payload))  # MAVLink 2 truncated the trailing zeros
-        m = cls(*build(cls.unpacker.unpack(payload[:size])))
+        cls, _, build = _LAYOUTS[msg_id]  # `_values` found it
+        _, mlen, _, _, seq, sysid, compid, _, _ = _HEADER_V2.unpack_from(msgbuf)
+        m = cls(*build(values.fields))
         m._msgbuf = buf = bytearray(msgbuf)
         m._payload = buf[6:-2]  # pymavlink's own slice (it keeps 4 header bytes in a v2 payload)
-        m._crc = crc
+        m._crc = _CRC.unpack_from(msgbuf, len(msgbuf) - 2)[0]
         m._header = mavlink.MAVLink_header(msg_id, 0, msgbuf[3], mlen, seq, sysid, compid)
         return m

@@ -203,7 +203,8 @@ def test_actuator_controls_and_channel_map_both_directions(mav) -> None:
     assert out.right_ruddervator_rad == pytest.approx(-0.25 * 0.436, rel=F32)
     assert out.throttle_norm == pytest.approx(0.8, rel=F32)
     assert out.extra == pytest.approx([0.3] * 11, rel=F32)
-    assert not p.actuators_lockstep(m2) and not p.actuators_armed(m2)
+    _, armed, lockstep = p.decode_actuators(m2)
+    assert not lockstep and not armed
 
 
 def test_custom_channel_map_reversal_bipolar_throttle_and_pwm() -> None:
